@@ -1,0 +1,33 @@
+//! `engine`: a CPU renderer and collision library for scenes made of signed distance fields.
+//!
+//! The pipeline, module by module:
+//! - [`shape`] — the scene description (primitives, CSG, smooth blends, transforms, repetition,
+//!   materials), validated on construction; [`primitive`] holds the distance formulas;
+//! - [`scene`] — top-level objects with conservative [`bounds`] in a [`bvh`], plus camera
+//!   ([`camera`]), lighting, fog and camera paths;
+//! - [`tape`] — each object compiled into a flat stack-machine program relative to an origin;
+//!   [`field`] — the evaluator over a chosen subset of objects ("model only what a region requires");
+//! - [`render`] — frustum culling, per-quad cone culling, per-pixel sphere tracing, over-relaxed
+//!   tracing, recursive cone marching and interpolated patches, flat shading, on all cores;
+//! - [`query`] — distance, normal, ray cast and sphere sweep for collision;
+//! - [`script`] — level scripts in Rhai, sandboxed, turned into scenes.
+//!
+//! No window, audio or input code lives here; the `game` crate is the shell around it.
+
+pub mod bounds;
+pub mod bvh;
+pub mod camera;
+pub mod field;
+pub mod primitive;
+pub mod query;
+pub mod render;
+pub mod scene;
+pub mod script;
+pub mod shape;
+pub mod tape;
+
+pub use camera::{Camera, CameraPath, Keyframe, View};
+pub use field::Field;
+pub use render::{render, DebugView, Frame, Method, Quality, RenderSettings, Stats};
+pub use scene::{Environment, Fog, Lighting, Object, Scene};
+pub use shape::{Axis, Material, Shape, ShapeError};

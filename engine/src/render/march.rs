@@ -1,0 +1,467 @@
+//! Marching one tile into its G-buffer: per-pixel sphere tracing, over-relaxed tracing, recursive quad
+//! cone marching and interpolated patches.
+//!
+//! **Cone step.** A quad's pixel rays all lie in a cone around its centre ray `r` of half-angle `α`
+//! (`s = tan α`, from the corner pixels). With `d = f(t r)` and cone radius `t s`, if `d > t s` the ball
+//! of radius `d` contains the cone between `t` and `t + Δt`, `Δt = (d − t s) / (1 + s)` (the far edge is
+//! at distance ≤ `Δt + (t + Δt) s = d`). When `d` falls below `(1 + split) t s + ε`, the quad splits in four
+//! and each child continues from the parent's `t` (its rays are inside the parent cone, so the segment
+//! before `t` is empty for them too). 1x1 quads are traced per pixel.
+//!
+//! **Culling.** Each child keeps only the objects whose grown box its cone meets within `[t, t_far]`, and
+//! tightens `t_far` (beyond it no ray of the quad can hit anything).
+//!
+//! **Patches** (`cone-lerp`). A quad of at most `patch_max` pixels a side that must split probes ahead at
+//! `t + d + 2.5 t s`; if the field there is below `−(cone radius)`, every ray of the quad enters solid before
+//! it. The four corner pixels are then traced; if they hit the same object, their normals agree within
+//! `patch_normal_dot` and their hit points lie on one plane (a step or a thin object in front would break
+//! it), the patch's depths and normals are interpolated bilinearly. Otherwise it splits as usual; corner
+//! results are cached per pixel so the children reuse them.
+
+use super::{Method, Quality, TileStats};
+use crate::camera::View;
+use crate::field::{Field, Local};
+use glam::Vec3;
+
+/// Object slot of a pixel that hit nothing.
+pub const NO_HIT: Local = Local::MAX;
+
+/// A tile's per-pixel results, indexed `y * side + x` in tile coordinates.
+pub struct GBuffer {
+    side: usize,
+    pub t: Vec<f32>,
+    pub who: Vec<Local>,
+    pub normal: Vec<Vec3>,
+    pub steps: Vec<u16>,
+    pub interpolated: Vec<bool>,
+    /// Objects still considered when the pixel was resolved.
+    pub objects: Vec<u16>,
+    done: Vec<bool>,
+}
+
+impl GBuffer {
+    pub fn new(side: usize) -> GBuffer {
+        let n = side * side;
+        GBuffer {
+            side,
+            t: vec![f32::INFINITY; n],
+            who: vec![NO_HIT; n],
+            normal: vec![Vec3::ZERO; n],
+            steps: vec![0; n],
+            interpolated: vec![false; n],
+            objects: vec![0; n],
+            done: vec![false; n],
+        }
+    }
+
+    #[inline]
+    pub fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.side + x as usize
+    }
+
+    fn reset(&mut self) {
+        self.done.fill(false);
+        self.interpolated.fill(false);
+    }
+}
+
+/// Frame-wide inputs of marching.
+pub struct FrameCtx<'a> {
+    pub field: &'a Field,
+    pub view: View,
+    pub quality: Quality,
+    pub method: Method,
+}
+
+/// Centre direction and cone slope `s = tan α` of the quad `x0..x0+w, y0..y0+h` (pixel rays through
+/// pixel centres). `s` is slightly enlarged to absorb rounding.
+pub fn pixel_cone(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> (Vec3, f32) {
+    let dir = view.dir(x0 as f32 + w as f32 * 0.5, y0 as f32 + h as f32 * 0.5);
+    if w == 1 && h == 1 {
+        return (dir, 0.0);
+    }
+    let (x1, y1) = (x0 + w - 1, y0 + h - 1);
+    let c = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+        .iter()
+        .map(|&(x, y)| dir.dot(view.pixel_dir(x, y)))
+        .fold(1.0f32, f32::min)
+        .clamp(1e-6, 1.0);
+    let s = (1.0 - c * c).max(0.0).sqrt() / c;
+    (dir, s * 1.0001 + 1e-7)
+}
+
+/// One traced pixel.
+#[derive(Clone, Copy)]
+struct Hit {
+    t: f32,
+    who: Local,
+    normal: Vec3,
+}
+
+/// The mutable state of marching one tile.
+struct Marcher<'a, 'g> {
+    ctx: &'a FrameCtx<'a>,
+    gb: &'g mut GBuffer,
+    x0: u32,
+    y0: u32,
+    /// Object lists of the quads on the current recursion path, back to back.
+    arena: Vec<Local>,
+    stats: TileStats,
+}
+
+impl FrameCtx<'_> {
+    /// March the tile at `(x0, y0)` of `w × h` pixels into `gb`.
+    pub fn march_tile(&self, x0: u32, y0: u32, w: u32, h: u32, gb: &mut GBuffer) -> TileStats {
+        gb.reset();
+        let mut m = Marcher {
+            ctx: self,
+            gb,
+            x0,
+            y0,
+            arena: Vec::with_capacity(256),
+            stats: TileStats::default(),
+        };
+        let (dir, s) = pixel_cone(&self.view, x0, y0, w, h);
+        m.arena.extend(0..self.field.objects.len() as Local);
+        let all = 0..m.arena.len();
+        let (t_near, t_far) = m.narrow(all.clone(), dir, s, 0.0, self.quality.max_distance);
+        let list = all.end..m.arena.len();
+        match self.method {
+            Method::Sphere | Method::Relaxed => {
+                for y in y0..y0 + h {
+                    for x in x0..x0 + w {
+                        m.pixel(x, y, t_near, list.clone(), t_far, 0);
+                    }
+                }
+            }
+            Method::Cone | Method::ConeLerp => {
+                m.quad(x0, y0, w, h, t_near, list, t_far, 0);
+            }
+        }
+        m.stats
+    }
+}
+
+impl Marcher<'_, '_> {
+    #[inline]
+    fn eps(&self, t: f32) -> f32 {
+        let q = &self.ctx.quality;
+        (t * self.ctx.view.pixel_size * q.eps_scale).max(q.eps_min)
+    }
+
+    #[inline]
+    fn sample(&mut self, p: Vec3, list: &std::ops::Range<usize>) -> (f32, Local) {
+        self.stats.evals += 1;
+        self.ctx.field.nearest(p, &self.arena[list.clone()])
+    }
+
+    /// Append to the arena the objects of the arena range `parent` whose box the cone `(dir, s)` meets within `[t0, t1]`;
+    /// returns the nearest entry distance and the tightened far distance (both as ray distances).
+    fn narrow(
+        &mut self,
+        parent: std::ops::Range<usize>,
+        dir: Vec3,
+        s: f32,
+        t0: f32,
+        t1: f32,
+    ) -> (f32, f32) {
+        let inv = dir.recip();
+        // Rays hit within the epsilon, so grow the cone by it: eps(t) <= t·pixel·scale + eps_min.
+        let q = &self.ctx.quality;
+        let s_hit = s + self.ctx.view.pixel_size * q.eps_scale;
+        let mut near = f32::INFINITY;
+        let mut far = 0.0f32;
+        let stretch = (1.0 + s * s).sqrt();
+        for k in parent {
+            let i = self.arena[k];
+            let o = &self.ctx.field.objects[i as usize];
+            if !o.bounded {
+                self.arena.push(i);
+                near = near.min(t0);
+                far = t1;
+                continue;
+            }
+            if let Some((a, b)) = o.bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
+                self.arena.push(i);
+                near = near.min(a);
+                far = far.max((b * stretch).min(t1));
+            }
+        }
+        (near.max(t0).min(t1), far)
+    }
+
+    /// Sphere-trace (or over-relax, per method) one ray from `t`; returns the hit and the steps taken.
+    fn trace(
+        &mut self,
+        dir: Vec3,
+        mut t: f32,
+        list: &std::ops::Range<usize>,
+        t_far: f32,
+    ) -> (Option<(f32, f32, Local)>, u32) {
+        let q = self.ctx.quality;
+        let omega = if self.ctx.method == Method::Relaxed {
+            1.0 + q.relax_omega
+        } else {
+            1.0
+        };
+        // The last safe sample (t, d): the sphere of radius d around it is empty.
+        let mut safe: Option<(f32, f32)> = None;
+        let mut steps = 0;
+        while steps < q.max_steps {
+            if t > t_far {
+                return (None, steps);
+            }
+            let (d, who) = self.sample(dir * t, list);
+            steps += 1;
+            if let Some((ts, ds)) = safe {
+                // Over-relaxed step overshot: the unbounding spheres do not overlap, or we landed inside.
+                if omega > 1.0 && (d < 0.0 || d + ds < t - ts) {
+                    t = ts + ds;
+                    safe = None;
+                    continue;
+                }
+            }
+            if d < self.eps(t) {
+                return (Some((t, d, who)), steps);
+            }
+            safe = Some((t, d));
+            t += omega * d;
+        }
+        (None, steps)
+    }
+
+    /// Forward-difference normal at `p` where the field is `d0`.
+    fn normal(
+        &mut self,
+        p: Vec3,
+        d0: f32,
+        t: f32,
+        dir: Vec3,
+        list: &std::ops::Range<usize>,
+    ) -> Vec3 {
+        let q = self.ctx.quality;
+        let h = (t * self.ctx.view.pixel_size * q.normal_scale).max(q.eps_min);
+        let g = Vec3::new(
+            self.sample(p + Vec3::X * h, list).0 - d0,
+            self.sample(p + Vec3::Y * h, list).0 - d0,
+            self.sample(p + Vec3::Z * h, list).0 - d0,
+        );
+        let n = g.normalize_or_zero();
+        if n == Vec3::ZERO || !n.is_finite() {
+            -dir
+        } else {
+            n
+        }
+    }
+
+    /// Trace pixel `(x, y)` from `t` (or return its cached result) and store it.
+    fn pixel(
+        &mut self,
+        x: u32,
+        y: u32,
+        t: f32,
+        list: std::ops::Range<usize>,
+        t_far: f32,
+        steps_before: u32,
+    ) -> Option<Hit> {
+        let i = self.gb.index(x - self.x0, y - self.y0);
+        if self.gb.done[i] {
+            let who = self.gb.who[i];
+            return (who != NO_HIT).then(|| Hit {
+                t: self.gb.t[i],
+                who,
+                normal: self.gb.normal[i],
+            });
+        }
+        let dir = self.ctx.view.pixel_dir(x, y);
+        let (hit, steps) = self.trace(dir, t, &list, t_far);
+        self.stats.steps += steps as u64;
+        let hit = hit.map(|(t, d, who)| Hit {
+            t,
+            who,
+            normal: self.normal(dir * t, d, t, dir, &list),
+        });
+        let g = &mut *self.gb;
+        g.done[i] = true;
+        g.steps[i] = (steps_before + steps).min(u16::MAX as u32) as u16;
+        g.objects[i] = list.len().min(u16::MAX as usize) as u16;
+        match hit {
+            Some(h) => {
+                g.t[i] = h.t;
+                g.who[i] = h.who;
+                g.normal[i] = h.normal;
+            }
+            None => {
+                g.t[i] = f32::INFINITY;
+                g.who[i] = NO_HIT;
+            }
+        }
+        hit
+    }
+
+    /// Mark every pixel of a quad as a miss.
+    fn fill_miss(&mut self, x0: u32, y0: u32, w: u32, h: u32, steps: u32, objects: usize) {
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                let i = self.gb.index(x - self.x0, y - self.y0);
+                self.gb.done[i] = true;
+                self.gb.t[i] = f32::INFINITY;
+                self.gb.who[i] = NO_HIT;
+                self.gb.steps[i] = steps.min(u16::MAX as u32) as u16;
+                self.gb.objects[i] = objects as u16;
+            }
+        }
+    }
+
+    /// March a quad from `t`; `list` is its object range in the arena.
+    #[allow(clippy::too_many_arguments)]
+    fn quad(
+        &mut self,
+        x0: u32,
+        y0: u32,
+        w: u32,
+        h: u32,
+        mut t: f32,
+        list: std::ops::Range<usize>,
+        t_far: f32,
+        steps_before: u32,
+    ) {
+        if list.is_empty() || t > t_far {
+            self.fill_miss(x0, y0, w, h, steps_before, list.len());
+            return;
+        }
+        if w == 1 && h == 1 {
+            self.pixel(x0, y0, t, list, t_far, steps_before);
+            return;
+        }
+        let q = self.ctx.quality;
+        let (dir, s) = pixel_cone(&self.ctx.view, x0, y0, w, h);
+        let mut steps = 0;
+        let mut d;
+        loop {
+            if t > t_far {
+                self.stats.steps += steps as u64;
+                self.fill_miss(x0, y0, w, h, steps_before + steps, list.len());
+                return;
+            }
+            d = self.sample(dir * t, &list).0;
+            steps += 1;
+            let r = t * s;
+            if steps < q.max_steps && d > r * (1.0 + q.split) + self.eps(t) {
+                t += (d - r) / (1.0 + s);
+            } else {
+                break;
+            }
+        }
+        self.stats.steps += steps as u64;
+        let steps_here = steps_before + steps;
+        if self.ctx.method == Method::ConeLerp
+            && w >= 2
+            && h >= 2
+            && w <= q.patch_max
+            && h <= q.patch_max
+            && self.patch(x0, y0, w, h, t, d, dir, s, &list, t_far, steps_here)
+        {
+            return;
+        }
+        // Split into up to four children, each with its own narrowed object list.
+        let (wa, ha) = (w.div_ceil(2), h.div_ceil(2));
+        let xs = [(x0, wa), (x0 + wa, w - wa)];
+        let ys = [(y0, ha), (y0 + ha, h - ha)];
+        for &(cy, ch) in &ys {
+            for &(cx, cw) in &xs {
+                if cw == 0 || ch == 0 {
+                    continue;
+                }
+                let (cdir, cs) = pixel_cone(&self.ctx.view, cx, cy, cw, ch);
+                let start = self.arena.len();
+                let (near, far) = self.narrow(list.clone(), cdir, cs, t, t_far);
+                let child = start..self.arena.len();
+                self.quad(cx, cy, cw, ch, near.max(t), child, far, steps_here);
+                self.arena.truncate(start);
+            }
+        }
+    }
+
+    /// Try to shade the quad by interpolation; true if it did.
+    #[allow(clippy::too_many_arguments)]
+    fn patch(
+        &mut self,
+        x0: u32,
+        y0: u32,
+        w: u32,
+        h: u32,
+        t: f32,
+        d: f32,
+        dir: Vec3,
+        s: f32,
+        list: &std::ops::Range<usize>,
+        t_far: f32,
+        steps: u32,
+    ) -> bool {
+        let tp = t + d.max(0.0) + 2.5 * t * s;
+        if self.sample(dir * tp, list).0 >= -(tp * s) {
+            return false;
+        }
+        let (x1, y1) = (x0 + w - 1, y0 + h - 1);
+        let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
+        let mut hits = [Hit {
+            t: 0.0,
+            who: NO_HIT,
+            normal: Vec3::ZERO,
+        }; 4];
+        for (k, &(x, y)) in corners.iter().enumerate() {
+            match self.pixel(x, y, t, list.clone(), t_far, steps) {
+                Some(hit) => hits[k] = hit,
+                None => return false,
+            }
+        }
+        let q = self.ctx.quality;
+        let view = self.ctx.view;
+        let n0 = hits[0].normal;
+        if hits
+            .iter()
+            .any(|h| h.who != hits[0].who || h.normal.dot(n0) < q.patch_normal_dot)
+        {
+            return false;
+        }
+        // All four hit points on one plane (within a pixel footprint): no step or thin object between.
+        let pts: [Vec3; 4] =
+            std::array::from_fn(|k| view.pixel_dir(corners[k].0, corners[k].1) * hits[k].t);
+        let n =
+            (hits[0].normal + hits[1].normal + hits[2].normal + hits[3].normal).normalize_or_zero();
+        let t_max = hits.iter().map(|h| h.t).fold(0.0, f32::max);
+        let tol = 2.0 * self.eps(t_max) + 0.02 * (pts[3] - pts[0]).length();
+        if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
+            return false;
+        }
+        let (fw, fh) = ((w - 1) as f32, (h - 1) as f32);
+        for y in y0..=y1 {
+            let v = (y - y0) as f32 / fh;
+            for x in x0..=x1 {
+                let i = self.gb.index(x - self.x0, y - self.y0);
+                if self.gb.done[i] {
+                    continue;
+                }
+                let u = (x - x0) as f32 / fw;
+                let lerp = |a: f32, b: f32, c: f32, e: f32| {
+                    (a * (1.0 - u) + b * u) * (1.0 - v) + (c * (1.0 - u) + e * u) * v
+                };
+                let nv = hits[0].normal * ((1.0 - u) * (1.0 - v))
+                    + hits[1].normal * (u * (1.0 - v))
+                    + hits[2].normal * ((1.0 - u) * v)
+                    + hits[3].normal * (u * v);
+                let g = &mut *self.gb;
+                g.t[i] = lerp(hits[0].t, hits[1].t, hits[2].t, hits[3].t);
+                g.who[i] = hits[0].who;
+                g.normal[i] = nv.normalize_or(n0);
+                g.steps[i] = steps.min(u16::MAX as u32) as u16;
+                g.objects[i] = list.len() as u16;
+                g.interpolated[i] = true;
+                g.done[i] = true;
+                self.stats.interpolated += 1;
+            }
+        }
+        true
+    }
+}

@@ -1,0 +1,342 @@
+//! Rendering a scene into a [`Frame`]: method and quality settings, per-frame statistics, and the frame
+//! driver that culls, compiles and runs the tiles on all cores.
+//!
+//! A frame goes through three stages, timed separately in [`Stats`]:
+//! 1. **cull** — objects outside the view frustum are dropped and the rest compiled into a [`Field`]
+//!    relative to the camera (so precision follows the camera, not the world origin);
+//! 2. **march** — the image is cut into bands of tiles processed in parallel by rayon; each tile keeps
+//!    only the objects its cone can reach and is marched by the chosen [`Method`] into a small G-buffer
+//!    (depth, object, normal, step count);
+//! 3. **shade** — flat shading (or a debug view) of the G-buffer into RGBA.
+//!
+//! Every tile depends only on its own pixels, so the image is bit-identical for any thread count.
+
+mod cull;
+mod march;
+mod shade;
+
+use crate::camera::Camera;
+use crate::field::Field;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::time::Instant;
+
+pub use cull::Frustum;
+pub use march::pixel_cone;
+
+/// How rays are marched.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Per-pixel sphere tracing (the accuracy reference).
+    Sphere,
+    /// Over-relaxed sphere tracing with the safe fallback.
+    Relaxed,
+    /// Recursive quad cone marching.
+    Cone,
+    /// Cone marching plus interpolated shading of patches that are provably inside one surface.
+    #[default]
+    ConeLerp,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method::Sphere,
+        Method::Relaxed,
+        Method::Cone,
+        Method::ConeLerp,
+    ];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Sphere => "sphere",
+            Method::Relaxed => "relaxed",
+            Method::Cone => "cone",
+            Method::ConeLerp => "cone-lerp",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The quality knobs shared by all methods.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Quality {
+    /// Hit when `d < max(t · pixel_size · eps_scale, eps_min)`.
+    pub eps_scale: f32,
+    /// Smallest hit epsilon (world units).
+    pub eps_min: f32,
+    /// Most steps per ray (and per quad level).
+    pub max_steps: u32,
+    /// Rays that travel farther miss.
+    pub max_distance: f32,
+    /// Over-relaxation ω of the `relaxed` method (step `(1 + ω) · d`).
+    pub relax_omega: f32,
+    /// Largest patch side (pixels) shaded by interpolation in `cone-lerp`; 0 disables.
+    pub patch_max: u32,
+    /// Corner normals of an interpolated patch must agree to this dot product.
+    pub patch_normal_dot: f32,
+    /// A quad keeps advancing while `d > (1 + split) · cone radius + eps`; larger splits earlier.
+    pub split: f32,
+    /// Normal probe offset in pixel footprints (at least `eps_min`).
+    pub normal_scale: f32,
+    /// Side of the square tiles the image is cut into (the largest quad).
+    pub tile: u32,
+}
+
+impl Default for Quality {
+    fn default() -> Self {
+        Quality {
+            eps_scale: 1.0,
+            eps_min: 1e-3,
+            max_steps: 128,
+            max_distance: 1000.0,
+            relax_omega: 0.6,
+            patch_max: 8,
+            patch_normal_dot: 0.9,
+            split: 1.0,
+            normal_scale: 0.5,
+            tile: 32,
+        }
+    }
+}
+
+impl Quality {
+    /// The same knobs, clamped into their valid ranges (NaN becomes the default).
+    pub fn sanitized(&self) -> Quality {
+        let d = Quality::default();
+        let f = |v: f32, lo: f32, hi: f32, def: f32| if v.is_nan() { def } else { v.clamp(lo, hi) };
+        Quality {
+            eps_scale: f(self.eps_scale, 1e-4, 1e3, d.eps_scale),
+            eps_min: f(self.eps_min, 1e-7, 1e3, d.eps_min),
+            max_steps: self.max_steps.clamp(1, 100_000),
+            max_distance: f(self.max_distance, 1e-3, 1e9, d.max_distance),
+            relax_omega: f(self.relax_omega, 0.0, 0.99, d.relax_omega),
+            patch_max: self.patch_max.min(64),
+            patch_normal_dot: f(self.patch_normal_dot, -1.0, 1.0, d.patch_normal_dot),
+            split: f(self.split, 0.0, 100.0, d.split),
+            normal_scale: f(self.normal_scale, 1e-3, 100.0, d.normal_scale),
+            tile: self.tile.clamp(1, 256),
+        }
+    }
+}
+
+/// What a pixel shows instead of its shaded colour.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum DebugView {
+    /// Normal flat shading.
+    #[default]
+    Shaded,
+    /// Steps per pixel as a heat map (blue → red at 64 steps).
+    Steps,
+    /// Shading with interpolated patches tinted green.
+    Patches,
+    /// Normals as colours.
+    Normals,
+    /// Objects considered at the pixel after culling, as a heat map (blue → red at 16).
+    Objects,
+}
+
+/// Everything that selects how a frame is rendered.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RenderSettings {
+    pub method: Method,
+    pub quality: Quality,
+    pub debug: DebugView,
+}
+
+/// A rendered image with its depth and object buffers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major RGBA8.
+    pub rgba: Vec<u8>,
+    /// Distance along each pixel's ray to its hit, `f32::INFINITY` for a miss.
+    pub depth: Vec<f32>,
+    /// Scene index of the object hit, [`Frame::MISS`] for a miss.
+    pub object: Vec<u32>,
+}
+
+impl Frame {
+    /// Object id of a pixel that hit nothing.
+    pub const MISS: u32 = u32::MAX;
+
+    pub fn new(width: u32, height: u32) -> Frame {
+        let n = width as usize * height as usize;
+        Frame {
+            width,
+            height,
+            rgba: vec![0; n * 4],
+            depth: vec![f32::INFINITY; n],
+            object: vec![Frame::MISS; n],
+        }
+    }
+}
+
+/// Counters and timings of one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Points at which the field was evaluated (normal probes included).
+    pub evals: u64,
+    /// Marching steps (one per field evaluation while advancing a ray or quad).
+    pub steps: u64,
+    pub pixels: u64,
+    /// Pixels shaded by patch interpolation.
+    pub interpolated_pixels: u64,
+    /// Objects in the scene and in the view frustum.
+    pub scene_objects: u32,
+    pub visible_objects: u32,
+    /// Wall time of the cull stage.
+    pub cull_ms: f64,
+    /// March and shade time per thread (CPU time summed over tiles ÷ threads).
+    pub march_ms: f64,
+    pub shade_ms: f64,
+    /// Wall time of the whole frame.
+    pub total_ms: f64,
+    pub threads: u32,
+}
+
+impl Stats {
+    pub fn evals_per_pixel(&self) -> f64 {
+        self.evals as f64 / self.pixels.max(1) as f64
+    }
+
+    pub fn steps_per_pixel(&self) -> f64 {
+        self.steps as f64 / self.pixels.max(1) as f64
+    }
+}
+
+/// Why a frame could not be rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderError(pub String);
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// Per-tile counters, summed in tile order.
+#[derive(Clone, Copy, Debug, Default)]
+struct TileStats {
+    evals: u64,
+    steps: u64,
+    interpolated: u64,
+    march_ns: u64,
+    shade_ns: u64,
+}
+
+impl std::ops::AddAssign for TileStats {
+    fn add_assign(&mut self, o: TileStats) {
+        self.evals += o.evals;
+        self.steps += o.steps;
+        self.interpolated += o.interpolated;
+        self.march_ns += o.march_ns;
+        self.shade_ns += o.shade_ns;
+    }
+}
+
+/// Render `scene` from `camera` into `frame` (its size is the image size), on the current rayon pool.
+pub fn render(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    frame: &mut Frame,
+) -> Result<Stats, RenderError> {
+    let start = Instant::now();
+    camera.validate().map_err(RenderError)?;
+    let (w, h) = (frame.width, frame.height);
+    if w == 0 || h == 0 {
+        return Err(RenderError(format!(
+            "image size must be at least 1x1, got {w}x{h}"
+        )));
+    }
+    let n = w as usize * h as usize;
+    if frame.rgba.len() != n * 4 || frame.depth.len() != n || frame.object.len() != n {
+        *frame = Frame::new(w, h);
+    }
+    let q = settings.quality.sanitized();
+    let view = camera.view(w, h);
+
+    // Cull: view frustum against the BVH, then compile the survivors relative to the camera.
+    let frustum = Frustum::new(&view, q.max_distance);
+    let origin = camera.position;
+    let mut visible = Vec::new();
+    scene
+        .bvh()
+        .query(|b| frustum.touches(&b.relative_to(origin)), &mut visible);
+    let field = Field::compile(scene, origin, &visible);
+    let cull_ms = start.elapsed().as_secs_f64() * 1e3;
+
+    let tile = q.tile as usize;
+    let band_px = tile * w as usize;
+    let shader = shade::Shader::new(scene, &field, settings.debug);
+    let ctx = march::FrameCtx {
+        field: &field,
+        view,
+        quality: q,
+        method: settings.method,
+    };
+    let per_band: Vec<TileStats> = frame
+        .rgba
+        .par_chunks_mut(band_px * 4)
+        .zip(frame.depth.par_chunks_mut(band_px))
+        .zip(frame.object.par_chunks_mut(band_px))
+        .enumerate()
+        .map(|(band, ((rgba, depth), object))| {
+            let y0 = (band * tile) as u32;
+            let rows = (depth.len() / w as usize) as u32;
+            let mut stats = TileStats::default();
+            let mut gb = march::GBuffer::new(tile);
+            let mut x0 = 0;
+            while x0 < w {
+                let tw = (w - x0).min(tile as u32);
+                let t0 = Instant::now();
+                let ts = ctx.march_tile(x0, y0, tw, rows, &mut gb);
+                let t1 = Instant::now();
+                shader.shade_tile(&gb, x0, tw, rows, w, rgba, depth, object);
+                let t2 = Instant::now();
+                stats += TileStats {
+                    march_ns: (t1 - t0).as_nanos() as u64,
+                    shade_ns: (t2 - t1).as_nanos() as u64,
+                    ..ts
+                };
+                x0 += tw;
+            }
+            stats
+        })
+        .collect();
+    let mut sum = TileStats::default();
+    for s in per_band {
+        sum += s;
+    }
+    let threads = rayon::current_num_threads() as u32;
+    Ok(Stats {
+        evals: sum.evals,
+        steps: sum.steps,
+        pixels: n as u64,
+        interpolated_pixels: sum.interpolated,
+        scene_objects: scene.objects().len() as u32,
+        visible_objects: visible.len() as u32,
+        cull_ms,
+        march_ms: sum.march_ns as f64 / 1e6 / threads as f64,
+        shade_ms: sum.shade_ns as f64 / 1e6 / threads as f64,
+        total_ms: start.elapsed().as_secs_f64() * 1e3,
+        threads,
+    })
+}

@@ -1,0 +1,227 @@
+//! A scene: top-level objects (shape + material + bounding box) in a BVH, plus camera, lighting,
+//! background, fog, named camera paths and the level's render-quality defaults.
+//!
+//! Adding a union splits it into separate objects (each keeps its own material and box), so culling works
+//! per part; translations, rotations and scales above a union are distributed over its parts.
+
+use crate::bounds::{shape_bounds, Aabb};
+use crate::bvh::Bvh;
+use crate::camera::{Camera, CameraPath};
+use crate::render::Quality;
+use crate::shape::{Material, Node, Shape, ShapeError};
+use crate::tape;
+use glam::{DVec3, Vec3};
+use std::collections::BTreeMap;
+
+/// Most top-level objects a scene may hold.
+pub const MAX_OBJECTS: usize = 100_000;
+
+/// One top-level object.
+#[derive(Clone, Debug)]
+pub struct Object {
+    pub shape: Shape,
+    pub material: Material,
+    /// World-space box around the whole solid.
+    pub bounds: Aabb,
+}
+
+/// Directional light plus ambient term: `colour × (ambient + diffuse · max(0, n · sun))`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Lighting {
+    /// Unit direction toward the light.
+    pub sun: Vec3,
+    pub ambient: f32,
+    pub diffuse: f32,
+}
+
+impl Default for Lighting {
+    fn default() -> Self {
+        Lighting {
+            sun: Vec3::new(-1.0, -1.3, 1.0).normalize(),
+            ambient: 0.2,
+            diffuse: 1.0,
+        }
+    }
+}
+
+/// Exponential distance fog: `mix(colour, fog, 1 − exp(−density · t))`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Fog {
+    pub color: Vec3,
+    pub density: f32,
+}
+
+/// Everything but the objects: what a level sets besides geometry.
+#[derive(Clone, Debug)]
+pub struct Environment {
+    pub camera: Camera,
+    pub lighting: Lighting,
+    /// Linear RGB of rays that hit nothing.
+    pub background: Vec3,
+    pub fog: Option<Fog>,
+    pub paths: BTreeMap<String, CameraPath>,
+    /// The level's defaults for the render-quality knobs (e.g. its far distance).
+    pub quality: Quality,
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment {
+            camera: Camera::default(),
+            lighting: Lighting::default(),
+            background: Vec3::splat(25.0 / 255.0),
+            fog: None,
+            paths: BTreeMap::new(),
+            quality: Quality::default(),
+        }
+    }
+}
+
+/// A scene ready to render.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    objects: Vec<Object>,
+    bvh: Bvh,
+    pub env: Environment,
+}
+
+impl Scene {
+    /// Build a scene from top-level shapes.
+    pub fn new(
+        shapes: impl IntoIterator<Item = Shape>,
+        env: Environment,
+    ) -> Result<Scene, ShapeError> {
+        let mut objects = Vec::new();
+        for s in shapes {
+            split_object(&s, None, &mut objects)?;
+        }
+        Ok(Scene::from_objects(objects, env))
+    }
+
+    /// Build from already-split objects.
+    pub fn from_objects(objects: Vec<Object>, env: Environment) -> Scene {
+        let boxes: Vec<Aabb> = objects.iter().map(|o| o.bounds).collect();
+        Scene {
+            bvh: Bvh::build(&boxes),
+            objects,
+            env,
+        }
+    }
+
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// World box of all bounded objects (infinite objects ignored).
+    pub fn finite_bounds(&self) -> Aabb {
+        self.objects
+            .iter()
+            .filter(|o| o.bounds.is_finite())
+            .fold(Aabb::EMPTY, |a, o| a.union(&o.bounds))
+    }
+}
+
+/// Split `shape` at unions into objects appended to `out`, checking each compiles.
+pub fn split_object(
+    shape: &Shape,
+    material: Option<Material>,
+    out: &mut Vec<Object>,
+) -> Result<(), ShapeError> {
+    let mut parts = Vec::new();
+    distribute(shape, &mut Vec::new(), material, &mut parts)?;
+    for (shape, material) in parts {
+        if out.len() >= MAX_OBJECTS {
+            return Err(ShapeError(format!(
+                "too many objects (at most {MAX_OBJECTS})"
+            )));
+        }
+        let material = material
+            .or_else(|| first_material(&shape))
+            .unwrap_or_default();
+        tape::compile(&shape, DVec3::ZERO)?;
+        let bounds = shape_bounds(&shape);
+        if bounds.is_empty() {
+            continue; // e.g. an intersection of disjoint boxes: nothing to draw.
+        }
+        out.push(Object {
+            shape,
+            material,
+            bounds,
+        });
+    }
+    Ok(())
+}
+
+/// A transform above a union, to be re-applied to each part.
+enum Wrap {
+    Translate(DVec3),
+    Rotate(glam::DQuat),
+    Scale(f32),
+}
+
+fn distribute(
+    s: &Shape,
+    wraps: &mut Vec<Wrap>,
+    material: Option<Material>,
+    out: &mut Vec<(Shape, Option<Material>)>,
+) -> Result<(), ShapeError> {
+    let inner = |c: &Shape, w: Wrap, wraps: &mut Vec<Wrap>, out: &mut Vec<_>| {
+        wraps.push(w);
+        let r = distribute(c, wraps, material, out);
+        wraps.pop();
+        r
+    };
+    match s.node() {
+        Node::Union(cs) => {
+            for c in cs {
+                distribute(c, wraps, material, out)?;
+            }
+        }
+        Node::Material(m, c) => distribute(c, wraps, material.or(Some(*m)), out)?,
+        Node::Translate(o, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
+            inner(c, Wrap::Translate(*o), wraps, out)?
+        }
+        Node::Rotate(q, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
+            inner(c, Wrap::Rotate(*q), wraps, out)?
+        }
+        Node::Scale(k, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
+            inner(c, Wrap::Scale(*k), wraps, out)?
+        }
+        _ => {
+            let mut shape = s.clone();
+            for w in wraps.iter().rev() {
+                shape = match w {
+                    Wrap::Translate(o) => shape.translate(*o)?,
+                    Wrap::Rotate(q) => Shape(std::sync::Arc::new(Node::Rotate(*q, shape))),
+                    Wrap::Scale(k) => shape.scale(*k)?,
+                };
+            }
+            out.push((shape, material));
+        }
+    }
+    Ok(())
+}
+
+/// The first material met going down the first operands.
+fn first_material(s: &Shape) -> Option<Material> {
+    match s.node() {
+        Node::Material(m, _) => Some(*m),
+        Node::Union(cs) => cs.first().and_then(first_material),
+        Node::Intersect(a, _)
+        | Node::Subtract(a, _)
+        | Node::SmoothUnion(a, _, _)
+        | Node::SmoothIntersect(a, _, _)
+        | Node::SmoothSubtract(a, _, _) => first_material(a),
+        Node::Translate(_, c)
+        | Node::Rotate(_, c)
+        | Node::Scale(_, c)
+        | Node::ScaleXyz(_, c)
+        | Node::Mirror(_, c) => first_material(c),
+        Node::Repeat { child, .. } => first_material(child),
+        _ => None,
+    }
+}

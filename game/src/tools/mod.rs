@@ -1,0 +1,4 @@
+//! The command-line tools: each submodule is an argument struct (clap) and a `run` function.
+
+pub mod check;
+pub mod render;

@@ -1,0 +1,150 @@
+//! `render LEVEL`: render frames headlessly from the level's camera, write a PNG and a stats JSON.
+
+use clap::Args;
+use engine::{render, Frame, Method, RenderSettings, Stats};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Level script (`levels/*.rhai`) or `proc:SEED`.
+    pub level: String,
+    /// sphere | relaxed | cone | cone-lerp
+    #[arg(long, default_value = "cone-lerp", value_parser = parse_method)]
+    pub method: Method,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Frames to render (timings are reported per frame).
+    #[arg(long, default_value_t = 1)]
+    pub frames: usize,
+    /// Write the last frame as PNG.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write statistics as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+}
+
+pub fn parse_method(s: &str) -> Result<Method, String> {
+    Method::parse(s)
+        .ok_or_else(|| format!("unknown method `{s}` (sphere, relaxed, cone, cone-lerp)"))
+}
+
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let err = || format!("size must look like 1280x720, got `{s}`");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(err)?;
+    let w: u32 = w.trim().parse().map_err(|_| err())?;
+    let h: u32 = h.trim().parse().map_err(|_| err())?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!(
+            "size must be between 1x1 and 16384x16384, got {w}x{h}"
+        ));
+    }
+    Ok((w, h))
+}
+
+/// A rayon pool with `threads` workers (all cores if `None`).
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, String> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        b = b.num_threads(n);
+    }
+    b.build()
+        .map_err(|e| format!("cannot start worker threads: {e}"))
+}
+
+/// Write a frame as PNG.
+pub fn save_png(frame: &Frame, path: &std::path::Path) -> Result<(), String> {
+    image::save_buffer(
+        path,
+        &frame.rgba,
+        frame.width,
+        frame.height,
+        image::ColorType::Rgba8,
+    )
+    .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+pub fn run(args: &RenderArgs) -> Result<(), String> {
+    if args.frames == 0 {
+        return Err("--frames must be at least 1".into());
+    }
+    let scene = crate::level::load(&args.level)?;
+    let pool = pool(args.threads)?;
+    let settings = RenderSettings {
+        method: args.method,
+        quality: scene.env.quality,
+        ..RenderSettings::default()
+    };
+    let mut frame = Frame::new(args.size.0, args.size.1);
+    let mut all: Vec<Stats> = Vec::with_capacity(args.frames);
+    for _ in 0..args.frames {
+        let s = pool
+            .install(|| render(&scene, &scene.env.camera, &settings, &mut frame))
+            .map_err(|e| format!("{}: {e}", args.level))?;
+        all.push(s);
+    }
+    let ms: Vec<f64> = all.iter().map(|s| s.total_ms).collect();
+    let last = all[all.len() - 1];
+    let med = median(&ms);
+    println!(
+        "{} {} {}x{} threads={} frames={}: median {:.2} ms, {:.3} SDF evals/pixel, {:.3} steps/pixel, {:.1}% interpolated, {} of {} objects visible",
+        args.level,
+        args.method,
+        args.size.0,
+        args.size.1,
+        last.threads,
+        args.frames,
+        med,
+        last.evals_per_pixel(),
+        last.steps_per_pixel(),
+        100.0 * last.interpolated_pixels as f64 / last.pixels as f64,
+        last.visible_objects,
+        last.scene_objects,
+    );
+    if let Some(out) = &args.out {
+        save_png(&frame, out)?;
+    }
+    if let Some(path) = &args.stats {
+        let json = serde_json::json!({
+            "level": args.level,
+            "method": args.method.name(),
+            "width": args.size.0,
+            "height": args.size.1,
+            "threads": last.threads,
+            "frames": args.frames,
+            "frame_ms": ms,
+            "frame_ms_median": med,
+            "cull_ms_median": median(&all.iter().map(|s| s.cull_ms).collect::<Vec<_>>()),
+            "march_ms_median": median(&all.iter().map(|s| s.march_ms).collect::<Vec<_>>()),
+            "shade_ms_median": median(&all.iter().map(|s| s.shade_ms).collect::<Vec<_>>()),
+            "sdf_evals_per_pixel": last.evals_per_pixel(),
+            "steps_per_pixel": last.steps_per_pixel(),
+            "interpolated_fraction": last.interpolated_pixels as f64 / last.pixels as f64,
+            "visible_objects": last.visible_objects,
+            "scene_objects": last.scene_objects,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json).unwrap())
+            .map_err(|e| format!("{}: cannot write stats: {e}", path.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,88 @@
+// Colonnade: a long roofed hall along X with two rows of columns (y = ±6), arches between them under
+// the beams, coffered ceiling, pierced side walls, hanging lamps and a fountain in the middle.
+// Z is up, the floor is at z = 0; units are metres.
+
+// ---- floor ---------------------------------------------------------------------------------------
+add(box(30, 10, 0.25).at(0, 0, -0.25).color(0.74, 0.70, 0.62));
+// A darker runner down the aisle, and square inlays repeated along it.
+add(box(28, 1.2, 0.02).color(0.42, 0.18, 0.14));
+add(box(0.5, 0.5, 0.03).rotate_z(45).repeat(4, 1, 1, 14, 1, 1).color(0.85, 0.8, 0.6));
+
+// ---- columns, beams and arches (one blended stone structure) -------------------------------------
+// A column of height h standing on z = 0: shaft with a base and a capital blended in.
+fn column(h) {
+    let shaft = cylinder(0.45, h / 2.0).at(0, 0, h / 2.0);
+    let base = round_box(0.7, 0.7, 0.2, 0.05).at(0, 0, 0.2);
+    let capital = round_box(0.75, 0.75, 0.2, 0.05).at(0, 0, h - 0.2);
+    smooth_union(smooth_union(shaft, base, 0.15), capital, 0.15)
+}
+
+// An arch spanning one bay: a panel with a round opening, below the beam at z = 6.
+let arch = box(2.0, 0.35, 0.8).at(0, 0, 5.2) - cylinder_y(1.55).at(0, 0, 4.25);
+
+// 14 columns per row, 4 m apart, two rows 12 m apart: one `repeat` node each for columns and arches.
+let columns = column(6.0).repeat(4, 12, 1, 14, 2, 1);
+let arches = arch.repeat(4, 12, 1, 13, 2, 1);
+
+// The beam on the +y row, mirrored onto the -y row.
+let beams = box(27, 0.8, 0.35).at(0, 6, 6.35).mirror(false, true, false);
+
+let stone = smooth_union(smooth_union(columns, beams, 0.3), arches, 0.2);
+add(stone.color(0.86, 0.82, 0.74));
+
+// ---- benches in every other bay, facing the aisle (one object each, so they cull separately) -----
+fn bench() {
+    let seat = round_box(1.2, 0.3, 0.06, 0.03).at(0, 0, 0.45);
+    let legs = box(0.08, 0.25, 0.2).at(1.0, 0, 0.2).mirror(true, false, false);
+    smooth_union(seat, legs, 0.05)
+}
+for i in 0..6 {
+    let x = -20.0 + 8.0 * i;
+    for side in [-1, 1] {
+        add(bench().at(x, side * 4.6, 0).color(0.45, 0.3, 0.2));
+    }
+}
+
+// ---- roof with coffers ---------------------------------------------------------------------------
+let roof = box(28, 10, 0.3).at(0, 0, 7.0);
+let coffers = round_box(1.5, 1.5, 0.2, 0.1).at(0, 0, 6.7).repeat(4, 4, 1, 13, 3, 1);
+add(smooth_subtract(roof, coffers, 0.1).color(0.78, 0.74, 0.66));
+
+// ---- side walls with round-topped windows --------------------------------------------------------
+let window = smooth_union(box(0.9, 0.6, 1.2).at(0, 0, 2.8), cylinder_y(0.9).at(0, 0, 4.0) & box(0.9, 0.6, 0.9).at(0, 0, 4.0), 0.05);
+let windows = window.repeat(4, 1, 1, 13, 1, 1).at(0, 9.5, 0);
+let wall = box(28, 0.3, 3.5).at(0, 9.5, 3.5);
+add(subtract(wall, windows).mirror(false, true, false).color(0.7, 0.62, 0.52));
+
+// ---- lamps hanging from the ceiling along the aisle ---------------------------------------------
+let chain = capsule(0, 0, 5.7, 0, 0, 6.7, 0.03);
+add(chain.repeat(8, 1, 1, 7, 1, 1).color(0.2, 0.2, 0.2));
+add(sphere(0.3).at(0, 0, 5.5).repeat(8, 1, 1, 7, 1, 1).glow(1.0, 0.85, 0.5));
+
+// ---- fountain in the middle (the walk goes around it) --------------------------------------------
+let basin = smooth_union(torus(1.6, 0.3).at(0, 0, 0.3), cylinder(1.6, 0.08).at(0, 0, 0.08), 0.2);
+let spout = smooth_union(cylinder(0.25, 0.5).at(0, 0, 0.5), sphere(0.4).at(0, 0, 1.1), 0.3);
+add(basin.color(0.8, 0.78, 0.72));
+add(spout.color(0.3, 0.5, 0.7));
+
+// ---- light and camera ----------------------------------------------------------------------------
+sun(-0.4, -1, 1.6);
+ambient(0.3);
+diffuse(0.8);
+background(0.12, 0.1, 0.09);
+fog(0.12, 0.1, 0.09, 0.01);
+quality(#{ max_distance: 150 });
+camera(#{ pos: [-29, -2.5, 2.2], look_at: [0, 0, 3], fov: 70 });
+
+// "walk": down the aisle at eye height, around the fountain, and a look back at the end.
+let eye = 1.7;
+path("walk", [
+    #{ pos: [-27, 0, eye], look_at: [0, 0, 2.5] },
+    #{ pos: [-18, 0, eye], look_at: [-8, 1, 2.2] },
+    #{ pos: [-8, 0.5, eye], look_at: [0, 3, 2.0] },
+    #{ pos: [-3, 3.2, eye], look_at: [3, 3.2, 1.8] },
+    #{ pos: [3, 3.2, eye], look_at: [10, 0, 2.0] },
+    #{ pos: [9, 0.5, eye], look_at: [20, 0, 2.2] },
+    #{ pos: [18, 0, eye], look_at: [28, -2, 3.0] },
+    #{ pos: [24, -1, eye], look_at: [0, 0, 3.0] },
+]);
