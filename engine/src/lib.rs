@@ -28,6 +28,6 @@ pub mod tape;
 
 pub use camera::{Camera, CameraPath, Keyframe, View};
 pub use field::Field;
-pub use render::{render, DebugView, Frame, Method, Quality, RenderSettings, Stats};
+pub use render::{render, DebugView, Frame, Method, Preset, Quality, RenderSettings, Stats};
 pub use scene::{Environment, Fog, Lighting, Object, Scene};
 pub use shape::{Axis, Material, Shape, ShapeError};

@@ -5,7 +5,10 @@
 //! level script), `capture` (frame-time capture along a camera path) and `tradeoff` (speed/accuracy
 //! sweep). All rendering is done by the `engine` crate on the CPU.
 
+mod app;
 mod level;
+mod procgen;
+mod sim;
 mod tools;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +31,12 @@ enum Command {
     Render(tools::render::RenderArgs),
     /// Check a level script: a one-line summary, or `file:line:col: message`.
     Check(tools::check::CheckArgs),
+    /// Play a level in a window, or simulate it headlessly with `--headless`.
+    Play(app::PlayArgs),
+    /// Frame-time capture along a camera path: CSV, summary JSON and plot.
+    Capture(tools::capture::CaptureArgs),
+    /// Speed/accuracy sweep of every method and quality knob against a tight reference.
+    Tradeoff(tools::tradeoff::TradeoffArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,7 +44,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Render(args)) => tools::render::run(&args),
         Some(Command::Check(args)) => tools::check::run(&args),
-        None => Err("playing needs the window (coming with the game issue); try `render`".into()),
+        Some(Command::Play(args)) => app::run(&args),
+        Some(Command::Capture(args)) => tools::capture::run(&args),
+        Some(Command::Tradeoff(args)) => tools::tradeoff::run(&args),
+        None => app::run(&app::PlayArgs::default()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -13,6 +13,7 @@
 
 mod cull;
 mod march;
+pub mod preset;
 mod shade;
 
 use crate::camera::Camera;
@@ -23,6 +24,7 @@ use std::time::Instant;
 
 pub use cull::Frustum;
 pub use march::pixel_cone;
+pub use preset::Preset;
 
 /// How rays are marched.
 #[derive(

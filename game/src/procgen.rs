@@ -1,0 +1,1 @@
+//! The procedural level generator (placeholder).
