@@ -23,6 +23,10 @@ use crate::camera::View;
 use crate::field::{Field, Local};
 use glam::Vec3;
 
+/// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
+const REFINE_STEPS: u32 = 2;
+const REFINE_TOLERANCE: f32 = 0.1;
+
 /// Object slot of a pixel that hit nothing.
 pub const NO_HIT: Local = Local::MAX;
 
@@ -221,7 +225,23 @@ impl Marcher<'_, '_> {
                     continue;
                 }
             }
-            if d < self.eps(t) {
+            let eps = self.eps(t);
+            if d < eps {
+                // Refine toward the surface so the hit (and its normal) does not depend on where
+                // within the epsilon band the march happened to stop: cone and per-pixel agree.
+                let (mut t, mut d, mut who) = (t, d, who);
+                for _ in 0..REFINE_STEPS {
+                    if d.abs() <= REFINE_TOLERANCE * eps || steps >= q.max_steps {
+                        break;
+                    }
+                    let t2 = t + d;
+                    let (d2, w2) = self.sample(dir * t2, list);
+                    steps += 1;
+                    if d2 >= self.eps(t2) {
+                        break;
+                    }
+                    (t, d, who) = (t2, d2, w2);
+                }
                 return (Some((t, d, who)), steps);
             }
             safe = Some((t, d));
@@ -336,6 +356,9 @@ impl Marcher<'_, '_> {
         }
         let q = self.ctx.quality;
         let (dir, s) = pixel_cone(&self.ctx.view, x0, y0, w, h);
+        // Pixel rays hit where the field drops below eps(t) <= t·pixel·eps_scale + eps_min, so the
+        // quad keeps that inflated surface out of its cone too: same hits as per-pixel tracing.
+        let s_hit = s + self.ctx.view.pixel_size * q.eps_scale;
         let mut steps = 0;
         let mut d;
         loop {
@@ -346,9 +369,9 @@ impl Marcher<'_, '_> {
             }
             d = self.sample(dir * t, &list).0;
             steps += 1;
-            let r = t * s;
-            if steps < q.max_steps && d > r * (1.0 + q.split) + self.eps(t) {
-                t += (d - r) / (1.0 + s);
+            let r = t * s_hit + q.eps_min;
+            if steps < q.max_steps && d > r * (1.0 + q.split) {
+                t += (d - r) / (1.0 + s_hit);
             } else {
                 break;
             }
