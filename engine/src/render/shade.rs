@@ -29,9 +29,11 @@ fn heat(x: f32) -> Vec3 {
     }
 }
 
-fn to_u8(c: Vec3) -> [u8; 3] {
+/// Clamp to `0..=1` and truncate to 8 bits, opaque.
+#[inline]
+fn to_rgba(c: Vec3) -> [u8; 4] {
     let c = c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
-    [c.x as u8, c.y as u8, c.z as u8]
+    [c.x as u8, c.y as u8, c.z as u8, 255]
 }
 
 impl<'a> Shader<'a> {
@@ -74,39 +76,49 @@ impl<'a> Shader<'a> {
             Some(f) => f.color,
             None => self.background,
         };
-        for y in 0..rows {
-            for x in 0..tw {
-                let i = gb.index(x, y);
-                let o = y as usize * width as usize + (x0 + x) as usize;
+        let bg_px = to_rgba(bg);
+        let (tw, w) = (tw as usize, width as usize);
+        for y in 0..rows as usize {
+            let g = gb.index(0, y as u32);
+            let o = y * w + x0 as usize;
+            let out = rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
+            let rows = depth[o..o + tw]
+                .iter_mut()
+                .zip(object[o..o + tw].iter_mut());
+            for (k, (px, (dep, obj))) in out.zip(rows).enumerate() {
+                let i = g + k;
                 let who = gb.who[i];
-                let (c, id) = if who == NO_HIT {
-                    (bg, Frame::MISS)
-                } else {
-                    let obj = &self.field.objects[who as usize];
-                    let c = match self.debug {
-                        DebugView::Shaded => self.lit(&obj.material, gb.normal[i], gb.t[i]),
-                        DebugView::Patches => {
-                            let c = self.lit(&obj.material, gb.normal[i], gb.t[i]);
-                            if gb.interpolated[i] {
-                                c * 0.5 + Vec3::new(0.0, 0.5, 0.0)
-                            } else {
-                                c
-                            }
-                        }
-                        DebugView::Normals => gb.normal[i] * 0.5 + 0.5,
-                        DebugView::Steps | DebugView::Objects => Vec3::ZERO,
-                    };
-                    (c, obj.scene_id)
-                };
+                *dep = gb.t[i];
+                if who == NO_HIT
+                    && matches!(
+                        self.debug,
+                        DebugView::Shaded | DebugView::Patches | DebugView::Normals
+                    )
+                {
+                    px.copy_from_slice(&bg_px);
+                    *obj = Frame::MISS;
+                    continue;
+                }
                 let c = match self.debug {
                     DebugView::Steps => heat(gb.steps[i] as f32 / 64.0),
                     DebugView::Objects => heat(gb.objects[i] as f32 / 16.0),
-                    _ => c,
+                    DebugView::Normals => gb.normal[i] * 0.5 + 0.5,
+                    DebugView::Shaded | DebugView::Patches => {
+                        let m = &self.field.objects[who as usize].material;
+                        let c = self.lit(m, gb.normal[i], gb.t[i]);
+                        if self.debug == DebugView::Patches && gb.interpolated[i] {
+                            c * 0.5 + Vec3::new(0.0, 0.5, 0.0)
+                        } else {
+                            c
+                        }
+                    }
                 };
-                let [r, g, b] = to_u8(c);
-                rgba[o * 4..o * 4 + 4].copy_from_slice(&[r, g, b, 255]);
-                depth[o] = gb.t[i];
-                object[o] = id;
+                px.copy_from_slice(&to_rgba(c));
+                *obj = if who == NO_HIT {
+                    Frame::MISS
+                } else {
+                    self.field.objects[who as usize].scene_id
+                };
             }
         }
     }

@@ -1,0 +1,231 @@
+//! Rendering invariants: the seed demo against the reference image made by the seed article's own
+//! program, cone marching against per-pixel tracing, evaluation counts, thread-count independence, and
+//! no NaN for cameras inside solids, on surfaces and looking along a plane.
+
+use engine::{render, Camera, Frame, Method, RenderSettings, Scene, Stats};
+use glam::{DVec3, Vec3};
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn level(name: &str) -> Scene {
+    engine::script::load_file(&repo().join("levels").join(name)).expect("level loads")
+}
+
+fn draw(
+    scene: &Scene,
+    camera: &Camera,
+    method: Method,
+    w: u32,
+    h: u32,
+    threads: usize,
+) -> (Frame, Stats) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let settings = RenderSettings {
+        method,
+        quality: scene.env.quality,
+        ..RenderSettings::default()
+    };
+    let mut frame = Frame::new(w, h);
+    let stats = pool
+        .install(|| render(scene, camera, &settings, &mut frame))
+        .expect("renders");
+    (frame, stats)
+}
+
+/// PSNR over RGB of two RGBA8 images.
+fn psnr(a: &[u8], b: &[u8]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let (mut se, mut n) = (0.0f64, 0usize);
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        if i % 4 != 3 {
+            se += (*x as f64 - *y as f64).powi(2);
+            n += 1;
+        }
+    }
+    if se == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0f64.powi(2) / (se / n as f64)).log10()
+    }
+}
+
+/// Fraction of pixels whose hit/miss differs.
+fn silhouette_mismatch(a: &Frame, b: &Frame) -> f64 {
+    let d = a
+        .object
+        .iter()
+        .zip(&b.object)
+        .filter(|(x, y)| (**x == Frame::MISS) != (**y == Frame::MISS))
+        .count();
+    d as f64 / a.object.len() as f64
+}
+
+#[test]
+fn seed_demo_matches_the_reference_render() {
+    let path = repo().join("../shared/reference/seed-demo-sphere-1280x720.png");
+    let Ok(reference) = image::open(&path) else {
+        eprintln!("skipped: {} not present", path.display());
+        return;
+    };
+    let reference = reference.to_rgba8();
+    let scene = level("seed_demo.rhai");
+    let (frame, _) = draw(&scene, &scene.env.camera, Method::Sphere, 1280, 720, 2);
+    let p = psnr(&frame.rgba, reference.as_raw());
+    // Silhouettes: background pixels (25, 25, 25) in one but not the other.
+    let bg = |px: &[u8]| px[0] == 25 && px[1] == 25 && px[2] == 25;
+    let differ = frame
+        .rgba
+        .chunks(4)
+        .zip(reference.as_raw().chunks(4))
+        .filter(|(a, b)| bg(a) != bg(b))
+        .count();
+    println!("seed demo vs reference: PSNR {p:.2} dB, {differ} silhouette pixels differ");
+    assert!(p >= 35.0, "PSNR {p:.2} dB below 35");
+    assert!(differ < 200, "{differ} pixels disagree on hit/miss");
+}
+
+#[test]
+fn cone_methods_agree_with_sphere_tracing_and_count_few_evaluations() {
+    let scene = level("seed_demo.rhai");
+    let cam = scene.env.camera;
+    let (sphere, s_stats) = draw(&scene, &cam, Method::Sphere, 1280, 720, 2);
+    let (cone, c_stats) = draw(&scene, &cam, Method::Cone, 1280, 720, 2);
+    let (lerp, l_stats) = draw(&scene, &cam, Method::ConeLerp, 1280, 720, 2);
+    let (relaxed, _) = draw(&scene, &cam, Method::Relaxed, 1280, 720, 2);
+    let (pc, pl, pr) = (
+        psnr(&cone.rgba, &sphere.rgba),
+        psnr(&lerp.rgba, &sphere.rgba),
+        psnr(&relaxed.rgba, &sphere.rgba),
+    );
+    println!(
+        "vs sphere: cone {pc:.2} dB, cone-lerp {pl:.2} dB, relaxed {pr:.2} dB; evals/px sphere {:.3} cone {:.3} cone-lerp {:.3}",
+        s_stats.evals_per_pixel(),
+        c_stats.evals_per_pixel(),
+        l_stats.evals_per_pixel()
+    );
+    assert!(pc >= 45.0, "cone {pc:.2} dB");
+    assert!(pl >= 38.0, "cone-lerp {pl:.2} dB");
+    assert!(pr >= 40.0, "relaxed {pr:.2} dB");
+    assert!(silhouette_mismatch(&cone, &sphere) < 1e-4);
+    assert!(
+        c_stats.evals_per_pixel() <= 2.5,
+        "cone {:.3} evals/px",
+        c_stats.evals_per_pixel()
+    );
+    assert!(
+        l_stats.evals_per_pixel() <= 0.95,
+        "cone-lerp {:.3} evals/px",
+        l_stats.evals_per_pixel()
+    );
+    assert!(l_stats.interpolated_pixels > 0);
+    assert!(c_stats.evals < s_stats.evals);
+}
+
+#[test]
+fn images_are_identical_for_one_and_two_threads() {
+    for name in ["seed_demo.rhai", "city_block.rhai"] {
+        let scene = level(name);
+        for method in Method::ALL {
+            let (a, sa) = draw(&scene, &scene.env.camera, method, 320, 180, 1);
+            let (b, sb) = draw(&scene, &scene.env.camera, method, 320, 180, 2);
+            assert_eq!(
+                a, b,
+                "{name} {method}: images differ between 1 and 2 threads"
+            );
+            assert_eq!(
+                (sa.evals, sa.steps),
+                (sb.evals, sb.steps),
+                "{name} {method}: counts differ"
+            );
+        }
+    }
+}
+
+fn assert_clean(frame: &Frame, stats: &Stats, what: &str) {
+    assert!(frame.depth.iter().all(|d| !d.is_nan()), "{what}: NaN depth");
+    assert!(
+        frame.rgba.chunks(4).all(|p| p[3] == 255),
+        "{what}: unwritten pixel"
+    );
+    let max_steps_per_pixel = 128 * 8 + 16; // max_steps per quad level and per pixel, plus refinement
+    assert!(
+        stats.steps <= stats.pixels * max_steps_per_pixel,
+        "{what}: {} steps",
+        stats.steps
+    );
+}
+
+#[test]
+fn no_nan_inside_solids_on_surfaces_and_along_planes() {
+    let floor = engine::Shape::plane(Vec3::Z, 0.0).unwrap();
+    let block = engine::Shape::cuboid(Vec3::splat(1.0)).unwrap();
+    let scene = Scene::new([floor, block], engine::Environment::default()).unwrap();
+    let cams = [
+        (
+            "inside a solid",
+            Camera::look_at(DVec3::new(0.0, 0.0, 0.5), DVec3::new(5.0, 0.0, 0.5), 60.0),
+        ),
+        (
+            "on a surface",
+            Camera::look_at(DVec3::new(0.0, -1.0, 0.5), DVec3::new(0.0, -5.0, 0.5), 60.0),
+        ),
+        (
+            "along the plane",
+            Camera::look_at(DVec3::new(-5.0, -5.0, 0.0), DVec3::new(5.0, 5.0, 0.0), 90.0),
+        ),
+        (
+            "below the floor",
+            Camera::look_at(DVec3::new(3.0, 3.0, -2.0), DVec3::new(0.0, 0.0, -2.0), 60.0),
+        ),
+    ];
+    for (what, cam) in cams {
+        for method in Method::ALL {
+            let (frame, stats) = draw(&scene, &cam, method, 64, 36, 2);
+            assert_clean(&frame, &stats, &format!("{what} / {method}"));
+        }
+    }
+    // Inside the block every pixel is a hit at distance ~0.
+    let (frame, _) = draw(&scene, &cams[0].1, Method::Cone, 64, 36, 2);
+    assert!(frame.object.iter().all(|&o| o != Frame::MISS));
+}
+
+#[test]
+fn invalid_cameras_are_rejected_with_an_error() {
+    let scene = level("seed_demo.rhai");
+    let mut frame = Frame::new(8, 8);
+    let settings = RenderSettings::default();
+    let mut bad = scene.env.camera;
+    bad.position.x = f64::NAN;
+    assert!(render(&scene, &bad, &settings, &mut frame).is_err());
+    let mut bad = scene.env.camera;
+    bad.forward = Vec3::ZERO;
+    assert!(render(&scene, &bad, &settings, &mut frame).is_err());
+    let mut bad = scene.env.camera;
+    bad.hfov_deg = 180.0;
+    assert!(render(&scene, &bad, &settings, &mut frame).is_err());
+}
+
+#[test]
+fn culling_keeps_only_visible_objects() {
+    let scene = level("city_block.rhai");
+    // Looking straight down at one corner: most buildings are outside the frustum.
+    let cam = Camera::look_at(
+        DVec3::new(-50.0, -50.0, 60.0),
+        DVec3::new(-50.0, -49.9, 0.0),
+        30.0,
+    );
+    let (_, stats) = draw(&scene, &cam, Method::Cone, 160, 90, 2);
+    assert!(
+        stats.visible_objects < stats.scene_objects / 2,
+        "{} of {} visible",
+        stats.visible_objects,
+        stats.scene_objects
+    );
+    assert!(stats.visible_objects > 0);
+}
