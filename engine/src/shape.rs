@@ -18,7 +18,7 @@
 //! | intersection, difference, smooth union/intersection/difference | bound |
 //! | non-uniform scale | bound (scaled by the smallest factor) |
 //! | mirror | exact for children on the kept side of the mirror planes, bound otherwise |
-//! | finite repetition | bound (exact min over instances of `max(child, child box distance)`) |
+//! | finite repetition | bound (own copy exact, the other copies bounded by their boxes) |
 
 use glam::{DQuat, DVec3, Vec3};
 use std::fmt;
