@@ -108,7 +108,7 @@ impl Default for Quality {
             relax_omega: 0.6,
             patch_max: 8,
             patch_normal_dot: 0.9,
-            split: 1.0,
+            split: 0.5,
             normal_scale: 0.5,
             tile: 32,
         }
