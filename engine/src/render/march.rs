@@ -102,6 +102,59 @@ struct Hit {
     normal: Vec3,
 }
 
+/// A screen rectangle of pixels with the cone around its rays.
+#[derive(Clone, Copy)]
+struct Quad {
+    x0: u32,
+    y0: u32,
+    w: u32,
+    h: u32,
+    /// Unit centre direction and cone slope (see [`pixel_cone`]).
+    dir: Vec3,
+    s: f32,
+}
+
+impl Quad {
+    fn new(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> Quad {
+        let (dir, s) = pixel_cone(view, x0, y0, w, h);
+        Quad {
+            x0,
+            y0,
+            w,
+            h,
+            dir,
+            s,
+        }
+    }
+
+    /// The up to four halves of this quad.
+    fn children(&self, view: &View) -> impl Iterator<Item = Quad> + '_ {
+        let (wa, ha) = (self.w.div_ceil(2), self.h.div_ceil(2));
+        let xs = [(self.x0, wa), (self.x0 + wa, self.w - wa)];
+        let ys = [(self.y0, ha), (self.y0 + ha, self.h - ha)];
+        let view = *view;
+        ys.into_iter()
+            .flat_map(move |y| xs.into_iter().map(move |x| (x, y)))
+            .filter(|((_, w), (_, h))| *w > 0 && *h > 0)
+            .map(move |((x, w), (y, h))| Quad::new(&view, x, y, w, h))
+    }
+
+    fn corners(&self) -> [(u32, u32); 4] {
+        let (x1, y1) = (self.x0 + self.w - 1, self.y0 + self.h - 1);
+        [(self.x0, self.y0), (x1, self.y0), (self.x0, y1), (x1, y1)]
+    }
+}
+
+/// Where the rays of a quad or pixel start: distance `t` (nothing is hit before it), the object list
+/// (an arena range), the far distance beyond which nothing can be hit, and the steps spent so far.
+#[derive(Clone)]
+struct Span {
+    t: f32,
+    list: std::ops::Range<usize>,
+    t_far: f32,
+    steps: u32,
+}
+
 /// The mutable state of marching one tile.
 struct Marcher<'a, 'g> {
     ctx: &'a FrameCtx<'a>,
@@ -125,22 +178,24 @@ impl FrameCtx<'_> {
             arena: Vec::with_capacity(256),
             stats: TileStats::default(),
         };
-        let (dir, s) = pixel_cone(&self.view, x0, y0, w, h);
+        let tile = Quad::new(&self.view, x0, y0, w, h);
         m.arena.extend(0..self.field.objects.len() as Local);
-        let all = 0..m.arena.len();
-        let (t_near, t_far) = m.narrow(all.clone(), dir, s, 0.0, self.quality.max_distance);
-        let list = all.end..m.arena.len();
+        let all = Span {
+            t: 0.0,
+            list: 0..m.arena.len(),
+            t_far: self.quality.max_distance,
+            steps: 0,
+        };
+        let span = m.narrow(&all, &tile);
         match self.method {
             Method::Sphere | Method::Relaxed => {
                 for y in y0..y0 + h {
                     for x in x0..x0 + w {
-                        m.pixel(x, y, t_near, list.clone(), t_far, 0);
+                        m.pixel(x, y, &span);
                     }
                 }
             }
-            Method::Cone | Method::ConeLerp => {
-                m.quad(x0, y0, w, h, t_near, list, t_far, 0);
-            }
+            Method::Cone | Method::ConeLerp => m.quad(tile, span),
         }
         m.stats
     }
@@ -159,16 +214,11 @@ impl Marcher<'_, '_> {
         self.ctx.field.nearest(p, &self.arena[list.clone()])
     }
 
-    /// Append to the arena the objects of the arena range `parent` whose box the cone `(dir, s)` meets within `[t0, t1]`;
-    /// returns the nearest entry distance and the tightened far distance (both as ray distances).
-    fn narrow(
-        &mut self,
-        parent: std::ops::Range<usize>,
-        dir: Vec3,
-        s: f32,
-        t0: f32,
-        t1: f32,
-    ) -> (f32, f32) {
+    /// The span of `quad` inside `parent`: appends to the arena the parent's objects whose box the
+    /// quad's cone meets beyond `parent.t`, and tightens the start and far distances (ray distances).
+    fn narrow(&mut self, parent: &Span, quad: &Quad) -> Span {
+        let (dir, s) = (quad.dir, quad.s);
+        let (t0, t1) = (parent.t, parent.t_far);
         let inv = dir.recip();
         // Rays hit within the epsilon, so grow the cone by it: eps(t) <= t·pixel·scale + eps_min.
         let q = &self.ctx.quality;
@@ -176,7 +226,8 @@ impl Marcher<'_, '_> {
         let mut near = f32::INFINITY;
         let mut far = 0.0f32;
         let stretch = (1.0 + s * s).sqrt();
-        for k in parent {
+        let start = self.arena.len();
+        for k in parent.list.clone() {
             let i = self.arena[k];
             let o = &self.ctx.field.objects[i as usize];
             if !o.bounded {
@@ -191,7 +242,12 @@ impl Marcher<'_, '_> {
                 far = far.max((b * stretch).min(t1));
             }
         }
-        (near.max(t0).min(t1), far)
+        Span {
+            t: near.max(t0).min(t1),
+            list: start..self.arena.len(),
+            t_far: far,
+            steps: parent.steps,
+        }
     }
 
     /// Sphere-trace (or over-relax, per method) one ray from `t`; returns the hit and the steps taken.
@@ -274,16 +330,8 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Trace pixel `(x, y)` from `t` (or return its cached result) and store it.
-    fn pixel(
-        &mut self,
-        x: u32,
-        y: u32,
-        t: f32,
-        list: std::ops::Range<usize>,
-        t_far: f32,
-        steps_before: u32,
-    ) -> Option<Hit> {
+    /// Trace pixel `(x, y)` from its span (or return its cached result) and store it.
+    fn pixel(&mut self, x: u32, y: u32, span: &Span) -> Option<Hit> {
         let i = self.gb.index(x - self.x0, y - self.y0);
         if self.gb.done[i] {
             let who = self.gb.who[i];
@@ -294,16 +342,17 @@ impl Marcher<'_, '_> {
             });
         }
         let dir = self.ctx.view.pixel_dir(x, y);
-        let (hit, steps) = self.trace(dir, t, &list, t_far);
+        let list = &span.list;
+        let (hit, steps) = self.trace(dir, span.t, list, span.t_far);
         self.stats.steps += steps as u64;
         let hit = hit.map(|(t, d, who)| Hit {
             t,
             who,
-            normal: self.normal(dir * t, d, t, dir, &list),
+            normal: self.normal(dir * t, d, t, dir, list),
         });
         let g = &mut *self.gb;
         g.done[i] = true;
-        g.steps[i] = (steps_before + steps).min(u16::MAX as u32) as u16;
+        g.steps[i] = (span.steps + steps).min(u16::MAX as u32) as u16;
         g.objects[i] = list.len().min(u16::MAX as usize) as u16;
         match hit {
             Some(h) => {
@@ -320,9 +369,9 @@ impl Marcher<'_, '_> {
     }
 
     /// Mark every pixel of a quad as a miss.
-    fn fill_miss(&mut self, x0: u32, y0: u32, w: u32, h: u32, steps: u32, objects: usize) {
-        for y in y0..y0 + h {
-            for x in x0..x0 + w {
+    fn fill_miss(&mut self, quad: &Quad, steps: u32, objects: usize) {
+        for y in quad.y0..quad.y0 + quad.h {
+            for x in quad.x0..quad.x0 + quad.w {
                 let i = self.gb.index(x - self.x0, y - self.y0);
                 self.gb.done[i] = true;
                 self.gb.t[i] = f32::INFINITY;
@@ -333,108 +382,70 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// March a quad from `t`; `list` is its object range in the arena.
-    #[allow(clippy::too_many_arguments)]
-    fn quad(
-        &mut self,
-        x0: u32,
-        y0: u32,
-        w: u32,
-        h: u32,
-        mut t: f32,
-        list: std::ops::Range<usize>,
-        t_far: f32,
-        steps_before: u32,
-    ) {
-        if list.is_empty() || t > t_far {
-            self.fill_miss(x0, y0, w, h, steps_before, list.len());
+    /// March a quad from its span, then split it (or interpolate it, for `cone-lerp`).
+    fn quad(&mut self, quad: Quad, mut span: Span) {
+        if span.list.is_empty() || span.t > span.t_far {
+            self.fill_miss(&quad, span.steps, span.list.len());
             return;
         }
-        if w == 1 && h == 1 {
-            self.pixel(x0, y0, t, list, t_far, steps_before);
+        if quad.w == 1 && quad.h == 1 {
+            self.pixel(quad.x0, quad.y0, &span);
             return;
         }
         let q = self.ctx.quality;
-        let (dir, s) = pixel_cone(&self.ctx.view, x0, y0, w, h);
         // Pixel rays hit where the field drops below eps(t) <= t·pixel·eps_scale + eps_min, so the
         // quad keeps that inflated surface out of its cone too: same hits as per-pixel tracing.
-        let s_hit = s + self.ctx.view.pixel_size * q.eps_scale;
+        let s_hit = quad.s + self.ctx.view.pixel_size * q.eps_scale;
         let mut steps = 0;
         let mut d;
         loop {
-            if t > t_far {
+            if span.t > span.t_far {
                 self.stats.steps += steps as u64;
-                self.fill_miss(x0, y0, w, h, steps_before + steps, list.len());
+                self.fill_miss(&quad, span.steps + steps, span.list.len());
                 return;
             }
-            d = self.sample(dir * t, &list).0;
+            d = self.sample(quad.dir * span.t, &span.list).0;
             steps += 1;
-            let r = t * s_hit + q.eps_min;
+            let r = span.t * s_hit + q.eps_min;
             if steps < q.max_steps && d > r * (1.0 + q.split) {
-                t += (d - r) / (1.0 + s_hit);
+                span.t += (d - r) / (1.0 + s_hit);
             } else {
                 break;
             }
         }
         self.stats.steps += steps as u64;
-        let steps_here = steps_before + steps;
+        span.steps += steps;
         if self.ctx.method == Method::ConeLerp
-            && w >= 2
-            && h >= 2
-            && w <= q.patch_max
-            && h <= q.patch_max
-            && self.patch(x0, y0, w, h, t, d, dir, s, &list, t_far, steps_here)
+            && quad.w.min(quad.h) >= 2
+            && quad.w.max(quad.h) <= q.patch_max
+            && self.patch(&quad, &span, d)
         {
             return;
         }
-        // Split into up to four children, each with its own narrowed object list.
-        let (wa, ha) = (w.div_ceil(2), h.div_ceil(2));
-        let xs = [(x0, wa), (x0 + wa, w - wa)];
-        let ys = [(y0, ha), (y0 + ha, h - ha)];
-        for &(cy, ch) in &ys {
-            for &(cx, cw) in &xs {
-                if cw == 0 || ch == 0 {
-                    continue;
-                }
-                let (cdir, cs) = pixel_cone(&self.ctx.view, cx, cy, cw, ch);
-                let start = self.arena.len();
-                let (near, far) = self.narrow(list.clone(), cdir, cs, t, t_far);
-                let child = start..self.arena.len();
-                self.quad(cx, cy, cw, ch, near.max(t), child, far, steps_here);
-                self.arena.truncate(start);
-            }
+        let view = self.ctx.view;
+        for child in quad.children(&view) {
+            let start = self.arena.len();
+            let child_span = self.narrow(&span, &child);
+            self.quad(child, child_span);
+            self.arena.truncate(start);
         }
     }
 
-    /// Try to shade the quad by interpolation; true if it did.
-    #[allow(clippy::too_many_arguments)]
-    fn patch(
-        &mut self,
-        x0: u32,
-        y0: u32,
-        w: u32,
-        h: u32,
-        t: f32,
-        d: f32,
-        dir: Vec3,
-        s: f32,
-        list: &std::ops::Range<usize>,
-        t_far: f32,
-        steps: u32,
-    ) -> bool {
+    /// Try to shade the quad by interpolation (`d` is the field where its march stopped); true if it did.
+    fn patch(&mut self, quad: &Quad, span: &Span, d: f32) -> bool {
+        let (t, s) = (span.t, quad.s);
         let tp = t + d.max(0.0) + 2.5 * t * s;
-        if self.sample(dir * tp, list).0 >= -(tp * s) {
+        if self.sample(quad.dir * tp, &span.list).0 >= -(tp * s) {
             return false;
         }
-        let (x1, y1) = (x0 + w - 1, y0 + h - 1);
-        let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
+        let corners = quad.corners();
         let mut hits = [Hit {
             t: 0.0,
             who: NO_HIT,
             normal: Vec3::ZERO,
         }; 4];
         for (k, &(x, y)) in corners.iter().enumerate() {
-            match self.pixel(x, y, t, list.clone(), t_far, steps) {
+            match self.pixel(x, y, span) {
                 Some(hit) => hits[k] = hit,
                 None => return false,
             }
@@ -458,28 +469,28 @@ impl Marcher<'_, '_> {
         if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
             return false;
         }
-        let (fw, fh) = ((w - 1) as f32, (h - 1) as f32);
-        for y in y0..=y1 {
-            let v = (y - y0) as f32 / fh;
-            for x in x0..=x1 {
+        let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
+        let steps = span.steps.min(u16::MAX as u32) as u16;
+        let objects = span.list.len().min(u16::MAX as usize) as u16;
+        for y in quad.y0..quad.y0 + quad.h {
+            let v = (y - quad.y0) as f32 / fh;
+            for x in quad.x0..quad.x0 + quad.w {
                 let i = self.gb.index(x - self.x0, y - self.y0);
                 if self.gb.done[i] {
                     continue;
                 }
-                let u = (x - x0) as f32 / fw;
-                let lerp = |a: f32, b: f32, c: f32, e: f32| {
-                    (a * (1.0 - u) + b * u) * (1.0 - v) + (c * (1.0 - u) + e * u) * v
-                };
-                let nv = hits[0].normal * ((1.0 - u) * (1.0 - v))
-                    + hits[1].normal * (u * (1.0 - v))
-                    + hits[2].normal * ((1.0 - u) * v)
-                    + hits[3].normal * (u * v);
+                let u = (x - quad.x0) as f32 / fw;
+                let w = [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v];
+                let nv = hits[0].normal * w[0]
+                    + hits[1].normal * w[1]
+                    + hits[2].normal * w[2]
+                    + hits[3].normal * w[3];
                 let g = &mut *self.gb;
-                g.t[i] = lerp(hits[0].t, hits[1].t, hits[2].t, hits[3].t);
+                g.t[i] = hits[0].t * w[0] + hits[1].t * w[1] + hits[2].t * w[2] + hits[3].t * w[3];
                 g.who[i] = hits[0].who;
                 g.normal[i] = nv.normalize_or(n0);
-                g.steps[i] = steps.min(u16::MAX as u32) as u16;
-                g.objects[i] = list.len() as u16;
+                g.steps[i] = steps;
+                g.objects[i] = objects;
                 g.interpolated[i] = true;
                 g.done[i] = true;
                 self.stats.interpolated += 1;
