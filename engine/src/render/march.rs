@@ -63,9 +63,12 @@ impl GBuffer {
         y as usize * self.side + x as usize
     }
 
+    /// Every pixel a miss, not yet resolved.
     fn reset(&mut self) {
         self.done.fill(false);
         self.interpolated.fill(false);
+        self.t.fill(f32::INFINITY);
+        self.who.fill(NO_HIT);
     }
 }
 
@@ -370,15 +373,16 @@ impl Marcher<'_, '_> {
 
     /// Mark every pixel of a quad as a miss.
     fn fill_miss(&mut self, quad: &Quad, steps: u32, objects: usize) {
+        let steps = steps.min(u16::MAX as u32) as u16;
+        let objects = objects.min(u16::MAX as usize) as u16;
+        // Depth and object are already "miss" from the reset; mark resolved, keep the counters.
+        let g = &mut *self.gb;
         for y in quad.y0..quad.y0 + quad.h {
-            for x in quad.x0..quad.x0 + quad.w {
-                let i = self.gb.index(x - self.x0, y - self.y0);
-                self.gb.done[i] = true;
-                self.gb.t[i] = f32::INFINITY;
-                self.gb.who[i] = NO_HIT;
-                self.gb.steps[i] = steps.min(u16::MAX as u32) as u16;
-                self.gb.objects[i] = objects as u16;
-            }
+            let i = g.index(quad.x0 - self.x0, y - self.y0);
+            let row = i..i + quad.w as usize;
+            g.done[row.clone()].fill(true);
+            g.steps[row.clone()].fill(steps);
+            g.objects[row].fill(objects);
         }
     }
 

@@ -78,9 +78,22 @@ impl<'a> Shader<'a> {
         };
         let bg_px = to_rgba(bg);
         let (tw, w) = (tw as usize, width as usize);
+        let plain = matches!(
+            self.debug,
+            DebugView::Shaded | DebugView::Patches | DebugView::Normals
+        );
         for y in 0..rows as usize {
             let g = gb.index(0, y as u32);
             let o = y * w + x0 as usize;
+            if plain && gb.who[g..g + tw].iter().all(|&who| who == NO_HIT) {
+                // A row of background: fill it in one go.
+                for px in rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4) {
+                    px.copy_from_slice(&bg_px);
+                }
+                depth[o..o + tw].fill(f32::INFINITY);
+                object[o..o + tw].fill(Frame::MISS);
+                continue;
+            }
             let out = rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
             let rows = depth[o..o + tw]
                 .iter_mut()
@@ -89,12 +102,7 @@ impl<'a> Shader<'a> {
                 let i = g + k;
                 let who = gb.who[i];
                 *dep = gb.t[i];
-                if who == NO_HIT
-                    && matches!(
-                        self.debug,
-                        DebugView::Shaded | DebugView::Patches | DebugView::Normals
-                    )
-                {
+                if who == NO_HIT && plain {
                     px.copy_from_slice(&bg_px);
                     *obj = Frame::MISS;
                     continue;
