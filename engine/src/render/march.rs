@@ -166,6 +166,11 @@ struct Marcher<'a, 'g> {
     y0: u32,
     /// Object lists of the quads on the current recursion path, back to back.
     arena: Vec<Local>,
+    /// For each arena entry, the ray distance beyond which its object can no longer be hit; each
+    /// list is sorted by it, so objects a march has passed form a prefix it can drop.
+    exits: Vec<f32>,
+    /// Scratch for sorting a list while narrowing.
+    sort: Vec<(f32, Local)>,
     stats: TileStats,
 }
 
@@ -179,10 +184,13 @@ impl FrameCtx<'_> {
             x0,
             y0,
             arena: Vec::with_capacity(256),
+            exits: Vec::with_capacity(256),
+            sort: Vec::new(),
             stats: TileStats::default(),
         };
         let tile = Quad::new(&self.view, x0, y0, w, h);
         m.arena.extend(0..self.field.objects.len() as Local);
+        m.exits.resize(m.arena.len(), f32::INFINITY);
         let all = Span {
             t: 0.0,
             list: 0..m.arena.len(),
@@ -211,6 +219,14 @@ impl Marcher<'_, '_> {
         (t * self.ctx.view.pixel_size * q.eps_scale).max(q.eps_min)
     }
 
+    /// Drop from the front of `list` the objects whose exit distance is before `t`.
+    #[inline]
+    fn drop_passed(&self, list: &mut std::ops::Range<usize>, t: f32) {
+        while list.start < list.end && self.exits[list.start] < t {
+            list.start += 1;
+        }
+    }
+
     #[inline]
     fn sample(&mut self, p: Vec3, list: &std::ops::Range<usize>) -> (f32, Local) {
         self.stats.evals += 1;
@@ -230,21 +246,31 @@ impl Marcher<'_, '_> {
         let mut far = 0.0f32;
         let stretch = (1.0 + s * s).sqrt();
         let start = self.arena.len();
+        let mut sorted = std::mem::take(&mut self.sort);
+        sorted.clear();
         for k in parent.list.clone() {
             let i = self.arena[k];
             let o = &self.ctx.field.objects[i as usize];
             if !o.bounded {
-                self.arena.push(i);
+                sorted.push((f32::INFINITY, i));
                 near = near.min(t0);
                 far = t1;
                 continue;
             }
             if let Some((a, b)) = o.bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
-                self.arena.push(i);
+                // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
+                let exit = (b * stretch).min(t1);
+                sorted.push((exit, i));
                 near = near.min(a);
-                far = far.max((b * stretch).min(t1));
+                far = far.max(exit);
             }
         }
+        sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        for &(exit, i) in &sorted {
+            self.arena.push(i);
+            self.exits.push(exit);
+        }
+        self.sort = sorted;
         Span {
             t: near.max(t0).min(t1),
             list: start..self.arena.len(),
@@ -270,10 +296,16 @@ impl Marcher<'_, '_> {
         // The last safe sample (t, d): the sphere of radius d around it is empty.
         let mut safe: Option<(f32, f32)> = None;
         let mut steps = 0;
+        let mut list = list.clone();
         while steps < q.max_steps {
             if t > t_far {
                 return (None, steps);
             }
+            if omega == 1.0 {
+                // (Over-relaxation may step back, so it keeps every object.)
+                self.drop_passed(&mut list, t);
+            }
+            let list = &list;
             let (d, who) = self.sample(dir * t, list);
             steps += 1;
             if let Some((ts, ds)) = safe {
@@ -408,6 +440,7 @@ impl Marcher<'_, '_> {
                 self.fill_miss(&quad, span.steps + steps, span.list.len());
                 return;
             }
+            self.drop_passed(&mut span.list, span.t);
             d = self.sample(quad.dir * span.t, &span.list).0;
             steps += 1;
             let r = span.t * s_hit + q.eps_min;
@@ -432,6 +465,7 @@ impl Marcher<'_, '_> {
             let child_span = self.narrow(&span, &child);
             self.quad(child, child_span);
             self.arena.truncate(start);
+            self.exits.truncate(start);
         }
     }
 
