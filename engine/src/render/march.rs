@@ -444,9 +444,12 @@ impl Marcher<'_, '_> {
             d = self.sample(quad.dir * span.t, &span.list).0;
             steps += 1;
             let r = span.t * s_hit + q.eps_min;
-            if steps < q.max_steps && d > r * (1.0 + q.split) {
+            if d > r {
+                // Always safe; the quad stops advancing when the step gets small next to its radius,
+                // but its children still start after this last step.
                 span.t += (d - r) / (1.0 + s_hit);
-            } else {
+            }
+            if steps >= q.max_steps || d <= r * (1.0 + q.split) {
                 break;
             }
         }
