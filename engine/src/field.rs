@@ -19,6 +19,9 @@ pub struct FieldObject {
     pub tape: Tape,
     /// Box relative to the origin.
     pub bounds: Aabb32,
+    /// The box as centre and half-extent (for its signed distance on the hot path).
+    center: Vec3,
+    half: Vec3,
     /// False for infinite objects (their box is not used).
     pub bounded: bool,
     pub material: Material,
@@ -47,11 +50,20 @@ impl Field {
             .take(MAX_FIELD_OBJECTS)
             .map(|&id| {
                 let o = &scene.objects()[id as usize];
+                let bounds = o.bounds.relative_to(origin);
+                let bounded = o.bounds.is_finite();
+                let (center, half) = if bounded {
+                    ((bounds.lo + bounds.hi) * 0.5, (bounds.hi - bounds.lo) * 0.5)
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO)
+                };
                 FieldObject {
                     // Every object compiled once when the scene was built, so this cannot fail.
                     tape: tape::compile(&o.shape, origin).unwrap_or_default(),
-                    bounds: o.bounds.relative_to(origin),
-                    bounded: o.bounds.is_finite(),
+                    bounds,
+                    center,
+                    half,
+                    bounded,
                     material: o.material,
                     scene_id: id,
                 }
@@ -84,7 +96,7 @@ impl Field {
             let o = &self.objects[i as usize];
             let d = if o.bounded {
                 // Positive outside the box, where it is also the distance to it.
-                let sd = o.bounds.signed_distance(p);
+                let sd = crate::primitive::cuboid(p - o.center, o.half);
                 if sd > 0.0 && sd >= best {
                     continue;
                 }
