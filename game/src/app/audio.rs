@@ -1,0 +1,217 @@
+//! Sound through rodio: one-shot effects for the simulation's events and a quiet ambient loop.
+//!
+//! rodio's output stream lives on its own thread (it is not `Send` on every platform); the game sends
+//! it [`Cmd`]s over a channel, so playing a sound never blocks a frame. If no audio device can be
+//! opened the thread logs one line and ends, and every later call is a silent no-op — the game never
+//! panics for lack of sound. The sounds are the WAVs in `assets/` (made by `synth.rs`), embedded.
+
+use super::sim::Event;
+use rodio::{Decoder, OutputStreamBuilder, Sink, Source};
+use std::io::Cursor;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
+
+const FOOTSTEP: &[u8] = include_bytes!("../../../assets/footstep.wav");
+const JUMP: &[u8] = include_bytes!("../../../assets/jump.wav");
+const LAND: &[u8] = include_bytes!("../../../assets/land.wav");
+const PICKUP: &[u8] = include_bytes!("../../../assets/pickup.wav");
+const COMPLETE: &[u8] = include_bytes!("../../../assets/complete.wav");
+const AMBIENT: &[u8] = include_bytes!("../../../assets/ambient.wav");
+
+/// Relative loudness of the ambient loop under the master volume.
+const AMBIENT_GAIN: f32 = 0.35;
+
+/// A one-shot sound effect.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sound {
+    Footstep,
+    Jump,
+    Land,
+    Pickup,
+    Complete,
+}
+
+impl Sound {
+    fn bytes(self) -> &'static [u8] {
+        match self {
+            Sound::Footstep => FOOTSTEP,
+            Sound::Jump => JUMP,
+            Sound::Land => LAND,
+            Sound::Pickup => PICKUP,
+            Sound::Complete => COMPLETE,
+        }
+    }
+}
+
+/// What the audio thread is asked to do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cmd {
+    /// Play a sound at a gain (before the master volume) and playback speed (pitch).
+    Play { sound: Sound, gain: f32, speed: f32 },
+    /// Set the master volume, 0 to 1.
+    Volume(f32),
+}
+
+/// The sound (gain, speed) for a simulation event, if it makes one. `step` alternates footsteps.
+pub fn sound_for(event: &Event, step: u32) -> Option<(Sound, f32, f32)> {
+    match event {
+        Event::Footstep => Some((Sound::Footstep, 0.8, if step % 2 == 0 { 1.0 } else { 0.92 })),
+        Event::Jump => Some((Sound::Jump, 0.8, 1.0)),
+        Event::Land { speed } => {
+            let s = if speed.is_finite() { *speed } else { 0.0 };
+            Some((Sound::Land, (0.3 + s / 12.0).clamp(0.3, 1.0), 1.0))
+        }
+        Event::Pickup => Some((Sound::Pickup, 0.9, 1.0)),
+        Event::LevelComplete => Some((Sound::Complete, 1.0, 1.0)),
+        Event::Respawn => Some((Sound::Land, 0.6, 0.8)),
+    }
+}
+
+/// The game's handle to the audio thread.
+pub struct Audio {
+    tx: Sender<Cmd>,
+    live: Arc<AtomicBool>,
+    footsteps: u32,
+}
+
+impl Audio {
+    /// Start the audio thread on the default output device at `volume`.
+    pub fn start(volume: f32) -> Audio {
+        let (tx, rx) = channel();
+        let live = Arc::new(AtomicBool::new(false));
+        let flag = live.clone();
+        let spawned = std::thread::Builder::new()
+            .name("audio".into())
+            .spawn(move || run(rx, volume, &flag));
+        if let Err(e) = spawned {
+            eprintln!("audio: cannot start the audio thread ({e}); sound is off");
+        }
+        Audio {
+            tx,
+            live,
+            footsteps: 0,
+        }
+    }
+
+    /// Whether an output device is open (false until the thread has opened it, and if it failed).
+    pub fn is_live(&self) -> bool {
+        self.live.load(Ordering::Relaxed)
+    }
+
+    pub fn set_volume(&self, volume: f32) {
+        let _ = self.tx.send(Cmd::Volume(volume));
+    }
+
+    pub fn play(&self, sound: Sound, gain: f32, speed: f32) {
+        let _ = self.tx.send(Cmd::Play { sound, gain, speed });
+    }
+
+    /// Play whatever sounds these simulation events make.
+    pub fn events(&mut self, events: &[Event]) {
+        for e in events {
+            if let Some((sound, gain, speed)) = sound_for(e, self.footsteps) {
+                if sound == Sound::Footstep {
+                    self.footsteps = self.footsteps.wrapping_add(1);
+                }
+                self.play(sound, gain, speed);
+            }
+        }
+    }
+}
+
+/// The audio thread: open the device, start the ambient loop, then serve commands until the game's
+/// handle is dropped.
+fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) {
+    let mut stream = match OutputStreamBuilder::open_default_stream() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("audio: no output device ({e}); the game stays silent");
+            return;
+        }
+    };
+    stream.log_on_drop(false);
+    let mut volume = volume.clamp(0.0, 1.0);
+    let ambient = Sink::connect_new(stream.mixer());
+    match Decoder::new_looped(Cursor::new(AMBIENT)) {
+        Ok(src) => ambient.append(src),
+        Err(e) => eprintln!("audio: cannot decode the ambient loop ({e})"),
+    }
+    ambient.set_volume(volume * AMBIENT_GAIN);
+    live.store(true, Ordering::Relaxed);
+    for cmd in rx {
+        match cmd {
+            Cmd::Volume(v) => {
+                volume = if v.is_finite() {
+                    v.clamp(0.0, 1.0)
+                } else {
+                    volume
+                };
+                ambient.set_volume(volume * AMBIENT_GAIN);
+            }
+            Cmd::Play { sound, gain, speed } => {
+                if volume <= 0.0 {
+                    continue;
+                }
+                if let Ok(src) = Decoder::new(Cursor::new(sound.bytes())) {
+                    stream
+                        .mixer()
+                        .add(src.speed(speed.clamp(0.25, 4.0)).amplify(gain * volume));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_event_has_a_sound_and_landing_gain_grows_with_speed() {
+        let events = [
+            Event::Footstep,
+            Event::Jump,
+            Event::Land { speed: 3.0 },
+            Event::Pickup,
+            Event::LevelComplete,
+            Event::Respawn,
+        ];
+        for e in &events {
+            assert!(sound_for(e, 0).is_some(), "{e:?}");
+        }
+        let soft = sound_for(&Event::Land { speed: 1.0 }, 0).unwrap().1;
+        let hard = sound_for(&Event::Land { speed: 20.0 }, 0).unwrap().1;
+        assert!(soft < hard && hard <= 1.0);
+        assert_eq!(
+            sound_for(&Event::Land { speed: f32::NAN }, 0).unwrap().1,
+            0.3
+        );
+        assert_ne!(
+            sound_for(&Event::Footstep, 0).unwrap().2,
+            sound_for(&Event::Footstep, 1).unwrap().2
+        );
+    }
+
+    #[test]
+    fn embedded_sounds_decode() {
+        for bytes in [FOOTSTEP, JUMP, LAND, PICKUP, COMPLETE, AMBIENT] {
+            let dec = Decoder::new(Cursor::new(bytes)).unwrap();
+            assert!(dec.count() > 100);
+        }
+    }
+
+    /// Plays every event through the real output path. Without a device this must not panic (the
+    /// thread logs one line and ends); with one (e.g. `ALSA_CONFIG_PATH` → `pcm.!default { type null }`)
+    /// the stream opens and the sounds are mixed.
+    #[test]
+    fn playing_without_or_with_a_device_never_panics() {
+        let mut audio = Audio::start(0.5);
+        audio.events(&[Event::Footstep, Event::Jump, Event::Pickup]);
+        audio.set_volume(0.0);
+        audio.play(Sound::Land, 1.0, 1.0);
+        audio.set_volume(f32::NAN);
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        eprintln!("audio live: {}", audio.is_live());
+    }
+}
