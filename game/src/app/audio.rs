@@ -56,7 +56,11 @@ pub enum Cmd {
 /// The sound (gain, speed) for a simulation event, if it makes one. `step` alternates footsteps.
 pub fn sound_for(event: &Event, step: u32) -> Option<(Sound, f32, f32)> {
     match event {
-        Event::Footstep => Some((Sound::Footstep, 0.8, if step % 2 == 0 { 1.0 } else { 0.92 })),
+        Event::Footstep => Some((
+            Sound::Footstep,
+            0.8,
+            if step.is_multiple_of(2) { 1.0 } else { 0.92 },
+        )),
         Event::Jump => Some((Sound::Jump, 0.8, 1.0)),
         Event::Land { speed } => {
             let s = if speed.is_finite() { *speed } else { 0.0 };
