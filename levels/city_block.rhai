@@ -104,3 +104,12 @@ path("flyover", [
     #{ pos: [30, 0, 6], look_at: [60, 0, 8] },
     #{ pos: [75, 0, 15], look_at: [100, 0, 30] },
 ]);
+
+// ---- gameplay: start at the west end of the main street; pickups along the streets and in the park
+spawn_at(-50, 0, 0, -90);
+pickup(-30, 0, 1);
+pickup(0, 0, 1);
+pickup(24, 0, 1);
+pickup(0, 24, 1);
+pickup(24, -24, 1);
+pickup(-12, 14.5, 1.4);

@@ -86,3 +86,12 @@ path("walk", [
     #{ pos: [18, 0, eye], look_at: [28, -2, 3.0] },
     #{ pos: [24, -1, eye], look_at: [0, 0, 3.0] },
 ]);
+
+// ---- gameplay: where the player starts and what they collect --------------------------------------
+spawn_at(-27, 0, 0, -90);
+pickup(-14, 0, 1);
+pickup(-8, 7.8, 1);
+pickup(0, -3.2, 1);
+pickup(4, 4.6, 1.5);
+pickup(12, -7.8, 1);
+pickup(24, 0, 1);

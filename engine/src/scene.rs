@@ -62,6 +62,11 @@ pub struct Environment {
     pub paths: BTreeMap<String, CameraPath>,
     /// The level's defaults for the render-quality knobs (e.g. its far distance).
     pub quality: Quality,
+    /// Where the player starts: feet position and yaw in degrees (the [`Camera::from_yaw_pitch`]
+    /// convention: 0 looks along +Y, positive turns left). `None`: the game picks a floor point.
+    pub spawn: Option<(DVec3, f32)>,
+    /// Centres of the collectable pickups, in script order.
+    pub pickups: Vec<DVec3>,
 }
 
 impl Default for Environment {
@@ -73,6 +78,8 @@ impl Default for Environment {
             fog: None,
             paths: BTreeMap::new(),
             quality: Quality::default(),
+            spawn: None,
+            pickups: Vec::new(),
         }
     }
 }

@@ -6,10 +6,10 @@ use std::path::Path;
 /// Load the scene a LEVEL argument names. Errors are ready to print (`file:line:col: message`).
 pub fn load(spec: &str) -> Result<Scene, String> {
     if let Some(seed) = spec.strip_prefix("proc:") {
-        let _seed: u64 = seed
+        let seed: u64 = seed
             .parse()
             .map_err(|_| format!("{spec}: the seed after `proc:` must be a whole number"))?;
-        return Err(format!("{spec}: the procedural level is not available yet"));
+        return crate::procgen::generate(seed);
     }
     engine::script::load_file(Path::new(spec)).map_err(|e| e.to_string())
 }

@@ -6,10 +6,10 @@
 //! sweep). All rendering is done by the `engine` crate on the CPU.
 
 mod app;
-mod level;
-mod procgen;
-mod sim;
 mod tools;
+
+#[allow(unused_imports)]
+use game::{headless, level, procgen, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

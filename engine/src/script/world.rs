@@ -1,5 +1,6 @@
-//! The scene half of the script language: `add`, `camera`, lights, background, fog, camera paths and
-//! quality defaults, and the [`World`] they fill in while the script runs.
+//! The scene half of the script language: `add`, `camera`, lights, background, fog, camera paths,
+//! quality defaults and the gameplay markers `spawn_at`/`pickup`, and the [`World`] they fill in while the
+//! script runs.
 
 use super::args::{self, fail, finite, RResult};
 use super::errors;
@@ -99,6 +100,7 @@ pub fn register(engine: &mut Engine, world: &SharedWorld) {
         },
     );
     register_lighting(engine, world);
+    register_markers(engine, world);
     let w = world.clone();
     engine.register_fn("path", move |name: Dynamic, keys: Dynamic| -> RResult<()> {
         let name = args::string(&name, "path", "name")?;
@@ -164,6 +166,48 @@ fn register_lighting(engine: &mut Engine, world: &SharedWorld) {
             Ok(())
         },
     );
+}
+
+/// Most pickups one level may place.
+const MAX_PICKUPS: usize = 10_000;
+
+/// `spawn_at(x, y, z, yaw_deg)` and `pickup(x, y, z)`: where the player starts and what they collect.
+fn register_markers(engine: &mut Engine, world: &SharedWorld) {
+    let w = world.clone();
+    engine.register_fn(
+        "spawn_at",
+        move |x: Dynamic, y: Dynamic, z: Dynamic, yaw: Dynamic| -> RResult<()> {
+            let p = marker_point(&x, &y, &z, "spawn_at")?;
+            let yaw = finite(&yaw, "spawn_at", "yaw")?;
+            w.borrow_mut().env.spawn = Some((p, yaw));
+            Ok(())
+        },
+    );
+    let w = world.clone();
+    engine.register_fn(
+        "pickup",
+        move |x: Dynamic, y: Dynamic, z: Dynamic| -> RResult<()> {
+            let p = marker_point(&x, &y, &z, "pickup")?;
+            let mut w = w.borrow_mut();
+            if w.env.pickups.len() >= MAX_PICKUPS {
+                return fail(format!("pickup: at most {MAX_PICKUPS} pickups per level"));
+            }
+            w.env.pickups.push(p);
+            Ok(())
+        },
+    );
+}
+
+/// Three finite numbers within the shape extent limit, as a world point.
+fn marker_point(x: &Dynamic, y: &Dynamic, z: &Dynamic, func: &str) -> RResult<DVec3> {
+    let p = args::vec3(x, y, z, func, "position")?;
+    if !p.is_finite() || p.abs().max_element() as f64 > crate::shape::MAX_EXTENT {
+        return fail(format!(
+            "{func}: the position must be finite and within {:e}, got {p}",
+            crate::shape::MAX_EXTENT
+        ));
+    }
+    Ok(p.as_dvec3())
 }
 
 /// A finite number in `lo..=hi`.

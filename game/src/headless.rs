@@ -1,0 +1,165 @@
+//! Headless play: the simulation driven by seeded random input (walking, sprinting into walls,
+//! jumping, crouching, turning) at randomly varying frame rates, with a JSON report of how the
+//! controller held up: deepest penetration, whether the player fell out, pickups collected.
+
+use crate::procgen::rng::Rng;
+use crate::sim::clock::TICK_DT;
+use crate::sim::{Event, Input, World};
+use glam::Vec2;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct HeadlessConfig {
+    /// Fixed simulation ticks to run (120 per simulated second).
+    pub ticks: u64,
+    /// Seed of the random input.
+    pub random_input_seed: u64,
+    /// Where to write the JSON report.
+    pub report: PathBuf,
+    /// Level script or `proc:SEED`; `None` plays the default procedural level.
+    pub level: Option<String>,
+}
+
+/// What a run measured.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Report {
+    pub level: String,
+    pub ticks: u64,
+    pub random_input_seed: u64,
+    pub sim_seconds: f64,
+    /// Deepest the capsule ever went into the SDF before depenetration (m).
+    pub max_penetration_m: f32,
+    /// Did the player ever fall out of the level (and respawn)?
+    pub fell_out: bool,
+    pub respawns: u32,
+    pub pickups_collected: usize,
+    pub pickups_total: usize,
+    pub final_position: [f64; 3],
+    pub max_speed_m_s: f32,
+    pub jumps: u32,
+    pub landings: u32,
+    pub footsteps: u32,
+}
+
+/// Random input that holds each choice for a while, like a (restless) player.
+struct Driver {
+    rng: Rng,
+    input: Input,
+    /// Turn rate in degrees per second.
+    turn: Vec2,
+    hold: f64,
+}
+
+impl Driver {
+    fn next(&mut self, dt: f64) -> Input {
+        self.hold -= dt;
+        if self.hold <= 0.0 {
+            let r = &mut self.rng;
+            self.hold = r.range(0.2, 2.0);
+            let forward = if r.chance(0.8) {
+                1.0
+            } else {
+                r.range(-1.0, 1.0)
+            };
+            self.input.move_axis = Vec2::new(r.range(-1.0, 1.0) as f32, forward as f32);
+            if r.chance(0.1) {
+                self.input.move_axis = Vec2::ZERO;
+            }
+            self.input.sprint = r.chance(0.5);
+            self.input.crouch = r.chance(0.1);
+            self.input.jump = r.chance(0.3);
+            self.turn = Vec2::new(r.range(-240.0, 240.0) as f32, r.range(-30.0, 30.0) as f32);
+            if r.chance(0.3) {
+                self.turn.x = 0.0;
+            }
+        }
+        let mut input = self.input.clone();
+        // Jumping is pressed in short bursts; turning follows the frame time.
+        input.jump = self.input.jump && self.rng.chance(0.5);
+        input.look_delta = self.turn * dt as f32;
+        input
+    }
+}
+
+/// Run the simulation as configured and return the report (nothing is written).
+pub fn simulate(cfg: &HeadlessConfig) -> Result<Report, String> {
+    let spec = cfg
+        .level
+        .clone()
+        .unwrap_or_else(|| format!("proc:{}", crate::procgen::DEFAULT_SEED));
+    let scene = crate::level::load(&spec)?;
+    let mut world = World::new(Arc::new(scene));
+    let mut driver = Driver {
+        rng: Rng::new(cfg.random_input_seed),
+        input: Input::default(),
+        turn: Vec2::ZERO,
+        hold: 0.0,
+    };
+    let mut frame_rng = Rng::new(cfg.random_input_seed ^ 0x5EED);
+    let mut r = Report {
+        level: spec,
+        ticks: 0,
+        random_input_seed: cfg.random_input_seed,
+        sim_seconds: 0.0,
+        max_penetration_m: 0.0,
+        fell_out: false,
+        respawns: 0,
+        pickups_collected: 0,
+        pickups_total: world.pickups_total(),
+        final_position: [0.0; 3],
+        max_speed_m_s: 0.0,
+        jumps: 0,
+        landings: 0,
+        footsteps: 0,
+    };
+    while world.ticks() < cfg.ticks {
+        // Frame times between 240 and 15 FPS, never more than the ticks left.
+        let left = (cfg.ticks - world.ticks()) as f64 * TICK_DT;
+        let dt = frame_rng.range(1.0 / 240.0, 1.0 / 15.0).min(left + 1e-6);
+        let input = driver.next(dt);
+        for e in world.update(&input, dt) {
+            match e {
+                Event::Respawn => {
+                    r.respawns += 1;
+                    r.fell_out = true;
+                }
+                Event::Jump => r.jumps += 1,
+                Event::Land { .. } => r.landings += 1,
+                Event::Footstep => r.footsteps += 1,
+                Event::Pickup | Event::LevelComplete => {}
+            }
+        }
+        r.max_speed_m_s = r.max_speed_m_s.max(world.player().velocity.length());
+    }
+    r.ticks = world.ticks();
+    r.sim_seconds = r.ticks as f64 * TICK_DT;
+    r.max_penetration_m = world.max_penetration();
+    r.pickups_collected = world.pickups_collected();
+    r.final_position = world.position().to_array();
+    Ok(r)
+}
+
+/// Run the simulation and write the JSON report to `cfg.report`; prints a one-line summary.
+pub fn run(cfg: &HeadlessConfig) -> Result<(), String> {
+    let r = simulate(cfg)?;
+    let json =
+        serde_json::to_string_pretty(&r).map_err(|e| format!("cannot encode report: {e}"))?;
+    std::fs::write(&cfg.report, json + "\n")
+        .map_err(|e| format!("{}: cannot write report: {e}", cfg.report.display()))?;
+    println!(
+        "{}: {} ticks ({:.1} s), max penetration {:.4} m, fell out: {}, pickups {}/{}, final position ({:.2}, {:.2}, {:.2})",
+        r.level,
+        r.ticks,
+        r.sim_seconds,
+        r.max_penetration_m,
+        r.fell_out,
+        r.pickups_collected,
+        r.pickups_total,
+        r.final_position[0],
+        r.final_position[1],
+        r.final_position[2]
+    );
+    Ok(())
+}

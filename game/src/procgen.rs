@@ -1,1 +1,0 @@
-//! The procedural level generator (placeholder).
