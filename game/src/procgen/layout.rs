@@ -179,6 +179,7 @@ impl Layout {
         rooms[0].kind = Kind::Court;
         rooms[0].pickup = false;
         rooms[0].floor = 0.0;
+        rooms[0].palette = PALETTES[2];
 
         // Every grid edge, shuffled; Kruskal's algorithm keeps a spanning tree.
         let mut edges = Vec::new();
