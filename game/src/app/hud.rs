@@ -44,7 +44,7 @@ pub fn show(ctx: &egui::Context, v: &HudView) {
     }
     let text = if v.total > 0 {
         format!(
-            "◆ {}/{}     {}",
+            "Pickups {}/{}     {}",
             v.collected,
             v.total,
             format_time(v.elapsed)

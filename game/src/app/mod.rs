@@ -37,8 +37,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Most UI frames per second without a new rendered frame (input, simulation, HUD).
-const UI_HZ: f64 = 125.0;
+/// UI frames per second when no new rendered frame arrives (input, simulation, HUD); a finished
+/// frame repaints at once. Under a software GL (llvmpipe) each repaint of a 1280x720 window costs
+/// tens of milliseconds of CPU taken from the renderer, so the UI does not repaint faster than it
+/// has something new to show.
+const UI_HZ: f64 = 30.0;
 
 /// Arguments of `play` (and of running the game with no subcommand).
 #[derive(Args, Debug, Default, Clone)]
@@ -197,7 +200,7 @@ enum Mode {
     Complete,
 }
 
-/// What identifies a rendered view, to skip re-rendering an unchanged one (e.g. while paused).
+/// What identifies a rendered view, to skip re-rendering an unchanged one while paused.
 #[derive(Clone, PartialEq)]
 struct ViewKey {
     camera: engine::Camera,
@@ -236,7 +239,6 @@ struct GameApp {
     last_latency_ms: f64,
     render_size: (u32, u32),
     last_view: Option<ViewKey>,
-    awaiting_frame: bool,
     render_error: Option<String>,
     pads: gamepad::Gamepads,
     audio: audio::Audio,
@@ -298,7 +300,6 @@ impl GameApp {
             last_latency_ms: 0.0,
             render_size: (0, 0),
             last_view: None,
-            awaiting_frame: false,
             render_error: None,
             pads: gamepad::Gamepads::new(),
             reload,
@@ -425,7 +426,6 @@ impl GameApp {
         let Some(result) = self.renderer.take() else {
             return;
         };
-        self.awaiting_frame = false;
         let r = match result {
             Ok(r) => r,
             Err(e) => {
@@ -463,7 +463,7 @@ impl GameApp {
         self.last_stats = Some(r.stats);
     }
 
-    /// Ask for the current view, unless it is the one already shown or being rendered.
+    /// Ask for the current view (replacing a request not yet started).
     fn submit_frame(&mut self, ctx: &egui::Context) {
         let rect = ctx.content_rect();
         let ppp = ctx.pixels_per_point();
@@ -483,10 +483,12 @@ impl GameApp {
             size: (w, h),
             scene: Arc::as_ptr(&scene) as usize,
         };
-        if self.last_view.as_ref() == Some(&key) {
+        // While playing, a request goes in every UI frame: the render thread finds the newest view
+        // waiting when it finishes one, so it never idles between frames. A paused, unchanged view is
+        // rendered once.
+        if self.mode != Mode::Playing && self.last_view.as_ref() == Some(&key) {
             return;
         }
-        // While a frame is in flight, keep replacing the pending request (the newest view wins).
         self.renderer.submit(Job {
             scene,
             camera,
@@ -494,7 +496,6 @@ impl GameApp {
             width: w,
             height: h,
         });
-        self.awaiting_frame = true;
         self.last_view = Some(key);
     }
 
@@ -555,7 +556,11 @@ impl GameApp {
             self.seconds(Instant::now()),
             m.render_ms.len(),
             median(&m.frame_interval_ms),
-            1e3 / median(&m.frame_interval_ms).max(1e-9),
+            if m.frame_interval_ms.is_empty() {
+                0.0
+            } else {
+                1e3 / median(&m.frame_interval_ms).max(1e-9)
+            },
             median(&m.render_ms),
             median(&m.present_ms),
             median(&m.ui_ms),
@@ -721,9 +726,8 @@ impl eframe::App for GameApp {
             self.print_measurements();
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
-        // Keep simulating and polling devices at up to UI_HZ; a finished frame wakes the UI at once
-        // (the render thread calls `request_repaint`). An unthrottled loop (no vsync, e.g. under Xvfb)
-        // would take CPU from the renderer on a small machine.
+        // Keep simulating and polling devices at UI_HZ; a finished frame wakes the UI at once (the
+        // render thread calls `request_repaint`), and so does input.
         ctx.request_repaint_after(std::time::Duration::from_secs_f64(1.0 / UI_HZ));
     }
 
