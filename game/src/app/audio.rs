@@ -127,6 +127,10 @@ impl Audio {
 /// The audio thread: open the device, start the ambient loop, then serve commands until the game's
 /// handle is dropped.
 fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) {
+    if no_device_visible() {
+        eprintln!("audio: no sound card or sound server found; the game stays silent");
+        return;
+    }
     let mut stream = match OutputStreamBuilder::open_default_stream() {
         Ok(s) => s,
         Err(e) => {
@@ -165,6 +169,33 @@ fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) {
             }
         }
     }
+}
+
+/// Whether this machine visibly has no way to play sound (Linux: no ALSA card, no PulseAudio or
+/// PipeWire socket, no ALSA configuration of its own). Opening the default device there would only
+/// print a page of ALSA's own errors before failing, so the game skips it and logs one line.
+#[cfg(target_os = "linux")]
+fn no_device_visible() -> bool {
+    use std::path::{Path, PathBuf};
+    let env = |k: &str| std::env::var_os(k).is_some();
+    if env("ALSA_CONFIG_PATH") || env("PULSE_SERVER") || env("PIPEWIRE_REMOTE") {
+        return false;
+    }
+    let cards = std::fs::read_to_string("/proc/asound/cards").unwrap_or_default();
+    let has_card = cards
+        .lines()
+        .any(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()));
+    let home_rc = std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".asoundrc"));
+    let configured = Path::new("/etc/asound.conf").exists() || home_rc.is_some_and(|p| p.exists());
+    let runtime = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from);
+    let server =
+        runtime.is_some_and(|r| r.join("pulse/native").exists() || r.join("pipewire-0").exists());
+    !(has_card || configured || server)
+}
+
+#[cfg(not(target_os = "linux"))]
+fn no_device_visible() -> bool {
+    false
 }
 
 #[cfg(test)]

@@ -185,7 +185,8 @@ pub fn complete(
                 ui.label(
                     egui::RichText::new(format!("Time  {}", format_time(time)))
                         .size(22.0)
-                        .monospace(),
+                        .monospace()
+                        .color(Color32::WHITE),
                 );
                 ui.label(format!("{pickups} pickups collected"));
                 ui.add_space(12.0);
