@@ -27,6 +27,9 @@ use glam::Vec3;
 const REFINE_STEPS: u32 = 2;
 const REFINE_TOLERANCE: f32 = 0.1;
 
+/// Quads of at most this many pixels pass their object list to their children unchanged.
+const NARROW_MIN_PIXELS: u32 = 4;
+
 /// Object slot of a pixel that hit nothing.
 pub const NO_HIT: Local = Local::MAX;
 
@@ -455,15 +458,34 @@ impl Marcher<'_, '_> {
         }
         self.stats.steps += steps as u64;
         span.steps += steps;
-        if self.ctx.method == Method::ConeLerp
+        let lerp = self.ctx.method == Method::ConeLerp
             && quad.w.min(quad.h) >= 2
-            && quad.w.max(quad.h) <= q.patch_max
-            && self.patch(&quad, &span, d)
-        {
+            && quad.w.max(quad.h) <= q.patch_max;
+        // Probe just past where the quad stopped. If the field there is below minus the cone radius,
+        // every ray of the quad passes through solid by then: nothing farther can be hit (occlusion),
+        // so the children drop the objects beyond. If the probe is merely inside, a small quad may
+        // try to interpolate (its corner tests decide).
+        let mut solid_ahead = false;
+        if lerp || span.list.len() > 1 {
+            let tp = span.t + d.max(0.0) + span.t * s_hit;
+            let dp = self.sample(quad.dir * tp, &span.list).0;
+            if dp < -(tp * s_hit + q.eps_min) {
+                span.t_far = span.t_far.min(tp * (1.0 + quad.s * quad.s).sqrt());
+            }
+            solid_ahead = dp < 0.0;
+        }
+        if lerp && solid_ahead && self.patch(&quad, &span) {
             return;
         }
         let view = self.ctx.view;
+        // Narrowing costs a cone test per object per child: worth it for quads, not for pixels,
+        // which reuse their parent's list.
+        let narrow = quad.w * quad.h > NARROW_MIN_PIXELS;
         for child in quad.children(&view) {
+            if !narrow {
+                self.quad(child, span.clone());
+                continue;
+            }
             let start = self.arena.len();
             let child_span = self.narrow(&span, &child);
             self.quad(child, child_span);
@@ -472,13 +494,8 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Try to shade the quad by interpolation (`d` is the field where its march stopped); true if it did.
-    fn patch(&mut self, quad: &Quad, span: &Span, d: f32) -> bool {
-        let (t, s) = (span.t, quad.s);
-        let tp = t + d.max(0.0) + 2.5 * t * s;
-        if self.sample(quad.dir * tp, &span.list).0 >= -(tp * s) {
-            return false;
-        }
+    /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
+    fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
         let corners = quad.corners();
         let mut hits = [Hit {
             t: 0.0,

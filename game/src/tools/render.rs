@@ -1,7 +1,7 @@
 //! `render LEVEL`: render frames headlessly from the level's camera, write a PNG and a stats JSON.
 
 use clap::Args;
-use engine::{render, Frame, Method, RenderSettings, Stats};
+use engine::{render, DebugView, Frame, Method, RenderSettings, Stats};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -26,6 +26,24 @@ pub struct RenderArgs {
     /// Write statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
+    /// Debug view instead of shading: steps | patches | normals | objects.
+    #[arg(long, value_parser = parse_debug)]
+    pub debug: Option<DebugView>,
+}
+
+pub fn parse_debug(s: &str) -> Result<DebugView, String> {
+    Ok(match s {
+        "shaded" => DebugView::Shaded,
+        "steps" => DebugView::Steps,
+        "patches" => DebugView::Patches,
+        "normals" => DebugView::Normals,
+        "objects" => DebugView::Objects,
+        _ => {
+            return Err(format!(
+                "unknown debug view `{s}` (shaded, steps, patches, normals, objects)"
+            ))
+        }
+    })
 }
 
 pub fn parse_method(s: &str) -> Result<Method, String> {
@@ -93,7 +111,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let settings = RenderSettings {
         method: args.method,
         quality: scene.env.quality,
-        ..RenderSettings::default()
+        debug: args.debug.unwrap_or_default(),
     };
     let mut frame = Frame::new(args.size.0, args.size.1);
     let mut all: Vec<Stats> = Vec::with_capacity(args.frames);
