@@ -34,6 +34,9 @@ pub struct FieldObject {
 pub struct Field {
     pub origin: DVec3,
     pub objects: Vec<FieldObject>,
+    /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
+    /// (infinite objects have an infinite half-extent, so their box never prunes them).
+    boxes: Vec<[Vec3; 2]>,
 }
 
 /// Index of an object within a [`Field`].
@@ -68,8 +71,22 @@ impl Field {
                     scene_id: id,
                 }
             })
+            .collect::<Vec<FieldObject>>();
+        let boxes = objects
+            .iter()
+            .map(|o| {
+                if o.bounded {
+                    [o.center, o.half]
+                } else {
+                    [Vec3::ZERO, Vec3::INFINITY]
+                }
+            })
             .collect();
-        Field { origin, objects }
+        Field {
+            origin,
+            objects,
+            boxes,
+        }
     }
 
     /// All local indices, `0..len`.
@@ -93,17 +110,16 @@ impl Field {
         let mut best = f32::INFINITY;
         let mut who = Local::MAX;
         for &i in list {
-            let o = &self.objects[i as usize];
-            let d = if o.bounded {
-                // Positive outside the box, where it is also the distance to it.
-                let sd = crate::primitive::cuboid(p - o.center, o.half);
-                if sd > 0.0 && sd >= best {
-                    continue;
-                }
-                o.tape.eval(p).max(sd)
-            } else {
-                o.tape.eval(p)
-            };
+            let [c, h] = self.boxes[i as usize];
+            let q = (p - c).abs() - h;
+            // Squared distance outside the box: prune without a square root.
+            let out2 = q.max(Vec3::ZERO).length_squared();
+            if out2 > 0.0 && (best <= 0.0 || out2 >= best * best) {
+                continue;
+            }
+            // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
+            let sd = out2.sqrt() + q.max_element().min(0.0);
+            let d = self.objects[i as usize].tape.eval(p).max(sd);
             if d < best {
                 best = d;
                 who = i;
