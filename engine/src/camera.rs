@@ -120,6 +120,38 @@ impl View {
             .normalize()
     }
 
+    /// The cone around the pixel rays of the quad `x0..x0+w, y0..y0+h`: its unit centre direction and
+    /// slope `s = tan α` bounding the angle to every pixel-centre ray of the quad. With the centre's
+    /// image-plane point `c` (`|c| ≥ 1`) and a pixel-centre offset `δ` in the plane, `tan α ≤ |δ| / (|c| − |δ|)`.
+    #[inline]
+    pub fn quad_cone(&self, x0: u32, y0: u32, w: u32, h: u32) -> (Vec3, f32) {
+        let (cx, cy) = (x0 as f32 + w as f32 * 0.5, y0 as f32 + h as f32 * 0.5);
+        let c = self.forward
+            + self.right * (cx - self.origin_px.0)
+            + self.down * (cy - self.origin_px.1);
+        let len = c.length();
+        let dir = c / len;
+        if w == 1 && h == 1 {
+            return (dir, 0.0);
+        }
+        let (dx, dy) = ((w - 1) as f32 * 0.5, (h - 1) as f32 * 0.5);
+        let delta = (dx * dx + dy * dy).sqrt() * self.pixel_size;
+        let s = if len > 2.0 * delta {
+            delta / (len - delta)
+        } else {
+            // A quad this wide (an enormous field of view): measure the corner rays directly.
+            let (x1, y1) = (x0 + w - 1, y0 + h - 1);
+            let cmin = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+                .iter()
+                .map(|&(x, y)| dir.dot(self.pixel_dir(x, y)))
+                .fold(1.0f32, f32::min)
+                .clamp(1e-6, 1.0);
+            (1.0 - cmin * cmin).max(0.0).sqrt() / cmin
+        };
+        // Slightly enlarged to absorb rounding.
+        (dir, s * 1.0001 + 1e-7)
+    }
+
     /// Unit direction through the centre of pixel `(x, y)`.
     #[inline]
     pub fn pixel_dir(&self, x: u32, y: u32) -> Vec3 {

@@ -229,3 +229,28 @@ fn culling_keeps_only_visible_objects() {
     );
     assert!(stats.visible_objects > 0);
 }
+
+#[test]
+fn quad_cones_contain_every_pixel_ray() {
+    for fov in [1.0, 60.0, 120.0, 170.0] {
+        let cam = Camera::look_at(DVec3::ZERO, DVec3::new(0.3, 1.0, 0.2), fov);
+        let view = cam.view(97, 61);
+        for &(x0, y0, w, h) in &[
+            (0, 0, 97, 61),
+            (10, 5, 8, 8),
+            (90, 50, 7, 11),
+            (3, 40, 2, 1),
+            (50, 30, 1, 1),
+        ] {
+            let (dir, s) = engine::render::pixel_cone(&view, x0, y0, w, h);
+            for y in y0..y0 + h {
+                for x in x0..x0 + w {
+                    let d = view.pixel_dir(x, y);
+                    // tan of the angle, precise for small angles too.
+                    let tan = d.cross(dir).length() / d.dot(dir).max(1e-9);
+                    assert!(tan <= s + 1e-5, "fov {fov} quad {x0},{y0} {w}x{h}: pixel {x},{y} at tan {tan} outside s {s}");
+                }
+            }
+        }
+    }
+}

@@ -86,18 +86,7 @@ pub struct FrameCtx<'a> {
 /// Centre direction and cone slope `s = tan α` of the quad `x0..x0+w, y0..y0+h` (pixel rays through
 /// pixel centres). `s` is slightly enlarged to absorb rounding.
 pub fn pixel_cone(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> (Vec3, f32) {
-    let dir = view.dir(x0 as f32 + w as f32 * 0.5, y0 as f32 + h as f32 * 0.5);
-    if w == 1 && h == 1 {
-        return (dir, 0.0);
-    }
-    let (x1, y1) = (x0 + w - 1, y0 + h - 1);
-    let c = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
-        .iter()
-        .map(|&(x, y)| dir.dot(view.pixel_dir(x, y)))
-        .fold(1.0f32, f32::min)
-        .clamp(1e-6, 1.0);
-    let s = (1.0 - c * c).max(0.0).sqrt() / c;
-    (dir, s * 1.0001 + 1e-7)
+    view.quad_cone(x0, y0, w, h)
 }
 
 /// One traced pixel.
