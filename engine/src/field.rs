@@ -101,7 +101,7 @@ impl Field {
     }
 
     /// Distance bound at `p` and the local index of the object that gave it.
-    #[inline]
+    #[inline(always)]
     pub fn nearest(&self, p: Vec3, list: &[Local]) -> (f32, Local) {
         if let [i] = list {
             // One object: its tape alone is the bound; the box cannot prune anything.

@@ -219,7 +219,7 @@ impl Marcher<'_, '_> {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn sample(&mut self, p: Vec3, list: &std::ops::Range<usize>) -> (f32, Local) {
         self.stats.evals += 1;
         self.ctx.field.nearest(p, &self.arena[list.clone()])
