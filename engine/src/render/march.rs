@@ -450,20 +450,17 @@ impl Marcher<'_, '_> {
         let lerp = self.ctx.method == Method::ConeLerp
             && quad.w.min(quad.h) >= 2
             && quad.w.max(quad.h) <= q.patch_max;
-        // Probe just past where the quad stopped. If the field there is below minus the cone radius,
-        // every ray of the quad passes through solid by then: nothing farther can be hit (occlusion),
-        // so the children drop the objects beyond. If the probe is merely inside, a small quad may
-        // try to interpolate (its corner tests decide).
-        let mut solid_ahead = false;
-        if lerp || span.list.len() > 1 {
+        // Occlusion: probe just past where the quad stopped. If the field there is below minus the
+        // cone radius, every ray of the quad passes through solid by then, so nothing farther can be
+        // hit and the children drop the objects beyond.
+        if span.list.len() > 1 {
             let tp = span.t + d.max(0.0) + span.t * s_hit;
             let dp = self.sample(quad.dir * tp, &span.list).0;
             if dp < -(tp * s_hit + q.eps_min) {
                 span.t_far = span.t_far.min(tp * (1.0 + quad.s * quad.s).sqrt());
             }
-            solid_ahead = dp < 0.0;
         }
-        if lerp && solid_ahead && self.patch(&quad, &span) {
+        if lerp && self.patch(&quad, &span) {
             return;
         }
         let view = self.ctx.view;
@@ -491,6 +488,7 @@ impl Marcher<'_, '_> {
             who: NO_HIT,
             normal: Vec3::ZERO,
         }; 4];
+        // Traced pixels are cached, so when a test fails the children reuse these results.
         for (k, &(x, y)) in corners.iter().enumerate() {
             match self.pixel(x, y, span) {
                 Some(hit) => hits[k] = hit,
@@ -515,6 +513,20 @@ impl Marcher<'_, '_> {
         let tol = 2.0 * self.eps(t_max) + 0.02 * (pts[3] - pts[0]).length();
         if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
             return false;
+        }
+        // Patches with interior pixels also trace their centre pixel: it must hit the same object on
+        // the same plane (this catches a thin object or a hole in the middle).
+        if quad.w >= 4 && quad.h >= 4 {
+            let (cx, cy) = (quad.x0 + quad.w / 2, quad.y0 + quad.h / 2);
+            match self.pixel(cx, cy, span) {
+                Some(c) if c.who == hits[0].who => {
+                    let pc = view.pixel_dir(cx, cy) * c.t;
+                    if (pc - pts[0]).dot(n).abs() > tol || c.normal.dot(n0) < q.patch_normal_dot {
+                        return false;
+                    }
+                }
+                _ => return false,
+            }
         }
         let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
         let steps = span.steps.min(u16::MAX as u32) as u16;
