@@ -1,5 +1,23 @@
 //! Quality presets (`low`, `medium`, `high`, `ultra`): named points on the measured speed–accuracy
 //! front (see the `tradeoff` tool and the README's table), used by the game's menu and the CLI.
+//!
+//! Chosen from `game tradeoff` sweeps (one knob at a time around the level defaults, against per-pixel
+//! sphere tracing with `eps_scale` 0.25 and 2000 steps; tables and plots in `docs/tradeoff.md`).
+//! RGB PSNR / hit-miss mismatch / evaluations per output pixel measured for each preset:
+//!
+//! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
+//! |---|---|---|
+//! | low (cone-lerp, 0.5x, eps 1) | 29.3 dB, 1.09 %, 0.43 | 25.4 dB, 0.50 %, 2.2 |
+//! | medium (cone-lerp, 0.75x, eps 1) | 31.1 dB, 0.78 %, 0.81 | 26.9 dB, 0.30 %, 4.8 |
+//! | high (cone-lerp, 1x, eps 0.5) | 39.6 dB, 0.15 %, 1.34 | 32.6 dB, 0.08 %, 8.6 |
+//! | ultra (cone, 1x, eps 0.5) | 39.6 dB, 0.15 %, 2.56 | 32.7 dB, 0.05 %, 9.5 |
+//!
+//! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no reliable saving, so `low` drops resolution
+//! instead; `eps_scale` 0.5 is the largest single gain (+6.9 dB seed, +4.2 dB proc for ~5 % more
+//! evaluations) and makes `high`, which dominates the old `high` (`cone`, eps 1) on both levels;
+//! `ultra` keeps per-quad marching without patches (lowest mismatch on `proc:1`). `max_steps` above 64
+//! and `patch_normal_dot` in 0.5–0.99 changed nothing measurable. Frame times are in the doc (noisy:
+//! a shared 2-core machine).
 
 use super::{Method, Quality};
 
@@ -35,17 +53,17 @@ impl Preset {
     /// The method this preset renders with.
     pub fn method(self) -> Method {
         match self {
-            Preset::Low | Preset::Medium => Method::ConeLerp,
-            Preset::High | Preset::Ultra => Method::Cone,
+            Preset::Low | Preset::Medium | Preset::High => Method::ConeLerp,
+            Preset::Ultra => Method::Cone,
         }
     }
 
     /// The level's quality knobs adjusted for this preset (the level keeps its far distance).
     pub fn apply(self, base: Quality) -> Quality {
         let (eps_scale, max_steps, patch_max, patch_normal_dot) = match self {
-            Preset::Low => (2.0, 64, 16, 0.8),
+            Preset::Low => (1.0, 64, 16, 0.8),
             Preset::Medium => (1.0, 96, 8, 0.9),
-            Preset::High => (1.0, 128, 0, 0.9),
+            Preset::High => (0.5, 128, 8, 0.9),
             Preset::Ultra => (0.5, 256, 0, 0.9),
         };
         Quality {

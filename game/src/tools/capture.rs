@@ -1,12 +1,272 @@
-//! `capture` (placeholder).
+//! `capture LEVEL`: frame-time capture along a camera path. Renders `--frames` cameras spread evenly
+//! along a named path of the level (the first one by default) or a path file recorded by the game
+//! (`--path-file`, a JSON [`engine::CameraPath`]), and writes one CSV row per frame, a summary JSON
+//! (mean, median, p95, p99, max, fps and the settings used) and optionally a frame-time plot with median
+//! and p99 lines. A progress bar shows when stderr is a terminal. The rendering core is in
+//! [`super::frametime`].
 
+use super::frametime::{self, CaptureSettings, FrameRecord, Summary};
+use super::plot;
+use super::render::{parse_method, parse_size, pool, save_png};
 use clap::Args;
+use engine::{CameraPath, Keyframe, Method, Preset, Scene};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct CaptureArgs {
+    /// Level script (`levels/*.rhai`) or `proc:SEED`.
     pub level: String,
+    /// Camera path of the level (default: its first path, by name).
+    #[arg(long)]
+    pub path: Option<String>,
+    /// Camera path recorded by the game (JSON `CameraPath`), instead of a level path.
+    #[arg(long, conflicts_with = "path")]
+    pub path_file: Option<PathBuf>,
+    /// sphere | relaxed | cone | cone-lerp (default: the preset's, else cone-lerp).
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    /// low | medium | high | ultra: the preset's knobs and resolution scale (default: the level's knobs).
+    #[arg(long, value_parser = parse_preset)]
+    pub preset: Option<Preset>,
+    /// Window size, WIDTHxHEIGHT (a preset renders at its resolution scale of it).
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Frames along the path.
+    #[arg(long, default_value_t = 120)]
+    pub frames: usize,
+    /// Per-frame CSV output.
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// Summary JSON output.
+    #[arg(long)]
+    pub summary: PathBuf,
+    /// Frame-time plot (PNG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Also write every frame as `DIR/frame_NNNN.png`.
+    #[arg(long)]
+    pub frames_dir: Option<PathBuf>,
 }
 
-pub fn run(_args: &CaptureArgs) -> Result<(), String> {
-    Err("not implemented yet".into())
+pub fn parse_preset(s: &str) -> Result<Preset, String> {
+    Preset::parse(s).ok_or_else(|| format!("unknown preset `{s}` (low, medium, high, ultra)"))
+}
+
+/// A capture resolved from its arguments: the scene, the path and the render settings.
+pub struct Capture {
+    pub scene: Scene,
+    /// Name of the path (`file:NAME` for a path file, `camera` for the level camera).
+    pub path_name: String,
+    pub path: CameraPath,
+    pub settings: CaptureSettings,
+}
+
+/// The path a capture follows: a path file, the named level path, the first level path, or (for a level
+/// without paths) its start camera held still.
+pub fn resolve_path(
+    scene: &Scene,
+    name: Option<&str>,
+    file: Option<&Path>,
+) -> Result<(String, CameraPath), String> {
+    if let Some(file) = file {
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| format!("{}: cannot read path file: {e}", file.display()))?;
+        let path: CameraPath = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a camera path: {e}", file.display()))?;
+        if path.keys.is_empty() {
+            return Err(format!(
+                "{}: the camera path has no keyframes",
+                file.display()
+            ));
+        }
+        return Ok((format!("file:{}", file.display()), path));
+    }
+    let paths = &scene.env.paths;
+    match name {
+        Some(n) => paths
+            .get(n)
+            .map(|p| (n.to_string(), p.clone()))
+            .ok_or_else(|| {
+                let known: Vec<&str> = paths.keys().map(String::as_str).collect();
+                format!(
+                    "no camera path `{n}` in the level (it has: {})",
+                    known.join(", ")
+                )
+            }),
+        None => match paths.iter().next() {
+            Some((n, p)) => Ok((n.clone(), p.clone())),
+            None => {
+                let c = scene.env.camera;
+                let key = Keyframe {
+                    position: c.position,
+                    target: c.position + c.forward.as_dvec3(),
+                };
+                Ok(("camera".into(), CameraPath { keys: vec![key] }))
+            }
+        },
+    }
+}
+
+impl Capture {
+    pub fn from_args(args: &CaptureArgs) -> Result<Capture, String> {
+        let scene = crate::level::load(&args.level)?;
+        let (path_name, path) =
+            resolve_path(&scene, args.path.as_deref(), args.path_file.as_deref())?;
+        let base = scene.env.quality;
+        let (method, quality, scale) = match args.preset {
+            Some(p) => (p.method(), p.apply(base), p.resolution_scale()),
+            None => (Method::ConeLerp, base, 1.0),
+        };
+        let scaled = |v: u32| ((v as f32 * scale).round() as u32).max(1);
+        let settings = CaptureSettings {
+            method: args.method.unwrap_or(method),
+            quality,
+            width: scaled(args.size.0),
+            height: scaled(args.size.1),
+        };
+        Ok(Capture {
+            scene,
+            path_name,
+            path,
+            settings,
+        })
+    }
+}
+
+fn progress(frames: usize) -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(frames as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}")
+    {
+        bar.set_style(style);
+    }
+    Some(bar)
+}
+
+/// The frame-time plot: ms per frame, with the median and p99 as horizontal lines.
+pub fn plot_frame_times(
+    path: &Path,
+    records: &[FrameRecord],
+    s: &Summary,
+    title: &str,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let n = records.len().max(2) as f64;
+    let top = s.max_ms.max(s.p99_ms).max(1e-3) * 1.15;
+    let axes = plot::Axes {
+        title,
+        x_label: "frame",
+        y_label: "ms",
+        x: 0.0..(n - 1.0),
+        y: 0.0..top,
+    };
+    let (median, p99) = (RGBColor(220, 120, 0), RGBColor(200, 0, 0));
+    let legend = [
+        (BLUE, "frame time".to_string()),
+        (median, format!("median {:.2} ms", s.median_ms)),
+        (p99, format!("p99 {:.2} ms", s.p99_ms)),
+    ];
+    plot::chart(path, (960, 480), &axes, &legend, |c| {
+        let e = |e: DrawingAreaErrorKind<_>| format!("{}: cannot draw: {e}", path.display());
+        let pts: Vec<(f64, f64)> = records
+            .iter()
+            .map(|r| (r.frame as f64, r.stats.total_ms))
+            .collect();
+        c.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+            .map_err(e)?;
+        c.draw_series(pts.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))
+            .map_err(e)?;
+        for (v, col) in [(s.median_ms, median), (s.p99_ms, p99)] {
+            c.draw_series(LineSeries::new(
+                [(0.0, v), (n - 1.0, v)],
+                col.stroke_width(2),
+            ))
+            .map_err(e)?;
+        }
+        Ok(())
+    })
+    .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+pub fn run(args: &CaptureArgs) -> Result<(), String> {
+    if args.frames == 0 {
+        return Err("--frames must be at least 1".into());
+    }
+    let cap = Capture::from_args(args)?;
+    let hfov = cap.scene.env.camera.hfov_deg;
+    let cameras = frametime::cameras(&cap.path, args.frames, hfov)
+        .map_err(|e| format!("{} ({}): {e}", args.level, cap.path_name))?;
+    let pool = pool(args.threads)?;
+    if let Some(dir) = &args.frames_dir {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let bar = progress(cameras.len());
+    let mut save_err = None;
+    let records = pool.install(|| {
+        frametime::capture(&cap.scene, &cameras, &cap.settings, |rec, frame| {
+            if let Some(b) = &bar {
+                b.set_message(format!("{:.1} ms", rec.stats.total_ms));
+                b.inc(1);
+            }
+            if let Some(dir) = &args.frames_dir {
+                if let Err(e) = save_png(frame, &dir.join(format!("frame_{:04}.png", rec.frame))) {
+                    save_err.get_or_insert(e);
+                }
+            }
+        })
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let records = records.map_err(|e| format!("{}: {e}", args.level))?;
+    if let Some(e) = save_err {
+        return Err(e);
+    }
+    let summary = Summary::of(&records);
+    let mut settings = frametime::settings_json(&cap.settings, pool.current_num_threads());
+    settings["level"] = args.level.clone().into();
+    settings["path"] = cap.path_name.clone().into();
+    settings["preset"] = args.preset.map(|p| p.name()).into();
+    settings["window_width"] = args.size.0.into();
+    settings["window_height"] = args.size.1.into();
+    let write = |p: &Path, text: String| {
+        std::fs::write(p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))
+    };
+    write(&args.csv, frametime::to_csv(&records))?;
+    let json = summary.to_json(settings);
+    write(
+        &args.summary,
+        serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,
+    )?;
+    if let Some(p) = &args.plot {
+        let title = format!(
+            "{} {} {}x{}",
+            args.level, cap.settings.method, cap.settings.width, cap.settings.height
+        );
+        plot_frame_times(p, &records, &summary, &title)?;
+    }
+    println!(
+        "{} ({}) {} {}x{} threads={} frames={}: median {:.2} ms ({:.1} fps), p95 {:.2}, p99 {:.2}, max {:.2} ms, {:.3} evals/pixel",
+        args.level,
+        cap.path_name,
+        cap.settings.method,
+        cap.settings.width,
+        cap.settings.height,
+        pool.current_num_threads(),
+        summary.frames,
+        summary.median_ms,
+        summary.fps_median,
+        summary.p95_ms,
+        summary.p99_ms,
+        summary.max_ms,
+        summary.mean_evals_per_pixel,
+    );
+    Ok(())
 }

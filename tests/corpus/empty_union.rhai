@@ -1,0 +1,1 @@
+add(union_all([]));

@@ -1,0 +1,1 @@
+eval("add(sphere(1))");

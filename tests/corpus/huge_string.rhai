@@ -1,0 +1,4 @@
+let s = "xxxxxxxxxx";
+for i in 0..30 {
+    s += s;
+}

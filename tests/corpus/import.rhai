@@ -1,0 +1,2 @@
+import "other" as other;
+add(sphere(1));

@@ -1,0 +1,2 @@
+let r = 0.0 / 0.0;
+add(sphere(r));

@@ -1,0 +1,2 @@
+add(sphere(1));
+quality(#{ max_steps: -5 });

@@ -1,0 +1,2 @@
+// a typo in a constructor
+add(spheer(1));

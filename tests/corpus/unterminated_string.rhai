@@ -1,0 +1,2 @@
+let s = "never closed;
+add(sphere(1));

@@ -1,0 +1,339 @@
+//! Frame-time capture: a short capture along the seed demo's `orbit` path (through the same
+//! `frametime` code `game capture` runs) has the documented CSV and summary structure, evaluation counts
+//! within stated bounds, and bit-identical images across runs and thread counts. No wall-clock
+//! assertion: times are only checked to be finite and ordered. The end-to-end test drives the built
+//! `game` binary when `target/release/game` exists.
+
+use engine::{CameraPath, Keyframe, Method, Quality, Scene};
+use glam::DVec3;
+use sdf_tests::frametime::{self, CaptureSettings, FrameRecord, Summary, CSV_COLUMNS};
+use sdf_tests::{assert_sane, load_level, pool};
+use std::path::PathBuf;
+use std::process::Command;
+
+const FRAMES: usize = 6;
+const SIZE: (u32, u32) = (64, 36);
+
+fn seed() -> Scene {
+    load_level("seed_demo.rhai")
+}
+
+fn settings(scene: &Scene, method: Method) -> CaptureSettings {
+    CaptureSettings {
+        method,
+        quality: scene.env.quality,
+        width: SIZE.0,
+        height: SIZE.1,
+    }
+}
+
+fn run_capture(scene: &Scene, method: Method, threads: usize) -> Vec<FrameRecord> {
+    let path = &scene.env.paths["orbit"];
+    let cams = frametime::cameras(path, FRAMES, scene.env.camera.hfov_deg).unwrap();
+    let s = settings(scene, method);
+    pool(threads).install(|| {
+        frametime::capture(scene, &cams, &s, |rec, frame| {
+            assert_sane(frame, &rec.stats, &s.quality, method, "capture frame");
+        })
+        .unwrap()
+    })
+}
+
+#[test]
+fn capture_csv_has_one_row_per_frame_with_the_documented_columns() {
+    let scene = seed();
+    let recs = run_capture(&scene, Method::ConeLerp, 2);
+    let csv = frametime::to_csv(&recs);
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "frame,ms,cull_ms,march_ms,shade_ms,evals_per_pixel,steps_per_pixel,cam_x,cam_y,cam_z,image_hash"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), FRAMES);
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), CSV_COLUMNS.len(), "row {i}: {r:?}");
+        assert_eq!(r[0].parse::<usize>().unwrap(), i);
+        let nums: Vec<f64> = r[1..10].iter().map(|v| v.parse::<f64>().unwrap()).collect();
+        assert!(nums.iter().all(|v| v.is_finite()), "row {i}: {r:?}");
+        assert!(nums[..6].iter().all(|v| *v >= 0.0), "row {i}: {r:?}");
+        // The orbit's keys lie on a horizontal circle of radius 200 (Catmull-Rom between them
+        // cuts inside it by up to about 1 %).
+        let p = DVec3::new(nums[6], nums[7], nums[8]);
+        assert!((p.truncate().length() - 199.0).abs() < 3.0, "row {i}: {p}");
+        assert!(p.z.abs() < 1e-9, "row {i}: {p}");
+        assert_eq!(r[10].len(), 16, "hash column: {r:?}");
+        assert!(u64::from_str_radix(r[10], 16).is_ok());
+    }
+    // The path starts at the level's camera and closes the loop where it began.
+    let first = recs[0].camera.position;
+    let last = recs[FRAMES - 1].camera.position;
+    assert!(
+        (first - DVec3::new(0.0, -200.0, 0.0)).length() < 1e-3,
+        "{first}"
+    );
+    assert!((last - first).length() < 1e-3, "{last}");
+}
+
+#[test]
+fn capture_summary_json_has_the_statistics_and_settings() {
+    let scene = seed();
+    let recs = run_capture(&scene, Method::ConeLerp, 2);
+    let s = Summary::of(&recs);
+    let v = s.to_json(frametime::settings_json(
+        &settings(&scene, Method::ConeLerp),
+        2,
+    ));
+    for key in [
+        "frames",
+        "mean_ms",
+        "median_ms",
+        "p95_ms",
+        "p99_ms",
+        "max_ms",
+        "fps_median",
+    ] {
+        assert!(v[key].is_number(), "{key} missing in {v}");
+    }
+    assert_eq!(v["frames"], FRAMES);
+    assert_eq!(v["settings"]["method"], "cone-lerp");
+    assert_eq!(v["settings"]["width"], SIZE.0);
+    assert_eq!(v["settings"]["threads"], 2);
+    assert_eq!(v["settings"]["quality"]["max_steps"], 100);
+    let ms: Vec<f64> = recs.iter().map(|r| r.stats.total_ms).collect();
+    let min = ms.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(min <= s.median_ms && s.median_ms <= s.p95_ms, "{s:?}");
+    assert!(s.p95_ms <= s.p99_ms && s.p99_ms <= s.max_ms, "{s:?}");
+    assert!(min <= s.mean_ms && s.mean_ms <= s.max_ms, "{s:?}");
+    assert!((s.fps_median * s.median_ms - 1000.0).abs() < 1e-6, "{s:?}");
+    // With 6 frames the nearest-rank p95 and p99 are both the slowest frame.
+    assert_eq!(s.p99_ms, s.max_ms);
+}
+
+/// Stated bounds on the SDF evaluations per pixel of the seed demo along `orbit` at 64x36. The hard
+/// ceiling is the engine's: `max_steps × levels` steps per pixel plus four probes (see `assert_sane`,
+/// run on every frame). The bands below are this scene's measured range with a wide margin (sphere
+/// tracing measures about 2-5, cone methods 0.7-3): a regression that, say, disables tile culling or
+/// cone stepping leaves them.
+#[test]
+fn capture_evaluation_counts_are_within_stated_bounds() {
+    let scene = seed();
+    for (method, lo, hi) in [
+        (Method::Sphere, 1.0, 12.0),
+        (Method::Relaxed, 1.0, 12.0),
+        (Method::Cone, 0.3, 6.0),
+        (Method::ConeLerp, 0.3, 6.0),
+    ] {
+        for r in run_capture(&scene, method, 2) {
+            let e = r.stats.evals_per_pixel();
+            assert!(
+                (lo..=hi).contains(&e),
+                "{method} frame {}: {e:.3} evals/pixel outside [{lo}, {hi}]",
+                r.frame
+            );
+            assert!(r.stats.steps <= r.stats.evals, "{method}: steps > evals");
+            assert_eq!(r.stats.pixels, (SIZE.0 * SIZE.1) as u64);
+            assert_eq!(r.stats.scene_objects, 1);
+        }
+    }
+}
+
+#[test]
+fn capture_images_are_identical_across_runs_and_thread_counts() {
+    let scene = seed();
+    for method in [Method::Sphere, Method::ConeLerp] {
+        let a = run_capture(&scene, method, 1);
+        let b = run_capture(&scene, method, 1);
+        let c = run_capture(&scene, method, 2);
+        let key = |v: &[FrameRecord]| -> Vec<(u64, u64, u64, u64)> {
+            v.iter()
+                .map(|r| {
+                    (
+                        r.image_hash,
+                        r.stats.evals,
+                        r.stats.steps,
+                        r.stats.interpolated_pixels,
+                    )
+                })
+                .collect()
+        };
+        assert_eq!(key(&a), key(&b), "{method}: two runs on one thread differ");
+        assert_eq!(key(&a), key(&c), "{method}: 1 and 2 threads differ");
+        assert_eq!(c[0].stats.threads, 2);
+        assert_eq!(a[0].stats.threads, 1);
+        // The orbit moves: frames differ from each other (the hash is not constant).
+        assert_ne!(a[0].image_hash, a[1].image_hash);
+    }
+}
+
+#[test]
+fn capture_rejects_empty_paths_and_zero_frames() {
+    let empty = CameraPath { keys: vec![] };
+    assert!(frametime::cameras(&empty, 4, 60.0).is_err());
+    let one = CameraPath {
+        keys: vec![Keyframe {
+            position: DVec3::new(0.0, -10.0, 0.0),
+            target: DVec3::ZERO,
+        }],
+    };
+    assert!(frametime::cameras(&one, 0, 60.0).is_err());
+    assert_eq!(frametime::cameras(&one, 3, 60.0).unwrap().len(), 3);
+    // A key looking straight down its up vector cannot render: reported, not panicking.
+    let bad = CameraPath {
+        keys: vec![Keyframe {
+            position: DVec3::new(0.0, 0.0, 10.0),
+            target: DVec3::ZERO,
+        }],
+    };
+    let e = frametime::cameras(&bad, 2, 60.0).unwrap_err();
+    assert!(e.contains("camera 0"), "{e}");
+    let _ = Quality::default();
+}
+
+// ---- end to end, through the binary ------------------------------------------------------------------
+
+fn game_binary() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/release/game");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "skipping: {} not built (run `cargo build --release` first)",
+            p.display()
+        );
+        None
+    }
+}
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sdf-capture-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn capture_binary_writes_csv_summary_and_plot() {
+    let Some(game) = game_binary() else { return };
+    let dir = tmp_dir("bin");
+    let level = sdf_tests::level_path("seed_demo.rhai");
+    let run = |extra: &[&str], tag: &str| {
+        let out = Command::new(&game)
+            .arg("capture")
+            .arg(&level)
+            .args(["--size", "48x27", "--frames", "5", "--threads", "1"])
+            .args(extra)
+            .arg("--csv")
+            .arg(dir.join(format!("{tag}.csv")))
+            .arg("--summary")
+            .arg(dir.join(format!("{tag}.json")))
+            .arg("--plot")
+            .arg(dir.join(format!("{tag}.png")))
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (ok, err) = run(&["--path", "orbit"], "a");
+    assert!(ok, "capture failed: {err}");
+    let csv = std::fs::read_to_string(dir.join("a.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 6);
+    assert!(csv.starts_with("frame,ms,cull_ms,march_ms,shade_ms,"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("a.json")).unwrap()).unwrap();
+    assert_eq!(json["frames"], 5);
+    assert_eq!(json["settings"]["path"], "orbit");
+    assert_eq!(json["settings"]["threads"], 1);
+    let png = image::open(dir.join("a.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (960, 480));
+
+    // The same path as a recorded path file gives the same images (hash column).
+    let path_file = dir.join("orbit.json");
+    let scene = seed();
+    std::fs::write(
+        &path_file,
+        serde_json::to_string(&scene.env.paths["orbit"]).unwrap(),
+    )
+    .unwrap();
+    let (ok, err) = run(&["--path-file", path_file.to_str().unwrap()], "b");
+    assert!(ok, "capture with a path file failed: {err}");
+    let hashes = |t: &str| -> Vec<String> {
+        t.lines()
+            .skip(1)
+            .map(|l| l.rsplit(',').next().unwrap().to_string())
+            .collect()
+    };
+    let csv_b = std::fs::read_to_string(dir.join("b.csv")).unwrap();
+    assert_eq!(hashes(&csv), hashes(&csv_b));
+
+    // A preset renders at its resolution scale; an unknown path is a clear error.
+    let (ok, err) = run(&["--preset", "low"], "c");
+    assert!(ok, "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("c.json")).unwrap()).unwrap();
+    assert_eq!(json["settings"]["preset"], "low");
+    assert_eq!(json["settings"]["window_width"], 48);
+    let (ok, err) = run(&["--path", "nowhere"], "d");
+    assert!(!ok);
+    assert!(err.contains("no camera path `nowhere`"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The procedural level through the binary: a short capture along its default path on 1 and 2
+/// threads gives identical image hashes per frame, and evaluations per pixel within the stated band
+/// (measured about 8 at 160x90 for `proc:1`; 0.5-40 allowed).
+#[test]
+fn capture_binary_proc_level_is_identical_across_thread_counts() {
+    let Some(game) = game_binary() else { return };
+    let dir = tmp_dir("proc");
+    let run = |threads: &str| -> String {
+        let csv = dir.join(format!("t{threads}.csv"));
+        let out = Command::new(&game)
+            .args([
+                "capture",
+                "proc:1",
+                "--size",
+                "64x36",
+                "--frames",
+                "4",
+                "--threads",
+                threads,
+            ])
+            .arg("--csv")
+            .arg(&csv)
+            .arg("--summary")
+            .arg(dir.join(format!("t{threads}.json")))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(csv).unwrap()
+    };
+    let (one, two) = (run("1"), run("2"));
+    let cols = |t: &str, k: usize| -> Vec<String> {
+        t.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(k).unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(one.lines().count(), 5);
+    assert_eq!(
+        cols(&one, 10),
+        cols(&two, 10),
+        "image hashes differ across threads"
+    );
+    assert_eq!(
+        cols(&one, 5),
+        cols(&two, 5),
+        "evaluation counts differ across threads"
+    );
+    for e in cols(&one, 5) {
+        let e: f64 = e.parse().unwrap();
+        assert!((0.5..=40.0).contains(&e), "{e} evals/pixel");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,409 @@
+//! Property tests: every primitive and operator compiles to a Lipschitz-1 bound; finite repetition is
+//! never above the true distance of its copies and is Lipschitz-1 within a cell; a quad's cone
+//! ([`engine::render::pixel_cone`]) contains its pixel rays, and a cone step never passes a surface a
+//! per-pixel ray of the quad would hit; cone-rendered depth is never behind sphere-rendered depth.
+
+use engine::field::Field;
+use engine::render::pixel_cone;
+use engine::{tape, Camera, Environment, Frame, Method, Quality, Scene, Shape};
+use glam::{DVec3, Vec3};
+use proptest::prelude::*;
+use sdf_tests::{near_edge, render_with};
+
+fn v3(r: std::ops::Range<f32>) -> impl Strategy<Value = Vec3> {
+    (r.clone(), r.clone(), r).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+fn leaf() -> impl Strategy<Value = Shape> {
+    prop_oneof![
+        (0.1f32..3.0).prop_map(|r| Shape::sphere(r).unwrap()),
+        v3(0.1..3.0).prop_map(|h| Shape::cuboid(h).unwrap()),
+        (v3(0.2..3.0), 0.0f32..1.0)
+            .prop_map(|(h, k)| Shape::round_box(h, k * h.min_element()).unwrap()),
+        (v3(-2.0..2.0), v3(-2.0..2.0), 0.1f32..1.0)
+            .prop_map(|(a, b, r)| Shape::capsule(a, b, r).unwrap()),
+        (0.1f32..2.0, 0.1f32..2.0).prop_map(|(r, h)| Shape::cylinder(r, h).unwrap()),
+        (0.5f32..3.0, 0.1f32..0.5).prop_map(|(a, b)| Shape::torus(a, b).unwrap()),
+        (0.1f32..2.0, 0.0f32..2.0, 0.1f32..2.0).prop_map(|(h, a, b)| Shape::cone(h, a, b).unwrap()),
+        (v3(-1.0..1.0), -2.0f64..2.0).prop_filter_map("zero normal", |(n, o)| {
+            (n.length() > 0.1).then(|| Shape::plane(n, o).unwrap())
+        }),
+    ]
+}
+
+/// Random shape trees of primitives, CSG, blends and transforms (no repetition: see its own test).
+fn shape() -> impl Strategy<Value = Shape> {
+    leaf().prop_recursive(3, 12, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| a.union(&b)),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| a.intersect(&b)),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| a.subtract(&b)),
+            (inner.clone(), inner.clone(), 0.01f32..2.0)
+                .prop_map(|(a, b, k)| a.smooth_union(&b, k).unwrap()),
+            (inner.clone(), inner.clone(), 0.01f32..2.0)
+                .prop_map(|(a, b, k)| a.smooth_intersect(&b, k).unwrap()),
+            (inner.clone(), inner.clone(), 0.01f32..2.0)
+                .prop_map(|(a, b, k)| a.smooth_subtract(&b, k).unwrap()),
+            (inner.clone(), v3(-3.0..3.0)).prop_map(|(a, o)| a.translate(o.as_dvec3()).unwrap()),
+            (inner.clone(), v3(-1.0..1.0), -360.0f32..360.0)
+                .prop_filter_map("zero axis", |(a, ax, deg)| (ax.length() > 0.1)
+                    .then(|| a.rotate(ax, deg).unwrap())),
+            (inner.clone(), 0.1f32..5.0).prop_map(|(a, k)| a.scale(k).unwrap()),
+            (inner.clone(), v3(0.05..5.0)).prop_map(|(a, k)| a.scale_xyz(k).unwrap()),
+            (inner, any::<[bool; 3]>()).prop_map(|(a, m)| a.mirror(m)),
+        ]
+    })
+}
+
+/// Pairs of points: anywhere in the box, and close pairs (where a kink would show).
+fn pairs() -> impl Strategy<Value = Vec<(Vec3, Vec3)>> {
+    prop::collection::vec(
+        (
+            v3(-6.0..6.0),
+            v3(-1.0..1.0),
+            prop_oneof![Just(1e-3f32), Just(0.1), Just(3.0)],
+        )
+            .prop_map(|(a, d, s)| (a, a + d * s)),
+        32,
+    )
+}
+
+fn lipschitz_ok(fa: f32, fb: f32, a: Vec3, b: Vec3) -> bool {
+    (fa - fb).abs() <= (a - b).length() * (1.0 + 1e-4) + 1e-5 * (1.0 + fa.abs().max(fb.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// |f(a) − f(b)| ≤ |a − b|·(1 + 1e-4) + 1e-5 (relative to the magnitude, for f32 rounding).
+    #[test]
+    fn every_primitive_and_operator_is_lipschitz_1(s in shape(), pts in pairs()) {
+        let t = tape::compile(&s, DVec3::ZERO).unwrap();
+        for (a, b) in pts {
+            let (fa, fb) = (t.eval(a), t.eval(b));
+            prop_assert!(fa.is_finite() && fb.is_finite(), "{fa} {fb} for {s:?}");
+            prop_assert!(lipschitz_ok(fa, fb, a, b), "|{fa} - {fb}| > |{a} - {b}| for {s:?}");
+        }
+    }
+
+    /// The field over several objects (min over `max(tape, box distance)`, with box pruning) is
+    /// Lipschitz-1 too, compiled relative to an arbitrary origin.
+    #[test]
+    fn the_scene_field_is_lipschitz_1(
+        shapes in prop::collection::vec(shape(), 1..5),
+        origin in v3(-5.0..5.0),
+        pts in pairs(),
+    ) {
+        let scene = Scene::new(shapes, Environment::default()).unwrap();
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        let field = Field::compile(&scene, origin.as_dvec3(), &ids);
+        let all = field.all();
+        for (a, b) in pts {
+            let (fa, fb) = (field.distance(a, &all), field.distance(b, &all));
+            if fa.is_infinite() && fb.is_infinite() {
+                continue; // every object was empty (culled at construction)
+            }
+            prop_assert!(lipschitz_ok(fa, fb, a, b), "|{fa} - {fb}| > |{a} - {b}|");
+        }
+    }
+
+    /// Finite repetition of centred copies whose boxes stay inside their cells (spacing at least the
+    /// child's box, the usual case): never above the true distance outside (brute force over all copies
+    /// of an exact child), never deeper than it inside, the same sign, and Lipschitz-1 for pairs in the
+    /// same cell.
+    #[test]
+    fn repetition_is_a_bound_and_lipschitz_within_a_cell(
+        child in leaf().prop_filter("bounded and centred", |s| !matches!(
+            s.node(),
+            engine::shape::Node::Plane { .. } | engine::shape::Node::Capsule { .. }
+        )),
+        gap in v3(1.001..2.0),
+        count in (1u32..4, 1u32..4, 1u32..3),
+        pts in pairs(),
+    ) {
+        let b = engine::bounds::shape_bounds(&child);
+        let spacing = (b.hi - b.lo).as_vec3() * gap;
+        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts)?;
+    }
+
+    /// The same with overlapping copies (spacing down to a tenth of the child's box) and off-centre
+    /// children (capsules), whose boxes reach into neighbouring cells. Fails today: see
+    /// `repeat_reads_zero_in_the_hole_of_overlapping_tori`.
+    #[test]
+    #[ignore = "engine bug: repeat of overlapping copies reads 0 in empty space inside a neighbour's box"]
+    fn repetition_of_overlapping_copies_is_a_bound(
+        child in leaf().prop_filter("bounded", |s| !matches!(s.node(), engine::shape::Node::Plane { .. })),
+        gap in v3(0.1..1.0),
+        count in (1u32..4, 1u32..4, 1u32..3),
+        pts in pairs(),
+    ) {
+        let b = engine::bounds::shape_bounds(&child);
+        let spacing = (b.hi - b.lo).as_vec3() * gap;
+        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts)?;
+    }
+}
+
+/// Repetition against brute force (see the properties above).
+fn check_repeat(
+    child: &Shape,
+    spacing: Vec3,
+    count: [u32; 3],
+    pts: &[(Vec3, Vec3)],
+) -> Result<(), TestCaseError> {
+    let rep = tape::compile(&child.repeat(spacing, count).unwrap(), DVec3::ZERO).unwrap();
+    let one = tape::compile(child, DVec3::ZERO).unwrap();
+    let mid = Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5));
+    let truth = |p: Vec3| {
+        let mut best = f32::INFINITY;
+        for i in 0..count[0] {
+            for j in 0..count[1] {
+                for k in 0..count[2] {
+                    let c = (Vec3::new(i as f32, j as f32, k as f32) - mid) * spacing;
+                    best = best.min(one.eval(p - c));
+                }
+            }
+        }
+        best
+    };
+    let cell = |p: Vec3| -> [i32; 3] {
+        std::array::from_fn(|i| {
+            ((p[i] / spacing[i] + mid[i]).round() as i32).clamp(0, count[i] as i32 - 1)
+        })
+    };
+    for &(a, b) in pts {
+        for p in [a, b] {
+            let (r, t) = (rep.eval(p), truth(p));
+            // Outside: at most the true distance. Inside: a bound may be shallower, not deeper.
+            let tol = 1e-4 * (1.0 + t.abs());
+            if t >= 0.0 {
+                prop_assert!(r <= t + tol, "repeat {r} above the true {t} at {p}");
+            } else {
+                prop_assert!(r >= t - tol, "repeat {r} deeper than the true {t} at {p}");
+            }
+            // Never "empty" inside a copy, never "solid" (or 0: a hit) outside every copy.
+            if t < -tol {
+                prop_assert!(r <= 0.0, "repeat {r} positive inside a copy ({t}) at {p}");
+            } else if t > tol {
+                prop_assert!(
+                    r > 0.0,
+                    "repeat {r} not positive outside every copy ({t}) at {p}"
+                );
+            }
+        }
+        if cell(a) == cell(b) {
+            let (fa, fb) = (rep.eval(a), rep.eval(b));
+            prop_assert!(
+                lipschitz_ok(fa, fb, a, b),
+                "|{fa} - {fb}| > |{a} - {b}| in one cell"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Shrunk counterexample: two tori (major 2.83, minor 0.1) 0.5 apart along Y. The origin is 2.73 from
+/// both rings, but it lies inside the neighbouring copy's bounding box, whose distance (0) the repeat
+/// takes as the bound: the field reads 0 in empty space, so a ray through the hole stops there (a
+/// phantom hit).
+#[test]
+#[ignore = "engine bug: repeat of overlapping copies reads 0 in empty space inside a neighbour's box"]
+fn repeat_reads_zero_in_the_hole_of_overlapping_tori() {
+    let torus = Shape::torus(2.8317006, 0.1).unwrap();
+    let rep = torus.repeat(Vec3::splat(0.5), [1, 2, 1]).unwrap();
+    let d = tape::compile(&rep, DVec3::ZERO).unwrap().eval(Vec3::ZERO);
+    assert!(
+        d > 2.0,
+        "field {d} at the centre of the rings (true distance 2.73)"
+    );
+}
+
+// ---- cones ---------------------------------------------------------------------------------------
+
+/// A random camera looking at the origin from 6-20 units away, with a random field of view.
+fn camera() -> impl Strategy<Value = Camera> {
+    (v3(-1.0..1.0), 6.0f64..20.0, 20.0f32..120.0).prop_filter_map("degenerate", |(d, r, fov)| {
+        let d = d.normalize_or_zero();
+        (d.length() > 0.5 && d.z.abs() < 0.95)
+            .then(|| Camera::look_at(d.as_dvec3() * r, DVec3::ZERO, fov))
+    })
+}
+
+/// A few random primitives within 4 units of the origin.
+fn small_scene() -> impl Strategy<Value = Vec<Shape>> {
+    prop::collection::vec(
+        (
+            prop_oneof![
+                (0.2f32..1.5).prop_map(|r| Shape::sphere(r).unwrap()),
+                v3(0.1..1.5).prop_map(|h| Shape::cuboid(h).unwrap()),
+                (0.5f32..1.5, 0.1f32..0.4).prop_map(|(a, b)| Shape::torus(a, b).unwrap()),
+            ],
+            v3(-3.0..3.0),
+        )
+            .prop_map(|(s, o)| s.translate(o.as_dvec3()).unwrap()),
+        1..5,
+    )
+}
+
+/// First hit along a ray by fine sphere tracing (tiny epsilon, many steps), or infinity.
+fn first_hit(field: &Field, dir: Vec3, t_max: f32) -> f32 {
+    let all = field.all();
+    let mut t = 0.0;
+    for _ in 0..20_000 {
+        let d = field.distance(dir * t, &all);
+        if d < 1e-5 {
+            return t;
+        }
+        t += d;
+        if t > t_max {
+            break;
+        }
+    }
+    f32::INFINITY
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// `pixel_cone` contains every pixel ray of its quad: angle to the axis ≤ atan(s).
+    #[test]
+    fn pixel_cone_contains_the_quad_rays(
+        cam in camera(),
+        // (Tall images at a wide horizontal FOV would have a vertical FOV past 180°.)
+        (w, h) in (8u32..200).prop_flat_map(|w| (Just(w), 1..=w)),
+        q in (0.0f64..1.0, 0.0f64..1.0, 1u32..64, 1u32..64),
+    ) {
+        let view = cam.view(w, h);
+        let (x0, y0) = ((q.0 * w as f64) as u32, (q.1 * h as f64) as u32);
+        let (qw, qh) = (q.2.min(w - x0), q.3.min(h - y0));
+        let (dir, s) = pixel_cone(&view, x0, y0, qw, qh);
+        for y in y0..y0 + qh {
+            for x in x0..x0 + qw {
+                let c = dir.dot(view.pixel_dir(x, y)).min(1.0);
+                let tan = (1.0 - c * c).max(0.0).sqrt() / c;
+                prop_assert!(c > 0.0 && tan <= s + 1e-6, "pixel ({x},{y}) outside the cone: {tan} > {s}");
+            }
+        }
+    }
+
+    /// March a quad's cone the way the renderer does (`t += (d − t s) / (1 + s)` while
+    /// `d > (1 + split) t s + ε`): no pixel ray of the quad hits a surface before the quad's final `t`.
+    #[test]
+    fn a_cone_step_never_passes_a_surface_a_pixel_ray_would_hit(
+        shapes in small_scene(),
+        cam in camera(),
+        q in (0.0f64..1.0, 0.0f64..1.0, prop_oneof![Just(2u32), Just(4), Just(8), Just(16), Just(32)]),
+    ) {
+        let (w, h) = (64u32, 48u32);
+        let scene = Scene::new(shapes, Environment::default()).unwrap();
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        let field = Field::compile(&scene, cam.position, &ids);
+        let all = field.all();
+        let view = cam.view(w, h);
+        let (x0, y0) = ((q.0 * (w - 1) as f64) as u32, (q.1 * (h - 1) as f64) as u32);
+        let (qw, qh) = (q.2.min(w - x0), q.2.min(h - y0));
+        let (dir, s) = pixel_cone(&view, x0, y0, qw, qh);
+        let quality = Quality::default();
+        let mut t = 0.0f32;
+        for _ in 0..quality.max_steps {
+            let d = field.distance(dir * t, &all);
+            let eps = (t * view.pixel_size * quality.eps_scale).max(quality.eps_min);
+            if d > t * s * (1.0 + quality.split) + eps && t < 100.0 {
+                t += (d - t * s) / (1.0 + s);
+            } else {
+                break;
+            }
+        }
+        for y in y0..y0 + qh {
+            for x in x0..x0 + qw {
+                let hit = first_hit(&field, view.pixel_dir(x, y), t + 1.0);
+                prop_assert!(hit >= t * (1.0 - 1e-5) - 1e-5, "pixel ({x},{y}) hits at {hit} before the quad's t {t}");
+            }
+        }
+    }
+
+    /// Cone-rendered depth is never farther than sphere-rendered depth by more than the hit epsilon where
+    /// the sphere tracer hits, and hit/miss differs only within 1 pixel of the sphere image's silhouette.
+    /// Fails today: see `cone_passes_a_sphere_in_front_of_a_box` for the shrunk reproducer.
+    #[test]
+    #[ignore = "engine bug: cone marching passes a surface the sphere tracer hits (see the reproducer)"]
+    fn cone_depth_is_never_behind_sphere_depth(shapes in small_scene(), cam in camera()) {
+        let (w, h) = (48u32, 32u32);
+        let scene = Scene::new(shapes, Environment::default()).unwrap();
+        let q = Quality { max_steps: 1000, ..Quality::default() };
+        let (sph, _) = render_with(&scene, &cam, Method::Sphere, q, w, h).unwrap();
+        let (cone, _) = render_with(&scene, &cam, Method::Cone, q, w, h).unwrap();
+        let pixel = cam.view(w, h).pixel_size;
+        for i in 0..sph.depth.len() {
+            let ts = sph.depth[i];
+            if ts.is_finite() && cone.depth[i].is_finite() {
+                let eps = (ts * pixel * q.eps_scale).max(q.eps_min);
+                prop_assert!(cone.depth[i] <= ts + eps + 1e-4, "pixel {i}: cone {} behind sphere {ts}", cone.depth[i]);
+            }
+            if (sph.object[i] == Frame::MISS) != (cone.object[i] == Frame::MISS) {
+                prop_assert!(near_edge(&sph.object, w, h, i, 1), "pixel {i}: hit/miss differs off the silhouette");
+            }
+        }
+    }
+}
+
+/// A shrunk counterexample of `cone_depth_is_never_behind_sphere_depth`: two boxes, camera below them
+/// looking up at 96.96°, 48x32, default knobs with `max_steps` 1000. Some pixel hits with per-pixel
+/// sphere tracing but cone marching reports a depth more than the hit epsilon behind it (or misses).
+#[test]
+#[ignore = "engine bug: cone marching passes a surface the sphere tracer hits"]
+fn cone_passes_a_surface_the_sphere_tracer_hits() {
+    let shapes = vec![
+        Shape::cuboid(Vec3::new(0.40157855, 0.18363646, 0.1))
+            .unwrap()
+            .translate(DVec3::new(
+                1.5847476720809937,
+                -1.6289681196212769,
+                -2.8156185150146484,
+            ))
+            .unwrap(),
+        Shape::cuboid(Vec3::new(0.25710553, 1.145779, 1.3998961))
+            .unwrap()
+            .translate(DVec3::new(
+                2.052577018737793,
+                0.8742289543151855,
+                -1.7846375703811646,
+            ))
+            .unwrap(),
+    ];
+    let scene = Scene::new(shapes, Environment::default()).unwrap();
+    let cam = Camera {
+        position: DVec3::new(0.0, -4.834912061691284, -3.552974581718445),
+        forward: Vec3::new(0.0, 0.8058187, 0.59216243),
+        up: Vec3::Z,
+        hfov_deg: 96.95875,
+    };
+    let q = Quality {
+        max_steps: 1000,
+        ..Quality::default()
+    };
+    let (w, h) = (48, 32);
+    let (sph, _) = render_with(&scene, &cam, Method::Sphere, q, w, h).unwrap();
+    let (cone, _) = render_with(&scene, &cam, Method::Cone, q, w, h).unwrap();
+    let pixel = cam.view(w, h).pixel_size;
+    let mut bad = Vec::new();
+    for i in 0..sph.depth.len() {
+        let ts = sph.depth[i];
+        let eps = (ts * pixel * q.eps_scale).max(q.eps_min);
+        if ts.is_finite() && cone.depth[i].is_finite() && cone.depth[i] > ts + eps + 1e-4 {
+            bad.push((
+                i % w as usize,
+                i / w as usize,
+                ts,
+                sph.object[i],
+                cone.depth[i],
+                cone.object[i],
+            ));
+        }
+    }
+    println!("(x, y, sphere t, object, cone t, object): {bad:?}");
+    assert!(
+        bad.is_empty(),
+        "{} pixels behind the sphere-traced surface",
+        bad.len()
+    );
+}
