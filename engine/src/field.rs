@@ -104,8 +104,10 @@ impl Field {
     #[inline(always)]
     pub fn nearest(&self, p: Vec3, list: &[Local]) -> (f32, Local) {
         if let [i] = list {
-            // One object: its tape alone is the bound; the box cannot prune anything.
-            return (self.objects[*i as usize].tape.eval(p), *i);
+            // One object: nothing to prune, but its box still tightens a loose bound far away.
+            let [c, h] = self.boxes[*i as usize];
+            let f = self.objects[*i as usize].tape.eval(p);
+            return (f.max(crate::primitive::cuboid(p - c, h)), *i);
         }
         let mut best = f32::INFINITY;
         let mut who = Local::MAX;

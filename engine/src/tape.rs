@@ -59,7 +59,12 @@ struct Repeat {
     child: Sdf,
     /// The child's (finite) box in its own frame.
     child_box: Aabb32,
+    /// Per axis, how many cells beyond its own a copy's box reaches (0 when copies fit their cells).
+    reach: [i32; 3],
 }
+
+/// Most neighbouring cells a copy of a repetition may overlap, per axis.
+pub const MAX_REPEAT_OVERLAP: i32 = 8;
 
 /// The map from the evaluation point to the current node's frame, not yet applied.
 #[derive(Clone, Copy)]
@@ -319,12 +324,27 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
                     "cannot repeat an infinite shape (a plane or infinite cylinder)".into(),
                 ));
             }
+            let reach: [i32; 3] = std::array::from_fn(|i| {
+                let half = cb.lo[i].abs().max(cb.hi[i].abs());
+                let cells = (half / spacing[i] as f64 - 0.5).max(0.0).ceil() as i32;
+                if count[i] > 1 {
+                    cells
+                } else {
+                    0
+                }
+            });
+            if reach.iter().any(|&r| r > MAX_REPEAT_OVERLAP) {
+                return Err(ShapeError(format!(
+                    "repeat spacing {spacing} is too small for the shape: copies would overlap more than {MAX_REPEAT_OVERLAP} neighbours"
+                )));
+            }
             let rep = Repeat {
                 spacing: *spacing,
                 count: count.map(|n| n as i32),
                 mid: Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5)),
                 child: node(child, Pending::IDENTITY, d)?,
                 child_box: cb.relative_to(DVec3::ZERO),
+                reach,
             };
             leaf(move |q| rep.eval(q), &p)
         }
@@ -349,35 +369,67 @@ impl Repeat {
     }
 
     /// A bound for the union of all copies: the own cell's copy exactly (`max(child, signed box
-    /// distance)`), every other copy by the distance to its box. That is never more than the true
-    /// distance (a copy is no nearer than its box), costs one child evaluation, and is exact wherever the
-    /// own copy is the nearest thing, which is where rays hit. Copies two or more cells away are bounded
-    /// by the distance to their slab.
+    /// distance)`), and so is every other copy whose box contains the point (overlapping copies);
+    /// the remaining copies within reach are bounded by the distance to their boxes, and copies beyond
+    /// by the distance to their slabs. That is never more than the true distance, is exact wherever the
+    /// nearest copy's box contains the point (where rays hit), and costs one child evaluation when the
+    /// copies fit their cells.
     fn eval(&self, p: Vec3) -> f32 {
         let own: [i32; 3] = std::array::from_fn(|i| {
             ((p[i] / self.spacing[i] + self.mid[i]).round() as i32).clamp(0, self.count[i] - 1)
         });
-        let q = Vec3::new(
-            p.x - self.centre(0, own[0]),
-            p.y - self.centre(1, own[1]),
-            p.z - self.centre(2, own[2]),
-        );
-        let mut best = (self.child)(q.x, q.y, q.z).max(self.child_box.signed_distance(q));
-        // Nearest other copy: some axis is off the own cell (by ±1 at best, since gaps grow away
-        // from it); the others take their nearest option. Squared per-axis gaps:
-        let mut own2 = [0.0f32; 3];
-        let mut off2 = [f32::INFINITY; 3];
+        let value = |o: [i32; 3]| {
+            let q = Vec3::new(
+                p.x - self.centre(0, own[0] + o[0]),
+                p.y - self.centre(1, own[1] + o[1]),
+                p.z - self.centre(2, own[2] + o[2]),
+            );
+            (self.child)(q.x, q.y, q.z).max(self.child_box.signed_distance(q))
+        };
+        let mut best = value([0, 0, 0]);
+        // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1).
+        const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
+        let mut g2 = [[f32::INFINITY; 2 * MAX_W + 1]; 3];
+        let w: [i32; 3] = std::array::from_fn(|i| self.reach[i] + 1);
         for i in 0..3 {
-            let g = |k: i32| self.gap(i, own[i] + k, p[i]);
-            let (lo, mid, hi) = (g(-1), g(0), g(1));
-            off2[i] = (lo * lo).min(hi * hi);
-            own2[i] = (mid * mid).min(off2[i]);
+            for o in -w[i]..=w[i] {
+                let g = self.gap(i, own[i] + o, p[i]);
+                g2[i][(o + MAX_W as i32) as usize] = g * g;
+            }
         }
-        let d2 = (off2[0] + own2[1] + own2[2])
-            .min(own2[0] + off2[1] + own2[2])
-            .min(own2[0] + own2[1] + off2[2]);
-        if d2 < best * best || (best < 0.0 && d2 == 0.0) {
-            best = best.min(d2.sqrt());
+        let idx = |o: i32| (o + MAX_W as i32) as usize;
+        for ox in -w[0]..=w[0] {
+            let gx = g2[0][idx(ox)];
+            if !gx.is_finite() {
+                continue;
+            }
+            for oy in -w[1]..=w[1] {
+                let gxy = gx + g2[1][idx(oy)];
+                if !gxy.is_finite() {
+                    continue;
+                }
+                for oz in -w[2]..=w[2] {
+                    let d2 = gxy + g2[2][idx(oz)];
+                    if !d2.is_finite() || (ox == 0 && oy == 0 && oz == 0) {
+                        continue;
+                    }
+                    if d2 == 0.0 {
+                        // This copy's box contains the point: only its exact value will do.
+                        best = best.min(value([ox, oy, oz]));
+                    } else if d2 < best * best && best > 0.0 {
+                        best = best.min(d2.sqrt());
+                    }
+                }
+            }
+        }
+        // Copies beyond the window along some axis: their boxes do not reach the point.
+        for i in 0..3 {
+            for o in [-w[i] - 1, w[i] + 1] {
+                let g = self.gap(i, own[i] + o, p[i]);
+                if g < best {
+                    best = best.min(g);
+                }
+            }
         }
         best
     }

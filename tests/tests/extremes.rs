@@ -199,7 +199,6 @@ fn far_plane_at_ten_thousand() {
 /// pixel depth = inf) because a relaxed step that lands beyond the far distance ends the ray without
 /// falling back to the last safe step.
 #[test]
-#[ignore = "engine bug: relaxed misses surfaces when an over-relaxed step passes t_far"]
 fn far_plane_at_ten_thousand_relaxed() {
     far_plane(&[Method::Relaxed]);
 }
@@ -311,7 +310,6 @@ fn grazing_rays_along_a_box_face() {
 /// interpolating `1/t` (perspective-correct) or rejecting patches whose corner depths differ by more
 /// than a few percent would fix it.
 #[test]
-#[ignore = "engine bug: cone-lerp interpolated depth lies far behind grazing surfaces"]
 fn cone_lerp_depth_at_grazing_angles() {
     let q = Quality::default();
     let s = scene(
@@ -339,7 +337,6 @@ fn cone_lerp_depth_at_grazing_angles() {
 /// *backwards* by the negative distance and accepts the point behind the eye, so every pixel reports a
 /// negative depth (about −5.8 here).
 #[test]
-#[ignore = "engine bug: hit refinement returns negative depths when the camera is inside a solid"]
 fn camera_inside_a_solid() {
     let q = Quality::default();
     let s = scene(vec![Shape::cuboid(Vec3::splat(5.0)).unwrap()], q);
@@ -662,7 +659,6 @@ fn stretched() -> Vec<Shape> {
 /// strongly non-uniformly scaled shapes where per-pixel tracing leaves none (96x64: 12 pixels on the
 /// 40x squashed disc, 25 on the 30 x 0.5 x 2 box).
 #[test]
-#[ignore = "engine limitation: cone marching leaves holes on strongly non-uniformly scaled shapes"]
 fn strong_non_uniform_scale_has_no_holes_cone() {
     no_holes(&stretched(), &[Method::Cone, Method::ConeLerp]);
 }

@@ -123,23 +123,25 @@ proptest! {
     ) {
         let b = engine::bounds::shape_bounds(&child);
         let spacing = (b.hi - b.lo).as_vec3() * gap;
-        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts)?;
+        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts, true)?;
     }
 
-    /// The same with overlapping copies (spacing down to a tenth of the child's box) and off-centre
+    /// The same with overlapping copies (spacing down to 0.15 of the child's box) and off-centre
     /// children (capsules), whose boxes reach into neighbouring cells. Fails today: see
-    /// `repeat_reads_zero_in_the_hole_of_overlapping_tori`.
+    /// `repeat_reads_zero_in_the_hole_of_overlapping_tori`. (Overlapping copies are evaluated exactly
+    /// where their box contains the point and bounded by their box elsewhere, so the bound may jump at
+    /// a neighbour's box: no Lipschitz check within a cell here.)
     #[test]
-    #[ignore = "engine bug: repeat of overlapping copies reads 0 in empty space inside a neighbour's box"]
     fn repetition_of_overlapping_copies_is_a_bound(
         child in leaf().prop_filter("bounded", |s| !matches!(s.node(), engine::shape::Node::Plane { .. })),
-        gap in v3(0.1..1.0),
+        // (Down to the overlap the engine accepts: engine::tape::MAX_REPEAT_OVERLAP neighbours.)
+        gap in v3(0.15..1.0),
         count in (1u32..4, 1u32..4, 1u32..3),
         pts in pairs(),
     ) {
         let b = engine::bounds::shape_bounds(&child);
         let spacing = (b.hi - b.lo).as_vec3() * gap;
-        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts)?;
+        check_repeat(&child, spacing, [count.0, count.1, count.2], &pts, false)?;
     }
 }
 
@@ -149,8 +151,14 @@ fn check_repeat(
     spacing: Vec3,
     count: [u32; 3],
     pts: &[(Vec3, Vec3)],
+    lipschitz_in_cells: bool,
 ) -> Result<(), TestCaseError> {
-    let rep = tape::compile(&child.repeat(spacing, count).unwrap(), DVec3::ZERO).unwrap();
+    let rep = match tape::compile(&child.repeat(spacing, count).unwrap(), DVec3::ZERO) {
+        Ok(t) => t,
+        // Copies overlapping more neighbours than the engine accepts: a clear error, nothing to check.
+        Err(e) if !lipschitz_in_cells && e.0.contains("overlap more than") => return Ok(()),
+        Err(e) => return Err(TestCaseError::fail(e.0)),
+    };
     let one = tape::compile(child, DVec3::ZERO).unwrap();
     let mid = Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5));
     let truth = |p: Vec3| {
@@ -190,7 +198,7 @@ fn check_repeat(
                 );
             }
         }
-        if cell(a) == cell(b) {
+        if lipschitz_in_cells && cell(a) == cell(b) {
             let (fa, fb) = (rep.eval(a), rep.eval(b));
             prop_assert!(
                 lipschitz_ok(fa, fb, a, b),
@@ -206,7 +214,6 @@ fn check_repeat(
 /// takes as the bound: the field reads 0 in empty space, so a ray through the hole stops there (a
 /// phantom hit).
 #[test]
-#[ignore = "engine bug: repeat of overlapping copies reads 0 in empty space inside a neighbour's box"]
 fn repeat_reads_zero_in_the_hole_of_overlapping_tori() {
     let torus = Shape::torus(2.8317006, 0.1).unwrap();
     let rep = torus.repeat(Vec3::splat(0.5), [1, 2, 1]).unwrap();

@@ -289,9 +289,18 @@ impl Marcher<'_, '_> {
         let mut safe: Option<(f32, f32)> = None;
         let mut steps = 0;
         let mut list = list.clone();
+        let t_start = t;
         while steps < q.max_steps {
             if t > t_far {
-                return (None, steps);
+                match safe {
+                    // An over-relaxed step may jump past the far distance: retry from the safe step.
+                    Some((ts, ds)) if omega > 1.0 && ts + ds <= t_far => {
+                        t = ts + ds;
+                        safe = None;
+                        continue;
+                    }
+                    _ => return (None, steps),
+                }
             }
             if omega == 1.0 {
                 // (Over-relaxation may step back, so it keeps every object.)
@@ -317,7 +326,11 @@ impl Marcher<'_, '_> {
                     if d.abs() <= REFINE_TOLERANCE * eps || steps >= q.max_steps {
                         break;
                     }
-                    let t2 = t + d;
+                    // Never back past where the ray started (the camera may be inside a solid).
+                    let t2 = (t + d).max(t_start);
+                    if t2 == t {
+                        break;
+                    }
                     let (d2, w2) = self.sample(dir * t2, list);
                     steps += 1;
                     if d2 >= self.eps(t2) {
@@ -528,6 +541,7 @@ impl Marcher<'_, '_> {
                 _ => return false,
             }
         }
+        let plane_d = pts[0].dot(n);
         let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
@@ -544,8 +558,22 @@ impl Marcher<'_, '_> {
                     + hits[1].normal * w[1]
                     + hits[2].normal * w[2]
                     + hits[3].normal * w[3];
+                // Depth from the pixel ray against the patch's plane (exact for flat patches, also at
+                // grazing angles where bilinear depth is not); bilinear if the ray is parallel to it.
+                let lerp_t =
+                    hits[0].t * w[0] + hits[1].t * w[1] + hits[2].t * w[2] + hits[3].t * w[3];
+                let along = view.pixel_dir(x, y).dot(n);
+                let plane_t = if along.abs() > 1e-6 {
+                    plane_d / along
+                } else {
+                    f32::NAN
+                };
                 let g = &mut *self.gb;
-                g.t[i] = hits[0].t * w[0] + hits[1].t * w[1] + hits[2].t * w[2] + hits[3].t * w[3];
+                g.t[i] = if plane_t.is_finite() && plane_t > 0.0 {
+                    plane_t
+                } else {
+                    lerp_t
+                };
                 g.who[i] = hits[0].who;
                 g.normal[i] = nv.normalize_or(n0);
                 g.steps[i] = steps;
