@@ -7,17 +7,17 @@
 //!
 //! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
 //! |---|---|---|
-//! | low (cone-lerp, 0.5x, eps 1) | 29.3 dB, 1.09 %, 0.43 | 25.4 dB, 0.50 %, 2.2 |
-//! | medium (cone-lerp, 0.75x, eps 1) | 31.1 dB, 0.78 %, 0.81 | 26.9 dB, 0.30 %, 4.8 |
-//! | high (cone-lerp, 1x, eps 0.5) | 39.6 dB, 0.15 %, 1.34 | 32.6 dB, 0.08 %, 8.6 |
-//! | ultra (cone, 1x, eps 0.5) | 39.6 dB, 0.15 %, 2.56 | 32.7 dB, 0.05 %, 9.5 |
+//! | low (cone-lerp, 0.5x, eps 1) | 29.1 dB, 1.14 %, 0.26 | 25.1 dB, 0.49 %, 0.70 |
+//! | medium (cone-lerp, 0.75x, eps 1) | 31.0 dB, 0.78 %, 0.49 | 27.0 dB, 0.28 %, 1.71 |
+//! | high (cone-lerp, 1x, eps 0.5) | 39.5 dB, 0.15 %, 0.77 | 32.3 dB, 0.06 %, 2.64 |
+//! | ultra (cone, 1x, eps 0.5) | 39.6 dB, 0.15 %, 2.44 | 32.6 dB, 0.05 %, 8.44 |
 //!
-//! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no reliable saving, so `low` drops resolution
-//! instead; `eps_scale` 0.5 is the largest single gain (+6.9 dB seed, +4.2 dB proc for ~5 % more
-//! evaluations) and makes `high`, which dominates the old `high` (`cone`, eps 1) on both levels;
-//! `ultra` keeps per-quad marching without patches (lowest mismatch on `proc:1`). `max_steps` above 64
-//! and `patch_normal_dot` in 0.5–0.99 changed nothing measurable. Frame times are in the doc (noisy:
-//! a shared 2-core machine).
+//! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no time saving, so `low` drops resolution instead;
+//! `eps_scale` 0.5 is the largest single gain (+6.7 dB seed, +3.8 dB proc for 7–9 % more evaluations)
+//! and makes `high`, which dominates the old `high` (`cone`, eps 1) on both levels; `cone-lerp` is
+//! 2.6–3.4x faster than `cone` at equal knobs within 0.4 dB; `ultra` keeps per-quad marching without
+//! patches (lowest mismatch on `proc:1`). `max_steps` above 64 and `patch_normal_dot` in 0.5–0.99
+//! changed nothing measurable. Frame times are in the doc (noisy: a shared 2-core machine).
 
 use super::{Method, Quality};
 
