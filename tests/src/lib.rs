@@ -86,20 +86,6 @@ pub fn step_bound(pixels: u64, quality: &Quality, method: Method) -> u64 {
 /// pixel and quad (three normal probes per traced pixel, one patch probe per quad), every hit pixel
 /// brighter than black (a NaN normal would shade it black: the levels used have ambient > 0), alpha 255.
 pub fn assert_sane(frame: &Frame, stats: &Stats, quality: &Quality, method: Method, what: &str) {
-    assert_sane_with(frame, stats, quality, method, what, false);
-}
-
-/// [`assert_sane`], optionally tolerating negative depths (the known engine bug with a camera inside a
-/// solid, see the ignored `camera_inside_a_solid` test); returns the number of negative depths.
-pub fn assert_sane_with(
-    frame: &Frame,
-    stats: &Stats,
-    quality: &Quality,
-    method: Method,
-    what: &str,
-    allow_negative: bool,
-) -> usize {
-    let mut negative = 0;
     let n = frame.width as usize * frame.height as usize;
     assert_eq!(frame.depth.len(), n, "{what}: depth size");
     assert_eq!(frame.object.len(), n, "{what}: object size");
@@ -116,13 +102,7 @@ pub fn assert_sane_with(
             frame.object[i]
         );
         if hit {
-            if d < 0.0 {
-                negative += 1;
-            }
-            assert!(
-                allow_negative || d >= 0.0,
-                "{what}: negative depth {d} at {i}"
-            );
+            assert!(d >= 0.0, "{what}: negative depth {d} at {i}");
         } else {
             assert_eq!(d, f32::INFINITY, "{what}: miss with depth {d} at {i}");
         }
@@ -141,7 +121,6 @@ pub fn assert_sane_with(
         stats.evals,
         stats.steps
     );
-    negative
 }
 
 /// Every hit pixel of `frame` is lit at least this much in its brightest channel (ambient floor of a

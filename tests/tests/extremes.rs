@@ -188,15 +188,15 @@ fn objects_from_a_millimetre_to_ten_kilometres() {
 }
 
 /// With the far plane at 1e4, a sphere whose front is at 9.8e3 is drawn at the right depth and one
-/// whose front is at 1.01e4 is not drawn at all (sphere, cone and cone-lerp; `relaxed` is the ignored
+/// whose front is at 1.01e4 is not drawn at all (sphere, cone and cone-lerp; `relaxed` is
 /// test below).
 #[test]
 fn far_plane_at_ten_thousand() {
     far_plane(&[Method::Sphere, Method::Cone, Method::ConeLerp]);
 }
 
-/// Engine bug (reported, not fixed here): the over-relaxed tracer misses the sphere at 9.9e3 (centre
-/// pixel depth = inf) because a relaxed step that lands beyond the far distance ends the ray without
+/// Regression test (fixed in bb72ea2): the over-relaxed tracer missed the sphere at 9.9e3 (centre
+/// pixel depth = inf) because a relaxed step that landed beyond the far distance ended the ray without
 /// falling back to the last safe step.
 #[test]
 fn far_plane_at_ten_thousand_relaxed() {
@@ -278,10 +278,7 @@ fn grazing_rays_along_a_plane() {
         );
         assert!(frac <= 0.08, "{m}: {:.2} % mismatch", 100.0 * frac);
         assert!(worst <= 6.0, "{m}: mismatch {worst} deg from the horizon");
-        if *m != Method::ConeLerp {
-            // (cone-lerp at grazing angles: the ignored `cone_lerp_depth_at_grazing_angles`.)
-            assert_not_behind(f, &r, slack(*m), &format!("plane {m}"));
-        }
+        assert_not_behind(f, &r, slack(*m), &format!("plane {m}"));
     }
 }
 
@@ -304,11 +301,9 @@ fn grazing_rays_along_a_box_face() {
     }
 }
 
-/// Engine accuracy bug (reported): `cone-lerp` interpolates depth bilinearly across patches of walls
-/// and floors seen at grazing angles, landing up to 40 % behind the surface (gap walls: 0.0298 vs the
-/// reference 0.0211; ground plane: 0.459 vs 0.346). The patch planarity test admits these patches;
-/// interpolating `1/t` (perspective-correct) or rejecting patches whose corner depths differ by more
-/// than a few percent would fix it.
+/// Regression test (fixed in bb72ea2 by ray-plane interpolation): `cone-lerp` interpolated depth
+/// bilinearly across patches of walls and floors seen at grazing angles, landing up to 40 % behind the
+/// surface (gap walls: 0.0298 vs the reference 0.0211; ground plane: 0.459 vs 0.346).
 #[test]
 fn cone_lerp_depth_at_grazing_angles() {
     let q = Quality::default();
@@ -333,9 +328,9 @@ fn cone_lerp_depth_at_grazing_angles() {
 /// Inside a solid box every pixel hits at depth 0 (the field is negative at the eye), with finite,
 /// lit shading, exactly like the reference.
 ///
-/// Engine bug (reported, not fixed here): the hit refinement in `march.rs` (`let t2 = t + d`) steps
-/// *backwards* by the negative distance and accepts the point behind the eye, so every pixel reports a
-/// negative depth (about −5.8 here).
+/// Regression test (fixed in bb72ea2): the hit refinement in `march.rs` (`let t2 = t + d`) stepped
+/// *backwards* by the negative distance and accepted the point behind the eye, so every pixel reported
+/// a negative depth (about −5.8 here).
 #[test]
 fn camera_inside_a_solid() {
     let q = Quality::default();
@@ -408,10 +403,7 @@ fn camera_in_a_gap_and_a_one_pixel_slit() {
     let (r, frames) = check_all(&s, &cam, q, (64, 48), "in gap");
     for (m, f) in &frames {
         assert_eq!(mismatch_off_edge(f, &r, 1), 0, "{m}");
-        if *m != Method::ConeLerp {
-            // (cone-lerp at grazing angles: the ignored `cone_lerp_depth_at_grazing_angles`.)
-            assert_not_behind(f, &r, slack(*m), &format!("gap {m}"));
-        }
+        assert_not_behind(f, &r, slack(*m), &format!("gap {m}"));
     }
 
     // The slit: 1 pixel footprint wide at the walls' distance (50 units, 64 px over 60°).
@@ -632,7 +624,7 @@ fn quality_knobs_at_both_ends() {
 /// Strongly non-uniform scales (a sphere stretched 40x along one axis, and squashed to 1/40 along one)
 /// have distance bounds 40x too small in places, so rays need many more steps. Per-pixel tracing at
 /// default quality leaves no holes (reference hits, frame misses) away from the silhouette; the cone
-/// methods are the ignored test below.
+/// methods are the test below.
 #[test]
 fn strong_non_uniform_scale_has_no_holes() {
     no_holes(&stretched(), &[Method::Sphere, Method::Relaxed]);
@@ -655,9 +647,9 @@ fn stretched() -> Vec<Shape> {
     ]
 }
 
-/// Engine limitation (reported): with the same knobs, cone marching leaves holes away from the edges on
-/// strongly non-uniformly scaled shapes where per-pixel tracing leaves none (96x64: 12 pixels on the
-/// 40x squashed disc, 25 on the 30 x 0.5 x 2 box).
+/// The cone methods on the same shapes. Regression test (fixed in bb72ea2): cone marching left holes
+/// away from the edges where per-pixel tracing left none (96x64: 12 pixels on the 40x squashed disc,
+/// 25 on the 30 x 0.5 x 2 box).
 #[test]
 fn strong_non_uniform_scale_has_no_holes_cone() {
     no_holes(&stretched(), &[Method::Cone, Method::ConeLerp]);

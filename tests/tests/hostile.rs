@@ -9,7 +9,7 @@ use engine::{Camera, Frame, Method, Quality};
 use glam::{DVec3, Vec3};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use sdf_tests::{assert_sane_with, is_file_line_col, load_level, render_with};
+use sdf_tests::{assert_sane, is_file_line_col, load_level, render_with};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -320,9 +320,8 @@ impl Rng {
 /// 10^4 random cameras on the colonnade at 16x9 with every method: positions anywhere in (and 20 %
 /// around) the level's bounds, so many are inside columns, walls or the floor; random directions and
 /// fields of view. One camera in 20 is broken (NaN/Inf position or direction, zero direction, FOV 0,
-/// 180 or NaN) and must be rejected with an error. Zero panics, zero NaN depths, every frame sane
-/// except that negative depths from cameras inside solids (the engine bug reproduced by the ignored
-/// `extremes::camera_inside_a_solid`) are counted and printed rather than failed.
+/// 180 or NaN) and must be rejected with an error. Zero panics, zero NaN or negative depths, every
+/// frame sane. (Before bb72ea2, 700 of these frames had negative depths: cameras inside solids.)
 #[test]
 fn soak_ten_thousand_random_cameras() {
     let scene = load_level("colonnade.rhai");
@@ -335,7 +334,6 @@ fn soak_ten_thousand_random_cameras() {
     let pad = (hi - lo) * 0.2;
     let mut rng = Rng(0x5eed);
     let (mut rendered, mut rejected, mut hits) = (0u32, 0u32, 0u64);
-    let mut negative_frames = 0u32;
     for i in 0..10_000u32 {
         let pos = DVec3::new(
             rng.range(lo.x - pad.x, hi.x + pad.x),
@@ -368,8 +366,7 @@ fn soak_ten_thousand_random_cameras() {
         match render_with(&scene, &cam, m, q, 16, 9) {
             Ok((f, st)) => {
                 assert!(!broken, "camera {i} should have been rejected: {cam:?}");
-                let neg = assert_sane_with(&f, &st, &q, m, &format!("soak camera {i}"), true);
-                negative_frames += (neg > 0) as u32;
+                assert_sane(&f, &st, &q, m, &format!("soak camera {i}"));
                 hits += f.object.iter().filter(|&&o| o != Frame::MISS).count() as u64;
                 rendered += 1;
             }
@@ -381,8 +378,7 @@ fn soak_ten_thousand_random_cameras() {
         }
     }
     println!(
-        "soak: {rendered} frames rendered, {rejected} broken cameras rejected, {hits} hit pixels, \
-         {negative_frames} frames with negative depths (camera inside a solid: known engine bug)"
+        "soak: {rendered} frames rendered, {rejected} broken cameras rejected, {hits} hit pixels"
     );
     assert_eq!(rejected, 500);
     assert_eq!(rendered, 9_500);

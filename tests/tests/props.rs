@@ -127,8 +127,8 @@ proptest! {
     }
 
     /// The same with overlapping copies (spacing down to 0.15 of the child's box) and off-centre
-    /// children (capsules), whose boxes reach into neighbouring cells. Fails today: see
-    /// `repeat_reads_zero_in_the_hole_of_overlapping_tori`. (Overlapping copies are evaluated exactly
+    /// children (capsules), whose boxes reach into neighbouring cells (before bb72ea2 the field read 0 in
+    /// empty space there: see `repeat_reads_zero_in_the_hole_of_overlapping_tori`). (Overlapping copies are evaluated exactly
     /// where their box contains the point and bounded by their box elsewhere, so the bound may jump at
     /// a neighbour's box: no Lipschitz check within a cell here.)
     #[test]
@@ -209,9 +209,9 @@ fn check_repeat(
     Ok(())
 }
 
-/// Shrunk counterexample: two tori (major 2.83, minor 0.1) 0.5 apart along Y. The origin is 2.73 from
+/// Regression test (fixed in bb72ea2), the shrunk counterexample: two tori (major 2.83, minor 0.1) 0.5 apart along Y. The origin is 2.73 from
 /// both rings, but it lies inside the neighbouring copy's bounding box, whose distance (0) the repeat
-/// takes as the bound: the field reads 0 in empty space, so a ray through the hole stops there (a
+/// took as the bound: the field read 0 in empty space, so a ray through the hole stopped there (a
 /// phantom hit).
 #[test]
 fn repeat_reads_zero_in_the_hole_of_overlapping_tori() {
@@ -330,9 +330,9 @@ proptest! {
 
     /// Cone-rendered depth is never farther than sphere-rendered depth by more than the hit epsilon where
     /// the sphere tracer hits, and hit/miss differs only within 1 pixel of the sphere image's silhouette.
-    /// Fails today: see `cone_passes_a_sphere_in_front_of_a_box` for the shrunk reproducer.
+    /// Fails today: see `cone_passes_a_surface_the_sphere_tracer_hits` for a shrunk reproducer.
     #[test]
-    #[ignore = "engine bug: cone marching passes a surface the sphere tracer hits (see the reproducer)"]
+    #[ignore = "open engine bug: on wide-FOV low-res frames a cone pixel can start past a hit band the per-pixel tracer catches (see the reproducer)"]
     fn cone_depth_is_never_behind_sphere_depth(shapes in small_scene(), cam in camera()) {
         let (w, h) = (48u32, 32u32);
         let scene = Scene::new(shapes, Environment::default()).unwrap();
@@ -357,7 +357,7 @@ proptest! {
 /// looking up at 96.96°, 48x32, default knobs with `max_steps` 1000. Some pixel hits with per-pixel
 /// sphere tracing but cone marching reports a depth more than the hit epsilon behind it (or misses).
 #[test]
-#[ignore = "engine bug: cone marching passes a surface the sphere tracer hits"]
+#[ignore = "open engine bug: 1 pixel at 97° FOV, 48x32 starts past the hit band of a thin box"]
 fn cone_passes_a_surface_the_sphere_tracer_hits() {
     let shapes = vec![
         Shape::cuboid(Vec3::new(0.40157855, 0.18363646, 0.1))
