@@ -130,7 +130,8 @@ impl View {
             + self.right * (cx - self.origin_px.0)
             + self.down * (cy - self.origin_px.1);
         let len = c.length();
-        let dir = c / len;
+        // The same rounding as `pixel_dir`, so a 1x1 quad's axis is exactly its pixel's ray.
+        let dir = self.dir(cx, cy);
         if w == 1 && h == 1 {
             return (dir, 0.0);
         }

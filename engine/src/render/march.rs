@@ -89,6 +89,14 @@ pub fn pixel_cone(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> (Vec3, f32) 
     view.quad_cone(x0, y0, w, h)
 }
 
+/// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
+/// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
+/// `pixel_size · eps_scale` (plus `eps_min`, added separately).
+#[inline]
+fn hit_slope(s: f32, pixel_size: f32, eps_scale: f32) -> f32 {
+    s + pixel_size * eps_scale * (1.0 + s * s).sqrt()
+}
+
 /// One traced pixel.
 #[derive(Clone, Copy)]
 struct Hit {
@@ -233,7 +241,7 @@ impl Marcher<'_, '_> {
         let inv = dir.recip();
         // Rays hit within the epsilon, so grow the cone by it: eps(t) <= t·pixel·scale + eps_min.
         let q = &self.ctx.quality;
-        let s_hit = s + self.ctx.view.pixel_size * q.eps_scale;
+        let s_hit = hit_slope(s, self.ctx.view.pixel_size, q.eps_scale);
         let mut near = f32::INFINITY;
         let mut far = 0.0f32;
         let stretch = (1.0 + s * s).sqrt();
@@ -436,7 +444,7 @@ impl Marcher<'_, '_> {
         let q = self.ctx.quality;
         // Pixel rays hit where the field drops below eps(t) <= t·pixel·eps_scale + eps_min, so the
         // quad keeps that inflated surface out of its cone too: same hits as per-pixel tracing.
-        let s_hit = quad.s + self.ctx.view.pixel_size * q.eps_scale;
+        let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
         let mut steps = 0;
         let mut d;
         loop {
@@ -449,12 +457,9 @@ impl Marcher<'_, '_> {
             d = self.sample(quad.dir * span.t, &span.list).0;
             steps += 1;
             let r = span.t * s_hit + q.eps_min;
-            if d > r {
-                // Always safe; the quad stops advancing when the step gets small next to its radius,
-                // but its children still start after this last step.
+            if steps < q.max_steps && d > r * (1.0 + q.split) {
                 span.t += (d - r) / (1.0 + s_hit);
-            }
-            if steps >= q.max_steps || d <= r * (1.0 + q.split) {
+            } else {
                 break;
             }
         }
@@ -542,6 +547,7 @@ impl Marcher<'_, '_> {
             }
         }
         let plane_d = pts[0].dot(n);
+        let t_lo = hits.iter().map(|h| h.t).fold(f32::INFINITY, f32::min);
         let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
@@ -569,8 +575,10 @@ impl Marcher<'_, '_> {
                     f32::NAN
                 };
                 let g = &mut *self.gb;
-                g.t[i] = if plane_t.is_finite() && plane_t > 0.0 {
-                    plane_t
+                // On a plane the depth stays between the corners' depths (clamp to that range); on a
+                // curved patch the plane is a chord behind the surface, so keep the nearer estimate.
+                g.t[i] = if plane_t.is_finite() {
+                    plane_t.clamp(t_lo, t_max).min(lerp_t)
                 } else {
                     lerp_t
                 };
