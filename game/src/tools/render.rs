@@ -1,5 +1,6 @@
 //! `render LEVEL`: render frames headlessly from the level's camera, write a PNG and a stats JSON.
 
+use super::metrics::median;
 use clap::Args;
 use engine::{render, DebugView, Frame, Method, RenderSettings, Stats};
 use std::path::PathBuf;
@@ -87,19 +88,6 @@ pub fn save_png(frame: &Frame, path: &std::path::Path) -> Result<(), String> {
         image::ColorType::Rgba8,
     )
     .map_err(|e| format!("{}: cannot write PNG: {e}", path.display()))
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        0.0
-    } else if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), String> {
