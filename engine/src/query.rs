@@ -105,6 +105,20 @@ impl Collider {
         self.field.distance(p, &c.0)
     }
 
+    /// The hit record at `point` (`who` is the field-local object there).
+    fn ray_hit(&self, t: f32, point: Vec3, who: Local, c: &Candidates) -> RayHit {
+        RayHit {
+            t,
+            point,
+            normal: self.gradient(point, c),
+            object: self
+                .field
+                .objects
+                .get(who as usize)
+                .map_or(0, |o| o.scene_id),
+        }
+    }
+
     fn gradient(&self, p: Vec3, c: &Candidates) -> Vec3 {
         let e = NORMAL_EPS;
         let d = |o: Vec3| self.eval(p + o, c);
@@ -147,16 +161,7 @@ impl Collider {
             let (d, who) = self.field.nearest(p, &c.0);
             let eps = 1e-4 * (1.0 + t);
             if d < eps {
-                return Some(RayHit {
-                    t,
-                    point: p,
-                    normal: self.gradient(p, &c),
-                    object: self
-                        .field
-                        .objects
-                        .get(who as usize)
-                        .map_or(0, |o| o.scene_id),
-                });
+                return Some(self.ray_hit(t, p, who, &c));
             }
             t += d;
             if t > max_t {
@@ -166,16 +171,7 @@ impl Collider {
         // Out of steps: report the closest point reached as a hit (conservative for line of sight).
         let p = origin + dir * t;
         let (_, who) = self.field.nearest(p, &c.0);
-        Some(RayHit {
-            t,
-            point: p,
-            normal: self.gradient(p, &c),
-            object: self
-                .field
-                .objects
-                .get(who as usize)
-                .map_or(0, |o| o.scene_id),
-        })
+        Some(self.ray_hit(t, p, who, &c))
     }
 
     /// Sweep a sphere of `radius` from `center` by `motion`. See [`Collider::sweep_points`].
