@@ -239,14 +239,9 @@ fn far_plane(methods: &[Method]) {
 
 // ---- grazing rays ------------------------------------------------------------------------------------
 
-/// A camera 1 cm above an infinite ground plane looking along it, with a wall at 300: rays near the
-/// horizon graze the plane for hundreds of units, and need about `ln(300 θ / 0.01) / θ` steps at
-/// elevation θ. Against the 2000-step reference, the default 128 steps give up on the most grazing
-/// rays (a miss where the reference hits): at most 8 % of the pixels, and only rays within 6° of the
-/// horizon; elsewhere hit/miss agrees up to 1 pixel from the edges.
-#[test]
-fn grazing_rays_along_a_plane() {
-    let q = Quality::default();
+/// An infinite ground plane with a wall 300 units ahead, and a camera 1 cm above the plane looking
+/// along it (the grazing-ray scene).
+fn ground_and_wall(q: Quality) -> (Scene, Camera) {
     let s = scene(
         vec![
             Shape::plane(Vec3::Z, 0.0).unwrap(),
@@ -258,6 +253,18 @@ fn grazing_rays_along_a_plane() {
         q,
     );
     let cam = Camera::from_yaw_pitch(DVec3::new(0.0, 0.0, 0.01), 0.0, 0.0, 60.0);
+    (s, cam)
+}
+
+/// A camera 1 cm above an infinite ground plane looking along it, with a wall at 300: rays near the
+/// horizon graze the plane for hundreds of units, and need about `ln(300 θ / 0.01) / θ` steps at
+/// elevation θ. Against the 2000-step reference, the default 128 steps give up on the most grazing
+/// rays (a miss where the reference hits): at most 8 % of the pixels, and only rays within 6° of the
+/// horizon; elsewhere hit/miss agrees up to 1 pixel from the edges.
+#[test]
+fn grazing_rays_along_a_plane() {
+    let q = Quality::default();
+    let (s, cam) = ground_and_wall(q);
     let (w, h) = (96, 64);
     let view = cam.view(w, h);
     let (r, frames) = check_all(&s, &cam, q, (w, h), "plane");
@@ -307,17 +314,7 @@ fn grazing_rays_along_a_box_face() {
 #[test]
 fn cone_lerp_depth_at_grazing_angles() {
     let q = Quality::default();
-    let s = scene(
-        vec![
-            Shape::plane(Vec3::Z, 0.0).unwrap(),
-            Shape::cuboid(Vec3::new(50.0, 1.0, 10.0))
-                .unwrap()
-                .translate(DVec3::new(0.0, 300.0, 10.0))
-                .unwrap(),
-        ],
-        q,
-    );
-    let cam = Camera::from_yaw_pitch(DVec3::new(0.0, 0.0, 0.01), 0.0, 0.0, 60.0);
+    let (s, cam) = ground_and_wall(q);
     let r = reference(&s, &cam, q, 96, 64);
     let (f, _) = render_with(&s, &cam, Method::ConeLerp, q, 96, 64).unwrap();
     assert_not_behind(&f, &r, 0.12, "cone-lerp on a grazing plane");
