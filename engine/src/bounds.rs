@@ -130,10 +130,6 @@ impl Aabb32 {
         crate::primitive::cuboid(p - c, (self.hi - self.lo) * 0.5)
     }
 
-    pub fn is_finite(&self) -> bool {
-        self.lo.is_finite() && self.hi.is_finite()
-    }
-
     /// The parameter range `[t_in, t_out]` within `[t0, t1]` over which a cone of apex at the origin,
     /// unit axis `dir` and radius `t * s + pad` at distance `t` can touch the box, or `None` if it never
     /// does. Conservative: the box is grown by the largest radius over the range (twice, narrowing).

@@ -242,7 +242,7 @@ fn quad_cones_contain_every_pixel_ray() {
             (3, 40, 2, 1),
             (50, 30, 1, 1),
         ] {
-            let (dir, s) = engine::render::pixel_cone(&view, x0, y0, w, h);
+            let (dir, s) = view.quad_cone(x0, y0, w, h);
             for y in y0..y0 + h {
                 for x in x0..x0 + w {
                     let d = view.pixel_dir(x, y);

@@ -1,10 +1,9 @@
 //! Property tests: every primitive and operator compiles to a Lipschitz-1 bound; finite repetition is
 //! never above the true distance of its copies and is Lipschitz-1 within a cell; a quad's cone
-//! ([`engine::render::pixel_cone`]) contains its pixel rays, and a cone step never passes a surface a
+//! ([`engine::View::quad_cone`]) contains its pixel rays, and a cone step never passes a surface a
 //! per-pixel ray of the quad would hit; cone-rendered depth is never behind sphere-rendered depth.
 
 use engine::field::Field;
-use engine::render::pixel_cone;
 use engine::{tape, Camera, Environment, Frame, Method, Quality, Scene, Shape};
 use glam::{DVec3, Vec3};
 use proptest::prelude::*;
@@ -271,9 +270,9 @@ fn first_hit(field: &Field, dir: Vec3, t_max: f32) -> f32 {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// `pixel_cone` contains every pixel ray of its quad: angle to the axis ≤ atan(s).
+    /// `View::quad_cone` contains every pixel ray of its quad: angle to the axis ≤ atan(s).
     #[test]
-    fn pixel_cone_contains_the_quad_rays(
+    fn quad_cone_contains_the_quad_rays(
         cam in camera(),
         // (Tall images at a wide horizontal FOV would have a vertical FOV past 180°.)
         (w, h) in (8u32..200).prop_flat_map(|w| (Just(w), 1..=w)),
@@ -282,7 +281,7 @@ proptest! {
         let view = cam.view(w, h);
         let (x0, y0) = ((q.0 * w as f64) as u32, (q.1 * h as f64) as u32);
         let (qw, qh) = (q.2.min(w - x0), q.3.min(h - y0));
-        let (dir, s) = pixel_cone(&view, x0, y0, qw, qh);
+        let (dir, s) = view.quad_cone(x0, y0, qw, qh);
         for y in y0..y0 + qh {
             for x in x0..x0 + qw {
                 let d = view.pixel_dir(x, y);
@@ -311,7 +310,7 @@ proptest! {
         let view = cam.view(w, h);
         let (x0, y0) = ((q.0 * (w - 1) as f64) as u32, (q.1 * (h - 1) as f64) as u32);
         let (qw, qh) = (q.2.min(w - x0), q.2.min(h - y0));
-        let (dir, s) = pixel_cone(&view, x0, y0, qw, qh);
+        let (dir, s) = view.quad_cone(x0, y0, qw, qh);
         let quality = Quality::default();
         let mut t = 0.0f32;
         for _ in 0..quality.max_steps {

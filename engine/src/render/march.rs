@@ -83,12 +83,6 @@ pub struct FrameCtx<'a> {
     pub method: Method,
 }
 
-/// Centre direction and cone slope `s = tan α` of the quad `x0..x0+w, y0..y0+h` (pixel rays through
-/// pixel centres). `s` is slightly enlarged to absorb rounding.
-pub fn pixel_cone(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> (Vec3, f32) {
-    view.quad_cone(x0, y0, w, h)
-}
-
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
 /// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
 /// `pixel_size · eps_scale` (plus `eps_min`, added separately).
@@ -112,14 +106,14 @@ struct Quad {
     y0: u32,
     w: u32,
     h: u32,
-    /// Unit centre direction and cone slope (see [`pixel_cone`]).
+    /// Unit centre direction and cone slope (see [`View::quad_cone`]).
     dir: Vec3,
     s: f32,
 }
 
 impl Quad {
     fn new(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> Quad {
-        let (dir, s) = pixel_cone(view, x0, y0, w, h);
+        let (dir, s) = view.quad_cone(x0, y0, w, h);
         Quad {
             x0,
             y0,

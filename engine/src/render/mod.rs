@@ -23,7 +23,6 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 pub use cull::Frustum;
-pub use march::pixel_cone;
 pub use preset::Preset;
 
 /// How rays are marched.
