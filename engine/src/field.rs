@@ -6,11 +6,17 @@
 //! whose box is already farther than the best distance found is skipped without running its tape;
 //! each object contributes `max(tape, signed box distance)`, which keeps the field exact where the tape
 //! is exact, Lipschitz-1, and never larger than the true distance.
+//!
+//! [`Field::nearest4`] is the batch form of [`Field::nearest`] for four points (packets of four rays, or
+//! the probes of a normal, in the marcher), written once with it over a [`Lane`]: an object is skipped
+//! only where its box prunes it for all four lanes, and since a pruned object is never nearer than the
+//! best found, every lane's distance and object equal `nearest` at that lane's point, bit for bit.
 
 use crate::bounds::Aabb32;
+use crate::primitive::{self as prim, f32x4, Lane, V3};
 use crate::scene::Scene;
 use crate::shape::Material;
-use crate::tape::{self, Tape};
+use crate::tape::{self, Tape, TapeLane};
 use glam::{DVec3, Vec3};
 
 /// One compiled object.
@@ -100,33 +106,86 @@ impl Field {
         self.nearest(p, list).0
     }
 
-    /// Distance bound at `p` and the local index of the object that gave it.
+    /// Distance bound at `p` and the local index of the object that gave it (`Local::MAX` for an
+    /// empty list).
     #[inline(always)]
     pub fn nearest(&self, p: Vec3, list: &[Local]) -> (f32, Local) {
+        self.scan(V3::new(p.x, p.y, p.z), list)
+    }
+
+    /// [`Field::nearest`] at four points (lane `i` of `p[0]`, `p[1]`, `p[2]`): per lane, exactly the
+    /// distance and object `nearest` gives at that point.
+    #[inline]
+    pub fn nearest4(&self, p: [f32x4; 3], list: &[Local]) -> (f32x4, [Local; 4]) {
+        let (d, who) = self.scan(V3::new(p[0], p[1], p[2]), list);
+        (d, who.to_array().map(|w| w as Local))
+    }
+
+    /// `nearest` for any lane type.
+    #[inline(always)]
+    fn scan<L: FieldLane>(&self, p: V3<L>, list: &[Local]) -> (L, L::Who) {
+        let zero = L::splat(0.0);
         if let [i] = list {
             // One object: nothing to prune, but its box still tightens a loose bound far away.
             let [c, h] = self.boxes[*i as usize];
-            let f = self.objects[*i as usize].tape.eval(p);
-            return (f.max(crate::primitive::cuboid(p - c, h)), *i);
+            let f = self.objects[*i as usize].tape.eval_lanes(p);
+            return (f.max(prim::cuboid(p - V3::splat(c), h)), L::only(*i));
         }
-        let mut best = f32::INFINITY;
-        let mut who = Local::MAX;
+        let mut best = L::splat(f32::INFINITY);
+        let mut who = L::only(Local::MAX);
         for &i in list {
             let [c, h] = self.boxes[i as usize];
-            let q = (p - c).abs() - h;
-            // Squared distance outside the box: prune without a square root.
-            let out2 = q.max(Vec3::ZERO).length_squared();
-            if out2 > 0.0 && (best <= 0.0 || out2 >= best * best) {
+            let q = (p - V3::splat(c)).abs() - V3::splat(h);
+            // Squared distance outside the box: prune without a square root (where all lanes agree).
+            let out2 = q.max(V3::zero()).length_squared();
+            if L::all(out2.cmp_gt(zero) & (best.cmp_le(zero) | out2.cmp_ge(best * best))) {
                 continue;
             }
             // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
-            let sd = out2.sqrt() + q.max_element().min(0.0);
-            let d = self.objects[i as usize].tape.eval(p).max(sd);
-            if d < best {
-                best = d;
-                who = i;
-            }
+            let sd = out2.sqrt() + q.max_element().min(zero);
+            let d = self.objects[i as usize].tape.eval_lanes(p).max(sd);
+            let nearer = d.cmp_lt(best);
+            best = L::select(nearer, d, best);
+            who = L::keep(nearer, i, who);
         }
         (best, who)
+    }
+}
+
+/// What [`Field::scan`] needs beyond a tape's lanes: per-lane object indices.
+trait FieldLane: TapeLane {
+    type Who: Copy;
+    /// `i` in every lane.
+    fn only(i: Local) -> Self::Who;
+    /// `i` where `m` holds, else `who`.
+    fn keep(m: Self::Mask, i: Local, who: Self::Who) -> Self::Who;
+}
+
+impl FieldLane for f32 {
+    type Who = Local;
+    #[inline(always)]
+    fn only(i: Local) -> Local {
+        i
+    }
+    #[inline(always)]
+    fn keep(m: bool, i: Local, who: Local) -> Local {
+        if m {
+            i
+        } else {
+            who
+        }
+    }
+}
+
+/// Indices travel as floats (every `u16` is exact in `f32`), so choosing one is a lane blend.
+impl FieldLane for f32x4 {
+    type Who = f32x4;
+    #[inline(always)]
+    fn only(i: Local) -> f32x4 {
+        f32x4::splat(i as f32)
+    }
+    #[inline(always)]
+    fn keep(m: f32x4, i: Local, who: f32x4) -> f32x4 {
+        Lane::select(m, Self::only(i), who)
     }
 }

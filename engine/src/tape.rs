@@ -7,9 +7,16 @@
 //! blend radii. Chains of differences (`a - b - c`) become one difference with a union, chains of
 //! unions/intersections are flattened, and the remaining nesting depth is limited so evaluation can
 //! never overflow a thread's stack.
+//!
+//! One traversal builds two closure trees from the same generic code (every leaf and operator is written
+//! once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path), and
+//! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes — packets of four rays, or the probes of a
+//! normal, in the marcher. Every lane of `eval4` equals `eval` at that lane's point bit for bit (same
+//! operations in the same order, see [`crate::primitive`]). Finite repetition alone runs its
+//! per-cell branches lane by lane with the scalar code.
 
 use crate::bounds::{shape_bounds, Aabb32};
-use crate::primitive as prim;
+use crate::primitive::{self as prim, f32x4, Lane, M3, V3};
 use crate::shape::{Node, Shape, ShapeError};
 use glam::{DMat3, DVec3, Vec3};
 use std::sync::Arc;
@@ -17,13 +24,14 @@ use std::sync::Arc;
 /// Deepest operator nesting a compiled shape may have.
 pub const MAX_DEPTH: usize = 200;
 
-/// Points are passed as three scalars so they travel in registers through the indirect calls.
-type Sdf = Arc<dyn Fn(f32, f32, f32) -> f32 + Send + Sync>;
+/// Points are passed as three lanes so they travel in registers through the indirect calls.
+type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 
-/// A compiled shape: call [`Tape::eval`].
+/// A compiled shape: call [`Tape::eval`] (one point) or [`Tape::eval4`] (four).
 #[derive(Clone)]
 pub struct Tape {
-    f: Sdf,
+    f: Sdf<f32>,
+    f4: Sdf<f32x4>,
 }
 
 impl Default for Tape {
@@ -31,6 +39,7 @@ impl Default for Tape {
     fn default() -> Self {
         Tape {
             f: Arc::new(|_, _, _| f32::INFINITY),
+            f4: Arc::new(|_, _, _| f32x4::splat(f32::INFINITY)),
         }
     }
 }
@@ -47,6 +56,45 @@ impl Tape {
     pub fn eval(&self, p: Vec3) -> f32 {
         (self.f)(p.x, p.y, p.z)
     }
+
+    /// Distance bounds at four points (lane `i` of `x`, `y`, `z`): lane `i` of the result is exactly
+    /// [`Tape::eval`] at that point.
+    #[inline]
+    pub fn eval4(&self, x: f32x4, y: f32x4, z: f32x4) -> f32x4 {
+        (self.f4)(x, y, z)
+    }
+
+    /// [`Tape::eval`] or [`Tape::eval4`], by lane type (for code written once over both).
+    #[inline(always)]
+    pub fn eval_lanes<L: TapeLane>(&self, p: V3<L>) -> L {
+        L::eval_tape(self, p.x, p.y, p.z)
+    }
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f32 {}
+    impl Sealed for super::f32x4 {}
+}
+
+/// The lane types a [`Tape`] is compiled for: `f32` and [`f32x4`].
+pub trait TapeLane: Lane + sealed::Sealed {
+    /// Run the tape's closure tree for this lane type.
+    fn eval_tape(t: &Tape, x: Self, y: Self, z: Self) -> Self;
+}
+
+impl TapeLane for f32 {
+    #[inline(always)]
+    fn eval_tape(t: &Tape, x: f32, y: f32, z: f32) -> f32 {
+        (t.f)(x, y, z)
+    }
+}
+
+impl TapeLane for f32x4 {
+    #[inline(always)]
+    fn eval_tape(t: &Tape, x: f32x4, y: f32x4, z: f32x4) -> f32x4 {
+        (t.f4)(x, y, z)
+    }
 }
 
 /// A finite grid of copies of one child.
@@ -56,7 +104,7 @@ struct Repeat {
     count: [i32; 3],
     /// Centre of copy `k` along axis `i` is `(k - mid[i]) * spacing[i]`.
     mid: Vec3,
-    child: Sdf,
+    child: Sdf<f32>,
     /// The child's (finite) box in its own frame.
     child_box: Aabb32,
     /// Per axis, how many cells beyond its own a copy's box reaches (0 when copies fit their cells).
@@ -92,29 +140,81 @@ pub fn compile(shape: &Shape, origin: DVec3) -> Result<Tape, ShapeError> {
         t: origin,
         ..Pending::IDENTITY
     };
-    Ok(Tape {
-        f: node(shape, p, 0)?,
-    })
+    node(shape, p, 0)
 }
 
-/// Wrap a leaf formula with its transform and distance scale, specialised per case.
-fn leaf<F: Fn(Vec3) -> f32 + Send + Sync + 'static>(f: F, p: &Pending) -> Sdf {
+/// A leaf formula at the origin of its own frame, for any lane type.
+trait Formula: Clone + Send + Sync + 'static {
+    fn at<L: TapeLane>(&self, q: V3<L>) -> L;
+}
+
+/// Declare a [`Formula`] per leaf: a struct of its parameters and its body (which sees them by reference).
+macro_rules! formulas {
+    ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr;)*) => {$(
+        #[derive(Clone)]
+        struct $name { $($f: $t),* }
+        impl Formula for $name {
+            #[inline(always)]
+            fn at<L: TapeLane>(&self, $q: V3<L>) -> L {
+                let $name { $($f),* } = self;
+                $body
+            }
+        }
+    )*};
+}
+
+formulas! {
+    Sphere(r: f32) => |q| prim::sphere(q, *r);
+    Cuboid(h: Vec3) => |q| prim::cuboid(q, *h);
+    RoundBox(h: Vec3, r: f32) => |q| prim::round_box(q, *h, *r);
+    Capsule(a: Vec3, b: Vec3, r: f32) => |q| prim::capsule(q, *a, *b, *r);
+    Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h);
+    InfiniteCylinderX(r: f32) => |q| prim::infinite_cylinder(q, 0, *r);
+    InfiniteCylinderY(r: f32) => |q| prim::infinite_cylinder(q, 1, *r);
+    InfiniteCylinderZ(r: f32) => |q| prim::infinite_cylinder(q, 2, *r);
+    Torus(a: f32, b: f32) => |q| prim::torus(q, *a, *b);
+    Cone(h: f32, r1: f32, r2: f32) => |q| prim::cone(q, *h, *r1, *r2);
+    // Per flagged axis |x|, others unchanged (the flags are fixed per node, so the branches predict).
+    Mirror(axes: [bool; 3], child: Tape) => |q| {
+        let m = |on: bool, v: L| if on { v.abs() } else { v };
+        L::eval_tape(child, m(axes[0], q.x), m(axes[1], q.y), m(axes[2], q.z))
+    };
+    // Branches per cell: lane by lane, with the scalar code.
+    Repeated(rep: Arc<Repeat>) => |q| {
+        L::per_lane(q.x, q.y, q.z, |x, y, z| rep.eval(Vec3::new(x, y, z)))
+    };
+}
+
+/// Wrap a leaf formula with its transform and distance scale, specialised per case, for one lane type.
+fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
     let s = p.scale as f32;
     let t = p.t.as_vec3();
-    let m = p.m.as_mat3();
-    let v = |x, y, z| Vec3::new(x, y, z);
+    let (sl, tl, m) = (
+        L::splat(s),
+        V3::<L>::splat(t),
+        M3::<L>::splat(p.m.as_mat3()),
+    );
+    let v = V3::new;
     match (p.pure_translation, t == Vec3::ZERO, s == 1.0) {
-        (true, true, true) => Arc::new(move |x, y, z| f(v(x, y, z))),
-        (true, true, false) => Arc::new(move |x, y, z| f(v(x, y, z)) * s),
-        (true, false, true) => Arc::new(move |x, y, z| f(v(x, y, z) + t)),
-        (true, false, false) => Arc::new(move |x, y, z| f(v(x, y, z) + t) * s),
-        (false, _, true) => Arc::new(move |x, y, z| f(m * v(x, y, z) + t)),
-        (false, _, false) => Arc::new(move |x, y, z| f(m * v(x, y, z) + t) * s),
+        (true, true, true) => Arc::new(move |x, y, z| f.at(v(x, y, z))),
+        (true, true, false) => Arc::new(move |x, y, z| f.at(v(x, y, z)) * sl),
+        (true, false, true) => Arc::new(move |x, y, z| f.at(v(x, y, z) + tl)),
+        (true, false, false) => Arc::new(move |x, y, z| f.at(v(x, y, z) + tl) * sl),
+        (false, _, true) => Arc::new(move |x, y, z| f.at(m * v(x, y, z) + tl)),
+        (false, _, false) => Arc::new(move |x, y, z| f.at(m * v(x, y, z) + tl) * sl),
     }
 }
 
-/// Apply the pending map to the point before `child` (for operators that need the local point).
-fn pre<F: Fn(Vec3) -> f32 + Send + Sync + 'static>(f: F, p: &Pending) -> Sdf {
+/// A leaf for both lane types.
+fn leaf<F: Formula>(f: F, p: &Pending) -> Tape {
+    Tape {
+        f: leaf_lanes(f.clone(), p),
+        f4: leaf_lanes(f, p),
+    }
+}
+
+/// Apply the pending map to the point before `f` (for operators that need the local point).
+fn pre<F: Formula>(f: F, p: &Pending) -> Tape {
     leaf(f, &Pending { scale: 1.0, ..*p })
 }
 
@@ -140,7 +240,69 @@ fn intersect_chain(s: &Shape, out: &mut Vec<Shape>) {
     }
 }
 
-fn min_all(cs: Vec<Sdf>) -> Sdf {
+/// A half-space with the whole map folded in: `nn · q - h`, times `sc`.
+fn plane_lanes<L: TapeLane>(nn: Vec3, h: f32, sc: f32) -> Sdf<L> {
+    let scl = L::splat(sc);
+    if sc == 1.0 {
+        Arc::new(move |x, y, z| prim::plane(V3::new(x, y, z), nn, h))
+    } else {
+        Arc::new(move |x, y, z| prim::plane(V3::new(x, y, z), nn, h) * scl)
+    }
+}
+
+/// The operators over children, each defined once for every lane type in [`Op::build`].
+enum Op {
+    /// Union of all operands.
+    Min,
+    /// Intersection of all operands.
+    Max,
+    /// The first operand minus the union of the others.
+    Subtract,
+    SmoothMin(f32),
+    SmoothMax(f32),
+    SmoothSubtract(f32),
+}
+
+impl Op {
+    fn build<L: TapeLane>(&self, mut cs: Vec<Sdf<L>>) -> Sdf<L> {
+        match *self {
+            Op::Min => min_all(cs),
+            Op::Max => max_all(cs),
+            Op::Subtract => {
+                let b = min_all(cs.split_off(1));
+                let a = cs.pop().expect("a base");
+                Arc::new(move |x, y, z| a(x, y, z).max(-b(x, y, z)))
+            }
+            Op::SmoothMin(r) => {
+                let [a, b] = two(cs);
+                Arc::new(move |x, y, z| prim::smooth_min(a(x, y, z), b(x, y, z), r))
+            }
+            Op::SmoothMax(r) => {
+                let [a, b] = two(cs);
+                Arc::new(move |x, y, z| prim::smooth_max(a(x, y, z), b(x, y, z), r))
+            }
+            Op::SmoothSubtract(r) => {
+                let [a, b] = two(cs);
+                Arc::new(move |x, y, z| prim::smooth_max(a(x, y, z), -b(x, y, z), r))
+            }
+        }
+    }
+
+    /// The operator over `cs`, for both lane types.
+    fn apply(&self, cs: Vec<Tape>) -> Tape {
+        Tape {
+            f: self.build(cs.iter().map(|c| c.f.clone()).collect()),
+            f4: self.build(cs.into_iter().map(|c| c.f4).collect()),
+        }
+    }
+}
+
+/// The operands of a binary operator.
+fn two<T>(cs: Vec<T>) -> [T; 2] {
+    cs.try_into().ok().expect("two operands")
+}
+
+fn min_all<L: TapeLane>(cs: Vec<Sdf<L>>) -> Sdf<L> {
     match cs.len() {
         1 => cs[0].clone(),
         2 => {
@@ -151,22 +313,28 @@ fn min_all(cs: Vec<Sdf>) -> Sdf {
             let (a, b, c) = (cs[0].clone(), cs[1].clone(), cs[2].clone());
             Arc::new(move |x, y, z| a(x, y, z).min(b(x, y, z)).min(c(x, y, z)))
         }
-        _ => Arc::new(move |x, y, z| cs.iter().fold(f32::INFINITY, |m, c| m.min(c(x, y, z)))),
+        _ => Arc::new(move |x, y, z| {
+            cs.iter()
+                .fold(L::splat(f32::INFINITY), |m, c| m.min(c(x, y, z)))
+        }),
     }
 }
 
-fn max_all(cs: Vec<Sdf>) -> Sdf {
+fn max_all<L: TapeLane>(cs: Vec<Sdf<L>>) -> Sdf<L> {
     match cs.len() {
         1 => cs[0].clone(),
         2 => {
             let (a, b) = (cs[0].clone(), cs[1].clone());
             Arc::new(move |x, y, z| a(x, y, z).max(b(x, y, z)))
         }
-        _ => Arc::new(move |x, y, z| cs.iter().fold(f32::NEG_INFINITY, |m, c| m.max(c(x, y, z)))),
+        _ => Arc::new(move |x, y, z| {
+            cs.iter()
+                .fold(L::splat(f32::NEG_INFINITY), |m, c| m.max(c(x, y, z)))
+        }),
     }
 }
 
-fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
+fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
     if depth > MAX_DEPTH {
         return Err(ShapeError(format!(
             "shape is nested too deeply (more than {MAX_DEPTH} levels of operators)"
@@ -174,19 +342,13 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
     }
     let d = depth + 1;
     let k = |k: f32| (k as f64 * p.scale) as f32;
+    let all = |cs: &[Shape]| -> Result<Vec<Tape>, ShapeError> {
+        cs.iter().map(|c| node(c, p, d)).collect()
+    };
     Ok(match s.node() {
-        Node::Sphere { r } => {
-            let r = *r;
-            leaf(move |q| prim::sphere(q, r), &p)
-        }
-        Node::Box { half } => {
-            let h = *half;
-            leaf(move |q| prim::cuboid(q, h), &p)
-        }
-        Node::RoundBox { half, r } => {
-            let (h, r) = (*half, *r);
-            leaf(move |q| prim::round_box(q, h, r), &p)
-        }
+        Node::Sphere { r } => leaf(Sphere { r: *r }, &p),
+        Node::Box { half } => leaf(Cuboid { h: *half }, &p),
+        Node::RoundBox { half, r } => leaf(RoundBox { h: *half, r: *r }, &p),
         Node::Plane { normal, offset } => {
             // n·(m q + t) − h = (mᵀn)·q + (n·t − h): fold the whole map into the plane, in f64.
             let n = normal.as_dvec3();
@@ -195,72 +357,59 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
             let nn = (nq / len).as_vec3();
             let h = ((*offset - n.dot(p.t)) / len) as f32;
             let sc = (p.scale * len) as f32;
-            if sc == 1.0 {
-                Arc::new(move |x, y, z| prim::plane(Vec3::new(x, y, z), nn, h))
-            } else {
-                Arc::new(move |x, y, z| prim::plane(Vec3::new(x, y, z), nn, h) * sc)
+            Tape {
+                f: plane_lanes(nn, h, sc),
+                f4: plane_lanes(nn, h, sc),
             }
         }
-        Node::Capsule { a, b, r } => {
-            let (a, b, r) = (*a, *b, *r);
-            leaf(move |q| prim::capsule(q, a, b, r), &p)
-        }
-        Node::Cylinder { r, half_h } => {
-            let (r, h) = (*r, *half_h);
-            leaf(move |q| prim::cylinder(q, r, h), &p)
-        }
-        Node::InfiniteCylinder { axis, r } => {
-            let r = *r;
-            match axis.index() {
-                0 => leaf(move |q| prim::infinite_cylinder(q, 0, r), &p),
-                1 => leaf(move |q| prim::infinite_cylinder(q, 1, r), &p),
-                _ => leaf(move |q| prim::infinite_cylinder(q, 2, r), &p),
-            }
-        }
-        Node::Torus { major, minor } => {
-            let (a, b) = (*major, *minor);
-            leaf(move |q| prim::torus(q, a, b), &p)
-        }
+        Node::Capsule { a, b, r } => leaf(
+            Capsule {
+                a: *a,
+                b: *b,
+                r: *r,
+            },
+            &p,
+        ),
+        Node::Cylinder { r, half_h } => leaf(Cylinder { r: *r, h: *half_h }, &p),
+        Node::InfiniteCylinder { axis, r } => match axis.index() {
+            0 => leaf(InfiniteCylinderX { r: *r }, &p),
+            1 => leaf(InfiniteCylinderY { r: *r }, &p),
+            _ => leaf(InfiniteCylinderZ { r: *r }, &p),
+        },
+        Node::Torus { major, minor } => leaf(
+            Torus {
+                a: *major,
+                b: *minor,
+            },
+            &p,
+        ),
         Node::Cone {
             half_h,
             r_bottom,
             r_top,
-        } => {
-            let (h, r1, r2) = (*half_h, *r_bottom, *r_top);
-            leaf(move |q| prim::cone(q, h, r1, r2), &p)
-        }
-        Node::Union(cs) => min_all(cs.iter().map(|c| node(c, p, d)).collect::<Result<_, _>>()?),
+        } => leaf(
+            Cone {
+                h: *half_h,
+                r1: *r_bottom,
+                r2: *r_top,
+            },
+            &p,
+        ),
+        Node::Union(cs) => Op::Min.apply(all(cs)?),
         Node::Intersect(..) => {
             let mut parts = Vec::new();
             intersect_chain(s, &mut parts);
-            max_all(
-                parts
-                    .iter()
-                    .map(|c| node(c, p, d))
-                    .collect::<Result<_, _>>()?,
-            )
+            Op::Max.apply(all(&parts)?)
         }
         Node::Subtract(..) => {
-            let (base, cut) = subtract_chain(s);
-            let a = node(&base, p, d)?;
-            let b = min_all(
-                cut.iter()
-                    .map(|c| node(c, p, d))
-                    .collect::<Result<_, _>>()?,
-            );
-            Arc::new(move |x, y, z| a(x, y, z).max(-b(x, y, z)))
+            let (base, mut cut) = subtract_chain(s);
+            cut.insert(0, base);
+            Op::Subtract.apply(all(&cut)?)
         }
-        Node::SmoothUnion(a, b, r) => {
-            let (a, b, r) = (node(a, p, d)?, node(b, p, d)?, k(*r));
-            Arc::new(move |x, y, z| prim::smooth_min(a(x, y, z), b(x, y, z), r))
-        }
-        Node::SmoothIntersect(a, b, r) => {
-            let (a, b, r) = (node(a, p, d)?, node(b, p, d)?, k(*r));
-            Arc::new(move |x, y, z| prim::smooth_max(a(x, y, z), b(x, y, z), r))
-        }
+        Node::SmoothUnion(a, b, r) => Op::SmoothMin(k(*r)).apply(all(&[a.clone(), b.clone()])?),
+        Node::SmoothIntersect(a, b, r) => Op::SmoothMax(k(*r)).apply(all(&[a.clone(), b.clone()])?),
         Node::SmoothSubtract(a, b, r) => {
-            let (a, b, r) = (node(a, p, d)?, node(b, p, d)?, k(*r));
-            Arc::new(move |x, y, z| prim::smooth_max(a(x, y, z), -b(x, y, z), r))
+            Op::SmoothSubtract(k(*r)).apply(all(&[a.clone(), b.clone()])?)
         }
         Node::Translate(o, c) => node(c, Pending { t: p.t - *o, ..p }, depth)?,
         Node::Rotate(q, c) => {
@@ -303,15 +452,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
                 },
                 d,
             )?;
-            // Per flagged axis |x|, others unchanged, branch-free.
-            let mask = glam::BVec3::new(axes[0], axes[1], axes[2]);
-            pre(
-                move |q| {
-                    let r = Vec3::select(mask, q.abs(), q);
-                    child(r.x, r.y, r.z)
-                },
-                &p,
-            )
+            pre(Mirror { axes: *axes, child }, &p)
         }
         Node::Repeat {
             spacing,
@@ -342,11 +483,11 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Sdf, ShapeError> {
                 spacing: *spacing,
                 count: count.map(|n| n as i32),
                 mid: Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5)),
-                child: node(child, Pending::IDENTITY, d)?,
+                child: node(child, Pending::IDENTITY, d)?.f,
                 child_box: cb.relative_to(DVec3::ZERO),
                 reach,
             };
-            leaf(move |q| rep.eval(q), &p)
+            leaf(Repeated { rep: Arc::new(rep) }, &p)
         }
         Node::Material(_, c) => node(c, p, depth)?,
     })

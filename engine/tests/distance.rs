@@ -1,8 +1,12 @@
 //! Distance correctness: every primitive against closed forms, every primitive and operator as a
-//! Lipschitz-1 bound (random point pairs), CSG identities, transforms, and repetition as a bound.
+//! Lipschitz-1 bound (random point pairs), CSG identities, transforms, and repetition as a bound; and the
+//! batch path (four points per call) equal to the scalar one bit for bit, for tapes and fields.
 
+use engine::field::{Field, Local};
+use engine::primitive::f32x4;
 use engine::shape::{Axis, Shape};
-use engine::tape::compile;
+use engine::tape::{compile, Tape, MAX_DEPTH};
+use engine::{Environment, Scene};
 use glam::{DVec3, Vec3};
 
 /// A small deterministic generator (SplitMix64) so failures reproduce.
@@ -327,4 +331,429 @@ fn invalid_sizes_are_rejected() {
         .unwrap()
         .translate(DVec3::new(f64::NAN, 0.0, 0.0))
         .is_err());
+}
+
+/// A varied set of shapes for comparing evaluation paths: every primitive, every operator (sharp and
+/// smooth, every min/max arity, a difference chain), every transform, repetition and nesting.
+fn varied_shapes() -> Vec<(&'static str, Shape, DVec3)> {
+    let v = Vec3::new;
+    let o = DVec3::ZERO;
+    let sphere = Shape::sphere(1.0).unwrap();
+    let cube = Shape::cuboid(v(1.0, 0.5, 0.8)).unwrap();
+    let cyl = Shape::infinite_cylinder(Axis::Y, 0.4).unwrap();
+    let t = |s: &Shape, x: f64, y: f64, z: f64| s.translate(DVec3::new(x, y, z)).unwrap();
+    let seed = Shape::cuboid(Vec3::splat(40.0)).unwrap().subtract(
+        &Shape::infinite_cylinder(Axis::X, 25.0)
+            .unwrap()
+            .union(&Shape::infinite_cylinder(Axis::Y, 25.0).unwrap())
+            .union(&Shape::infinite_cylinder(Axis::Z, 25.0).unwrap()),
+    );
+    let nested = sphere
+        .smooth_union(
+            &t(&cube, 1.2, 0.0, 0.0)
+                .rotate(v(0.3, 1.0, 0.2), 40.0)
+                .unwrap(),
+            0.4,
+        )
+        .unwrap()
+        .subtract(&t(&Shape::torus(0.8, 0.2).unwrap(), 0.0, 0.0, 0.3))
+        .intersect(&Shape::plane(v(0.2, 0.1, 1.0), 0.7).unwrap())
+        .scale_xyz(v(1.5, 0.7, 1.1))
+        .unwrap()
+        .mirror([true, false, true])
+        .rotate(v(1.0, 0.0, 1.0), -25.0)
+        .unwrap();
+    vec![
+        ("sphere", sphere.clone(), o),
+        ("box", cube.clone(), o),
+        (
+            "round_box",
+            Shape::round_box(v(1.0, 0.6, 0.8), 0.3).unwrap(),
+            o,
+        ),
+        ("plane", Shape::plane(v(1.0, 2.0, 3.0), 0.5).unwrap(), o),
+        (
+            "capsule",
+            Shape::capsule(Vec3::ZERO, v(1.0, 1.0, 0.0), 0.3).unwrap(),
+            o,
+        ),
+        (
+            "capsule_point",
+            Shape::capsule(Vec3::ONE, Vec3::ONE, 0.3).unwrap(),
+            o,
+        ),
+        ("cylinder", Shape::cylinder(0.7, 1.2).unwrap(), o),
+        (
+            "infinite_cylinder_x",
+            Shape::infinite_cylinder(Axis::X, 0.5).unwrap(),
+            o,
+        ),
+        ("infinite_cylinder_y", cyl.clone(), o),
+        (
+            "infinite_cylinder_z",
+            Shape::infinite_cylinder(Axis::Z, 0.6).unwrap(),
+            o,
+        ),
+        ("torus", Shape::torus(1.0, 0.3).unwrap(), o),
+        ("cone", Shape::cone(1.0, 1.0, 0.2).unwrap(), o),
+        ("cone_pointed", Shape::cone(1.5, 1.0, 0.0).unwrap(), o),
+        ("cone_inverted", Shape::cone(0.7, 0.0, 1.2).unwrap(), o),
+        ("union2", sphere.union(&t(&cube, 1.5, 0.0, 0.0)), o),
+        (
+            "union3",
+            sphere
+                .union(&t(&cube, 1.5, 0.0, 0.0))
+                .union(&t(&cyl, 0.0, 0.0, -1.0)),
+            o,
+        ),
+        (
+            "union5",
+            Shape::union_all(
+                (0..5)
+                    .map(|i| t(&sphere, i as f64 - 2.0, 0.3 * i as f64, 0.0))
+                    .collect(),
+            )
+            .unwrap(),
+            o,
+        ),
+        ("intersect2", sphere.intersect(&cube), o),
+        (
+            "intersect3",
+            sphere.intersect(&cube).intersect(&t(&cyl, 0.2, 0.0, 0.0)),
+            o,
+        ),
+        ("subtract", cube.subtract(&cyl), o),
+        (
+            "subtract_chain",
+            cube.subtract(&cyl)
+                .subtract(&t(&sphere, 1.0, 0.0, 0.0))
+                .subtract(&t(&sphere, -1.0, 0.0, 0.5)),
+            o,
+        ),
+        (
+            "smooth_union",
+            sphere.smooth_union(&t(&cube, 1.0, 0.0, 0.0), 0.5).unwrap(),
+            o,
+        ),
+        (
+            "smooth_intersect",
+            sphere.smooth_intersect(&cube, 0.3).unwrap(),
+            o,
+        ),
+        (
+            "smooth_subtract",
+            cube.smooth_subtract(&sphere, 0.3).unwrap(),
+            o,
+        ),
+        ("translate", t(&cube, 0.3, -2.0, 1.0), o),
+        ("rotate", cube.rotate(v(1.0, 1.0, 0.0), 33.0).unwrap(), o),
+        (
+            "rotate_translate",
+            t(&cube, 1.0, 0.5, 0.0)
+                .rotate(v(0.0, 1.0, 1.0), 70.0)
+                .unwrap(),
+            o,
+        ),
+        ("scale", cube.scale(2.5).unwrap(), o),
+        ("scale_xyz", sphere.scale_xyz(v(4.0, 0.5, 1.0)).unwrap(), o),
+        (
+            "scaled_plane",
+            Shape::plane(v(0.0, 1.0, 1.0), 0.2)
+                .unwrap()
+                .scale_xyz(v(2.0, 1.0, 0.5))
+                .unwrap(),
+            o,
+        ),
+        (
+            "mirror",
+            t(&cube, 1.5, 0.5, 0.0).mirror([true, true, false]),
+            o,
+        ),
+        (
+            "mirror_scaled",
+            t(&sphere, 1.0, 0.0, 0.0)
+                .mirror([true, false, false])
+                .scale(1.5)
+                .unwrap(),
+            o,
+        ),
+        (
+            "repeat",
+            sphere
+                .scale(0.4)
+                .unwrap()
+                .repeat(v(1.5, 1.5, 2.0), [4, 3, 1])
+                .unwrap(),
+            o,
+        ),
+        (
+            "repeat_overlapping",
+            cube.repeat(v(0.6, 2.0, 1.0), [5, 2, 3]).unwrap(),
+            o,
+        ),
+        (
+            "repeat_rotated",
+            cube.rotate(Vec3::Z, 20.0)
+                .unwrap()
+                .repeat(v(3.0, 3.0, 3.0), [3, 3, 2])
+                .unwrap()
+                .rotate(Vec3::X, 15.0)
+                .unwrap(),
+            o,
+        ),
+        ("nested", nested.clone(), o),
+        (
+            "nested_far",
+            t(&nested, 1e5, -2e5, 3e4),
+            DVec3::new(1e5 + 2.0, -2e5 - 1.0, 3e4),
+        ),
+        ("seed", seed.scale(0.05).unwrap(), o),
+        (
+            "material",
+            sphere
+                .with_material(engine::shape::Material::default())
+                .unwrap()
+                .union(&cube),
+            o,
+        ),
+    ]
+}
+
+fn shape_named(name: &str) -> Shape {
+    varied_shapes()
+        .into_iter()
+        .find(|(n, ..)| *n == name)
+        .expect("a shape of that name")
+        .1
+}
+
+/// Four points of varied kinds: a random mix of near and far points, exact zeros and negative zeros in
+/// some coordinates, and repeats of one point, so lanes disagree about branches and pruning.
+fn packet(rng: &mut Rng, scale: f32) -> [Vec3; 4] {
+    let mut ps = [Vec3::ZERO; 4];
+    for p in ps.iter_mut() {
+        let r = [0.3, 1.0, 3.0, 8.0][(rng.next() * 4.0) as usize % 4] * scale;
+        *p = rng.point(r);
+        if rng.next() < 0.08 {
+            p.x = 0.0;
+        }
+        if rng.next() < 0.08 {
+            p.y = -0.0;
+        }
+        if rng.next() < 0.04 {
+            p.z = 0.0;
+        }
+    }
+    if rng.next() < 0.1 {
+        ps[3] = ps[0];
+    }
+    ps
+}
+
+fn lanes(ps: &[Vec3; 4]) -> [f32x4; 3] {
+    [
+        f32x4::new(ps.map(|p| p.x)),
+        f32x4::new(ps.map(|p| p.y)),
+        f32x4::new(ps.map(|p| p.z)),
+    ]
+}
+
+fn eval4(tape: &Tape, ps: &[Vec3; 4]) -> [f32; 4] {
+    let [x, y, z] = lanes(ps);
+    tape.eval4(x, y, z).to_array()
+}
+
+#[test]
+fn eval4_lanes_equal_eval_bit_for_bit() {
+    let mut rng = Rng(21);
+    for (name, s, origin) in varied_shapes() {
+        let tape = compile(&s, origin).unwrap();
+        for _ in 0..1000 {
+            let ps = packet(&mut rng, 1.0);
+            let got = eval4(&tape, &ps);
+            for (p, g) in ps.iter().zip(got) {
+                let want = tape.eval(*p);
+                assert_eq!(
+                    g.to_bits(),
+                    want.to_bits(),
+                    "{name}: eval4 lane {g} != eval {want} at {p}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn empty_tape_is_infinite_in_every_lane() {
+    let v = f32x4::splat(1.0);
+    assert_eq!(
+        Tape::default().eval4(v, v, v).to_array(),
+        [f32::INFINITY; 4]
+    );
+}
+
+#[test]
+fn nearest4_lanes_equal_nearest() {
+    let sphere = Shape::sphere(1.0).unwrap();
+    let at = |s: &Shape, x: f64, y: f64, z: f64| s.translate(DVec3::new(x, y, z)).unwrap();
+    let shapes = vec![
+        Shape::plane(Vec3::Z, -3.0).unwrap(),
+        at(&sphere, 2.0, 0.0, 0.0),
+        at(&sphere, 2.0, 0.0, 0.0), // a twin: ties go to the first
+        at(
+            &Shape::cuboid(Vec3::new(1.0, 2.0, 0.5)).unwrap(),
+            -3.0,
+            1.0,
+            0.0,
+        ),
+        at(&Shape::torus(1.5, 0.3).unwrap(), 0.0, -4.0, 1.0),
+        at(
+            &sphere
+                .scale(0.3)
+                .unwrap()
+                .repeat(Vec3::splat(1.0), [3, 3, 1])
+                .unwrap(),
+            0.0,
+            4.0,
+            0.0,
+        ),
+        at(&shape_named("nested"), 6.0, 6.0, 0.0),
+        at(
+            &Shape::infinite_cylinder(Axis::X, 0.5).unwrap(),
+            0.0,
+            0.0,
+            5.0,
+        ),
+    ];
+    let n = shapes.len();
+    let scene = Scene::new(shapes, Environment::default()).unwrap();
+    assert_eq!(scene.objects().len(), n);
+    let origin = DVec3::new(0.5, -1.0, 0.25);
+    let ids: Vec<u32> = (0..n as u32).collect();
+    let field = Field::compile(&scene, origin, &ids);
+    let lists: Vec<Vec<Local>> = vec![
+        field.all(),
+        vec![],
+        vec![1],
+        vec![0],
+        vec![6],
+        vec![2, 1],
+        vec![1, 3, 4, 5],
+        vec![7, 6, 5, 4, 3, 2, 1],
+    ];
+    let mut rng = Rng(33);
+    for list in &lists {
+        for k in 0..2000 {
+            // Scattered packets, and coherent ones (which boxes prune in all lanes at once).
+            let ps = if k % 2 == 0 {
+                packet(&mut rng, 1.5)
+            } else {
+                let c = rng.point(9.0);
+                [0; 4].map(|_| c + rng.point(0.2))
+            };
+            let (d, who) = field.nearest4(lanes(&ps), list);
+            for (i, p) in ps.iter().enumerate() {
+                let (want, want_who) = field.nearest(*p, list);
+                assert_eq!(
+                    (d.to_array()[i].to_bits(), who[i]),
+                    (want.to_bits(), want_who),
+                    "list {list:?}: nearest4 lane ({}, {}) != nearest ({want}, {want_who}) at {p}",
+                    d.to_array()[i],
+                    who[i]
+                );
+            }
+        }
+    }
+}
+
+/// The deepest tape compiles, and both paths evaluate it on a small thread stack (render threads do not
+/// get a large one), with equal lanes.
+#[test]
+fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
+    let chain = |n: usize| {
+        (0..n).fold(Shape::sphere(1.0).unwrap(), |s, i| {
+            let ball = Shape::sphere(0.5).unwrap();
+            let ball = ball.translate(DVec3::new(i as f64 * 0.05, 0.0, 0.0));
+            ball.unwrap().smooth_union(&s, 0.1).unwrap()
+        })
+    };
+    assert!(compile(&chain(MAX_DEPTH + 1), DVec3::ZERO).is_err());
+    let deep = chain(MAX_DEPTH);
+    let small = std::thread::Builder::new().stack_size(1 << 20);
+    small
+        .spawn(move || {
+            let tape = compile(&deep, DVec3::ZERO).unwrap();
+            let mut rng = Rng(2);
+            for _ in 0..50 {
+                let ps = packet(&mut rng, 2.0);
+                let got = eval4(&tape, &ps);
+                for (p, g) in ps.iter().zip(got) {
+                    assert!(g.is_finite());
+                    assert_eq!(g.to_bits(), tape.eval(*p).to_bits(), "at {p}");
+                }
+            }
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+/// `cargo test --release -p engine --test distance -- --ignored --nocapture`: 4 × `eval` against one
+/// `eval4` on the seed shape, over points around it.
+#[test]
+#[ignore]
+fn eval4_speed_against_4_evals() {
+    let tunnels = Shape::infinite_cylinder(Axis::X, 25.0)
+        .unwrap()
+        .union(&Shape::infinite_cylinder(Axis::Y, 25.0).unwrap())
+        .union(&Shape::infinite_cylinder(Axis::Z, 25.0).unwrap());
+    let seed = Shape::cuboid(Vec3::splat(40.0)).unwrap().subtract(&tunnels);
+    let tape = compile(&seed, DVec3::new(0.0, -200.0, 0.0)).unwrap();
+    let mut rng = Rng(1);
+    let packets: Vec<[Vec3; 4]> = (0..1024)
+        .map(|_| {
+            let c = Vec3::new(0.0, 200.0, 0.0) + rng.point(60.0);
+            [0, 1, 2, 3].map(|_| c + rng.point(0.5))
+        })
+        .collect();
+    let packed: Vec<[f32x4; 3]> = packets.iter().map(lanes).collect();
+    let time = |f: &dyn Fn() -> f32| {
+        let mut best = f64::INFINITY;
+        for _ in 0..20 {
+            let t0 = std::time::Instant::now();
+            for _ in 0..50 {
+                std::hint::black_box(f());
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        best / (50.0 * 1024.0) * 1e9
+    };
+    let scalar = time(&|| {
+        let mut acc = 0.0;
+        for ps in &packets {
+            for p in ps {
+                acc += tape.eval(std::hint::black_box(*p));
+            }
+        }
+        acc
+    });
+    let batch = time(&|| {
+        let mut acc = f32x4::splat(0.0);
+        for [x, y, z] in &packed {
+            acc += tape.eval4(std::hint::black_box(*x), *y, *z);
+        }
+        acc.reduce_add()
+    });
+    println!(
+        "seed shape, per 4 points: 4 x eval {scalar:.1} ns, eval4 {batch:.1} ns: eval4 is {:.2}x faster",
+        scalar / batch
+    );
+    let t0 = std::time::Instant::now();
+    for _ in 0..10_000 {
+        std::hint::black_box(compile(&seed, DVec3::new(0.0, -200.0, 0.0)).unwrap());
+    }
+    println!(
+        "compiling it (both paths): {:.2} us",
+        t0.elapsed().as_secs_f64() / 10_000.0 * 1e6
+    );
 }
