@@ -116,8 +116,20 @@ impl View {
     /// Unit direction through image point `(x, y)` (pixel centres are at `+0.5`).
     #[inline]
     pub fn dir(&self, x: f32, y: f32) -> Vec3 {
-        (self.forward + self.right * (x - self.origin_px.0) + self.down * (y - self.origin_px.1))
-            .normalize()
+        self.ray(x, y).normalize()
+    }
+
+    /// Unnormalised direction through image point `(x, y)`: the point on the image plane at
+    /// distance 1 ([`View::dir`] is this, normalised).
+    #[inline]
+    pub fn ray(&self, x: f32, y: f32) -> Vec3 {
+        self.forward + self.right * (x - self.origin_px.0) + self.down * (y - self.origin_px.1)
+    }
+
+    /// How [`View::ray`] changes from one pixel to the next on the right.
+    #[inline]
+    pub fn ray_dx(&self) -> Vec3 {
+        self.right
     }
 
     /// The cone around the pixel rays of the quad `x0..x0+w, y0..y0+h`: its unit centre direction and

@@ -82,9 +82,11 @@ pub fn step_bound(pixels: u64, quality: &Quality, method: Method) -> u64 {
 }
 
 /// Checks every rendered frame must pass: sizes match, no NaN depth, a pixel hits iff its depth is
-/// finite (and then non-negative), steps within [`step_bound`], evaluations at most steps plus four per
-/// pixel and quad (three normal probes per traced pixel, one patch probe per quad), every hit pixel
-/// brighter than black (a NaN normal would shade it black: the levels used have ambient > 0), alpha 255.
+/// finite (and then non-negative), steps within [`step_bound`], evaluations at most four per step (a
+/// packet evaluation counts its four lanes and advances at least one ray a step) plus six per pixel
+/// (normal probes: three per pixel, or twelve for a packet of at least two pixels) plus one per quad
+/// (the occlusion probe), every hit pixel brighter than black (a NaN normal would shade it black: the
+/// levels used have ambient > 0), alpha 255.
 pub fn assert_sane(frame: &Frame, stats: &Stats, quality: &Quality, method: Method, what: &str) {
     let n = frame.width as usize * frame.height as usize;
     assert_eq!(frame.depth.len(), n, "{what}: depth size");
@@ -116,7 +118,7 @@ pub fn assert_sane(frame: &Frame, stats: &Stats, quality: &Quality, method: Meth
     );
     let quads = stats.pixels * levels(quality.sanitized().tile);
     assert!(
-        stats.evals <= stats.steps + 3 * stats.pixels + quads,
+        stats.evals <= 4 * stats.steps + 6 * stats.pixels + quads,
         "{what}: {} evals for {} steps",
         stats.evals,
         stats.steps

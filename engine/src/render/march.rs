@@ -6,22 +6,30 @@
 //! of radius `d` contains the cone between `t` and `t + Δt`, `Δt = (d − t s) / (1 + s)` (the far edge is
 //! at distance ≤ `Δt + (t + Δt) s = d`). When `d` falls below `(1 + split) t s + ε`, the quad splits in four
 //! and each child continues from the parent's `t` (its rays are inside the parent cone, so the segment
-//! before `t` is empty for them too). 1x1 quads are traced per pixel.
+//! before `t` is empty for them too).
+//!
+//! **Packets.** Quads of at most 2x2 pixels are not cone-marched: their pixels are traced together as one
+//! packet of four SIMD lanes ([`Field::nearest4`]), each ray with its own sphere-tracing step, for the
+//! price of one quad step; their normals take three more packet evaluations. Patch corners are traced the
+//! same way. Every lane counts as an evaluation, finished ones too.
 //!
 //! **Culling.** Each child keeps only the objects whose grown box its cone meets within `[t, t_far]`, and
-//! tightens `t_far` (beyond it no ray of the quad can hit anything).
+//! tightens `t_far` (beyond it no ray of the quad can hit anything). An occlusion probe just past where a
+//! quad stopped tightens `t_far` further when every ray of the quad is inside solid there.
 //!
-//! **Patches** (`cone-lerp`). A quad of at most `patch_max` pixels a side that must split probes ahead at
-//! `t + d + 2.5 t s`; if the field there is below `−(cone radius)`, every ray of the quad enters solid before
-//! it. The four corner pixels are then traced; if they hit the same object, their normals agree within
+//! **Patches** (`cone-lerp`). A quad of at most `patch_max` pixels a side that must split traces its four
+//! corner pixels (and its centre, from 4x4 up); if they hit the same object, their normals agree within
 //! `patch_normal_dot` and their hit points lie on one plane (a step or a thin object in front would break
-//! it), the patch's depths and normals are interpolated bilinearly. Otherwise it splits as usual; corner
-//! results are cached per pixel so the children reuse them.
+//! it), the patch's colours are interpolated bilinearly from the lit corners (as the seed demo does) and
+//! its depths intersect each pixel ray with that plane. Otherwise it splits as usual; traced results are
+//! cached per pixel so the children reuse them.
 
+use super::shade::{pack, Shader};
 use super::{Method, Quality, TileStats};
 use crate::camera::View;
 use crate::field::{Field, Local};
 use glam::Vec3;
+use wide::f32x4;
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
 const REFINE_STEPS: u32 = 2;
@@ -33,12 +41,19 @@ const NARROW_MIN_PIXELS: u32 = 4;
 /// Object slot of a pixel that hit nothing.
 pub const NO_HIT: Local = Local::MAX;
 
-/// A tile's per-pixel results, indexed `y * side + x` in tile coordinates.
+/// A tile's per-pixel results, indexed `y * side + x` in tile coordinates. `t`, `rgba` and `object`
+/// hold every pixel's final values (so writing the tile out is three row copies); `who`, `normal`
+/// and `color` are the traced pixels' results, cached for the quads that reuse them.
 pub struct GBuffer {
     side: usize,
     pub t: Vec<f32>,
-    pub who: Vec<Local>,
-    pub normal: Vec<Vec3>,
+    /// Final colour, RGBA8 packed little-endian.
+    pub rgba: Vec<u32>,
+    /// Scene index of the object hit, [`Frame::MISS`](super::Frame::MISS) for a miss.
+    pub object: Vec<u32>,
+    who: Vec<Local>,
+    normal: Vec<Vec3>,
+    color: Vec<Vec3>,
     pub steps: Vec<u16>,
     pub interpolated: Vec<bool>,
     /// Objects still considered when the pixel was resolved.
@@ -52,8 +67,11 @@ impl GBuffer {
         GBuffer {
             side,
             t: vec![f32::INFINITY; n],
+            rgba: vec![0; n],
+            object: vec![super::Frame::MISS; n],
             who: vec![NO_HIT; n],
             normal: vec![Vec3::ZERO; n],
+            color: vec![Vec3::ZERO; n],
             steps: vec![0; n],
             interpolated: vec![false; n],
             objects: vec![0; n],
@@ -66,21 +84,34 @@ impl GBuffer {
         y as usize * self.side + x as usize
     }
 
-    /// Every pixel a miss, not yet resolved.
-    fn reset(&mut self) {
+    /// Every pixel a miss showing `sky` (packed), not yet resolved.
+    fn reset(&mut self, sky: u32) {
         self.done.fill(false);
         self.interpolated.fill(false);
         self.t.fill(f32::INFINITY);
         self.who.fill(NO_HIT);
+        self.rgba.fill(sky);
+        self.object.fill(super::Frame::MISS);
     }
 }
 
 /// Frame-wide inputs of marching.
 pub struct FrameCtx<'a> {
     pub field: &'a Field,
+    pub shader: &'a Shader<'a>,
     pub view: View,
     pub quality: Quality,
     pub method: Method,
+}
+
+/// Four directions as lanes: `[x, y, z]`, lane `k` of each from direction `k`.
+#[inline]
+fn dir_lanes(d: &[Vec3; 4]) -> [f32x4; 3] {
+    [
+        f32x4::from([d[0].x, d[1].x, d[2].x, d[3].x]),
+        f32x4::from([d[0].y, d[1].y, d[2].y, d[3].y]),
+        f32x4::from([d[0].z, d[1].z, d[2].z, d[3].z]),
+    ]
 }
 
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
@@ -91,12 +122,16 @@ fn hit_slope(s: f32, pixel_size: f32, eps_scale: f32) -> f32 {
     s + pixel_size * eps_scale * (1.0 + s * s).sqrt()
 }
 
+/// What tracing one ray found: hit distance, field value there and object, or `None` for a miss.
+type Traced = Option<(f32, f32, Local)>;
+
 /// One traced pixel.
 #[derive(Clone, Copy)]
 struct Hit {
     t: f32,
     who: Local,
     normal: Vec3,
+    color: Vec3,
 }
 
 /// A screen rectangle of pixels with the cone around its rays.
@@ -171,7 +206,7 @@ struct Marcher<'a, 'g> {
 impl FrameCtx<'_> {
     /// March the tile at `(x0, y0)` of `w × h` pixels into `gb`.
     pub fn march_tile(&self, x0: u32, y0: u32, w: u32, h: u32, gb: &mut GBuffer) -> TileStats {
-        gb.reset();
+        gb.reset(pack(self.shader.sky));
         let mut m = Marcher {
             ctx: self,
             gb,
@@ -280,7 +315,7 @@ impl Marcher<'_, '_> {
         mut t: f32,
         list: &std::ops::Range<usize>,
         t_far: f32,
-    ) -> (Option<(f32, f32, Local)>, u32) {
+    ) -> (Traced, u32) {
         let q = self.ctx.quality;
         let omega = if self.ctx.method == Method::Relaxed {
             1.0 + q.relax_omega
@@ -372,42 +407,234 @@ impl Marcher<'_, '_> {
         }
     }
 
+    /// The cached result of pixel `i` (tile index), if it was resolved.
+    #[inline]
+    fn cached(&self, i: usize) -> Option<Option<Hit>> {
+        let g = &*self.gb;
+        g.done[i].then(|| {
+            (g.who[i] != NO_HIT).then(|| Hit {
+                t: g.t[i],
+                who: g.who[i],
+                normal: g.normal[i],
+                color: g.color[i],
+            })
+        })
+    }
+
+    /// Record pixel `i`'s trace: its hit (or miss), steps and objects considered.
+    fn store(&mut self, i: usize, hit: Option<Hit>, steps: u32, objects: usize) {
+        let g = &mut *self.gb;
+        g.done[i] = true;
+        g.steps[i] = steps.min(u16::MAX as u32) as u16;
+        g.objects[i] = objects.min(u16::MAX as usize) as u16;
+        // (A miss keeps the depth, object and colour of the reset.)
+        if let Some(h) = hit {
+            g.t[i] = h.t;
+            g.who[i] = h.who;
+            g.normal[i] = h.normal;
+            g.color[i] = h.color;
+            g.rgba[i] = pack(h.color);
+            g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
+        }
+    }
+
     /// Trace pixel `(x, y)` from its span (or return its cached result) and store it.
     fn pixel(&mut self, x: u32, y: u32, span: &Span) -> Option<Hit> {
         let i = self.gb.index(x - self.x0, y - self.y0);
-        if self.gb.done[i] {
-            let who = self.gb.who[i];
-            return (who != NO_HIT).then(|| Hit {
-                t: self.gb.t[i],
-                who,
-                normal: self.gb.normal[i],
-            });
+        if let Some(hit) = self.cached(i) {
+            return hit;
         }
         let dir = self.ctx.view.pixel_dir(x, y);
         let list = &span.list;
         let (hit, steps) = self.trace(dir, span.t, list, span.t_far);
         self.stats.steps += steps as u64;
-        let hit = hit.map(|(t, d, who)| Hit {
-            t,
-            who,
-            normal: self.normal(dir * t, d, t, dir, list),
-        });
-        let g = &mut *self.gb;
-        g.done[i] = true;
-        g.steps[i] = (span.steps + steps).min(u16::MAX as u32) as u16;
-        g.objects[i] = list.len().min(u16::MAX as usize) as u16;
-        match hit {
-            Some(h) => {
-                g.t[i] = h.t;
-                g.who[i] = h.who;
-                g.normal[i] = h.normal;
+        let hit = hit.map(|(t, d, who)| {
+            let normal = self.normal(dir * t, d, t, dir, list);
+            Hit {
+                t,
+                who,
+                normal,
+                color: self.ctx.shader.surface(who, normal, t),
             }
-            None => {
-                g.t[i] = f32::INFINITY;
-                g.who[i] = NO_HIT;
+        });
+        self.store(i, hit, span.steps + steps, list.len());
+        hit
+    }
+
+    /// Resolve up to four pixels from one span: cached ones are reused, the others traced together
+    /// as one packet (one SIMD evaluation per step for all of them) when there are at least two.
+    fn pixels(&mut self, px: &[(u32, u32)], span: &Span) -> [Option<Hit>; 4] {
+        let mut out = [None; 4];
+        // Lanes to trace: (slot in `px`, tile index, direction).
+        let mut todo = [(0usize, 0usize, Vec3::ZERO); 4];
+        let mut n = 0;
+        for (k, &(x, y)) in px.iter().enumerate().take(4) {
+            let i = self.gb.index(x - self.x0, y - self.y0);
+            match self.cached(i) {
+                Some(hit) => out[k] = hit,
+                None => {
+                    todo[n] = (k, i, self.ctx.view.pixel_dir(x, y));
+                    n += 1;
+                }
             }
         }
-        hit
+        if n == 1 {
+            let (k, _, _) = todo[0];
+            out[k] = self.pixel(px[k].0, px[k].1, span);
+            return out;
+        }
+        if n == 0 {
+            return out;
+        }
+        let dirs = todo.map(|(_, _, d)| d);
+        let (found, steps) = self.trace4(dirs, n, span.t, &span.list, span.t_far);
+        let normals = self.normals4(&dirs, &found, &span.list);
+        for lane in 0..n {
+            let (k, i, _) = todo[lane];
+            let hit = found[lane].map(|(t, _, who)| Hit {
+                t,
+                who,
+                normal: normals[lane],
+                color: self.ctx.shader.surface(who, normals[lane], t),
+            });
+            self.stats.steps += steps[lane] as u64;
+            self.store(i, hit, span.steps + steps[lane], span.list.len());
+            out[k] = hit;
+        }
+        out
+    }
+
+    /// Evaluate the field at four points at once (lane `k` of `p[0..3]` is point `k`); every lane
+    /// counts as an evaluation.
+    #[inline(always)]
+    fn sample4(&mut self, p: [f32x4; 3], list: &std::ops::Range<usize>) -> ([f32; 4], [Local; 4]) {
+        self.stats.evals += 4;
+        let (d, who) = self.ctx.field.nearest4(p, &self.arena[list.clone()]);
+        (d.to_array(), who)
+    }
+
+    /// [`Marcher::trace`] for the first `n` of four rays in lockstep, as lane masks: plain sphere
+    /// tracing with the same hit test, refinement and step limits per ray. Lanes that finished keep
+    /// riding along (sampling where the nearest active lane does; their values are ignored).
+    fn trace4(
+        &mut self,
+        dirs: [Vec3; 4],
+        n: usize,
+        t_start: f32,
+        list: &std::ops::Range<usize>,
+        t_far: f32,
+    ) -> ([Traced; 4], [u32; 4]) {
+        let q = self.ctx.quality;
+        let lanes = dir_lanes(&dirs);
+        let splat = f32x4::splat;
+        let (zero, one, inf) = (f32x4::ZERO, f32x4::ONE, splat(f32::INFINITY));
+        let (ts, tfar, max_steps) = (splat(t_start), splat(t_far), splat(q.max_steps as f32));
+        let (eps_k, eps_min) = (
+            splat(self.ctx.view.pixel_size * q.eps_scale),
+            splat(q.eps_min),
+        );
+        let mut t = ts;
+        let mut steps = zero;
+        // Lane masks: still marching, refining a hit, finished with a hit.
+        let mut march = f32x4::from([0.0, 1.0, 2.0, 3.0]).simd_lt(splat(n as f32));
+        let mut refine = zero;
+        let mut found = zero;
+        // The hit being refined: distance, field value, epsilon where first found, extra steps.
+        let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
+        let mut rwho = [NO_HIT; 4];
+        let mut list = list.clone();
+        loop {
+            // A marching ray past the far distance or out of steps misses.
+            march &= t.simd_le(tfar) & steps.simd_lt(max_steps);
+            // A refinement ends when close enough, out of steps or refinements, or stuck.
+            let t2 = (rt + rd).max(ts);
+            let fin = refine
+                & ((rd.abs().simd_le(reps * REFINE_TOLERANCE))
+                    | steps.simd_ge(max_steps)
+                    | rk.simd_ge(splat(REFINE_STEPS as f32))
+                    | t2.simd_eq(rt));
+            found |= fin;
+            refine &= !fin;
+            let active = march | refine;
+            if active.to_bitmask() == 0 {
+                break;
+            }
+            let at = march.select(t, refine.select(t2, inf));
+            let lo = at.to_array().into_iter().fold(f32::INFINITY, f32::min);
+            let at = active.select(at, splat(lo));
+            self.drop_passed(&mut list, lo);
+            let (d, who) = self.sample4(lanes.map(|l| l * at), &list);
+            let d = f32x4::from(d);
+            steps += active & one;
+            // Marching rays that hit start refining; the others step on.
+            let hit = march & d.simd_lt((t * eps_k).max(eps_min));
+            // Refining rays keep the new sample while it stays inside its own epsilon.
+            let stay = refine & d.simd_lt((at * eps_k).max(eps_min));
+            found |= refine & !stay;
+            t = (march & !hit).select(t + d, t);
+            rt = hit.select(t, stay.select(at, rt));
+            rd = (hit | stay).select(d, rd);
+            reps = hit.select((t * eps_k).max(eps_min), reps);
+            rk = hit.select(zero, stay.select(rk + one, rk));
+            let take = (hit | stay).to_bitmask();
+            for (k, w) in rwho.iter_mut().enumerate() {
+                if take & (1 << k) != 0 {
+                    *w = who[k];
+                }
+            }
+            march &= !hit;
+            refine = hit | stay;
+        }
+        let (rt, rd, steps) = (rt.to_array(), rd.to_array(), steps.to_array());
+        let found = found.to_bitmask();
+        (
+            std::array::from_fn(|k| (found & (1 << k) != 0).then_some((rt[k], rd[k], rwho[k]))),
+            steps.map(|s| s as u32),
+        )
+    }
+
+    /// Forward-difference normals (as [`Marcher::normal`]) of the lanes that hit, three SIMD
+    /// evaluations for all four; lanes that missed get zero.
+    fn normals4(
+        &mut self,
+        dirs: &[Vec3; 4],
+        found: &[Traced; 4],
+        list: &std::ops::Range<usize>,
+    ) -> [Vec3; 4] {
+        if found.iter().all(|f| f.is_none()) {
+            return [Vec3::ZERO; 4];
+        }
+        let q = self.ctx.quality;
+        let ps = self.ctx.view.pixel_size;
+        // Missed lanes probe at a hit lane's point (ignored).
+        let any = found.iter().flatten().next().map_or(0.0, |f| f.0);
+        let mut t = [any; 4];
+        let mut d0 = [0.0; 4];
+        for k in 0..4 {
+            if let Some((tk, dk, _)) = found[k] {
+                (t[k], d0[k]) = (tk, dk);
+            }
+        }
+        let t4 = f32x4::from(t);
+        let h = (t4 * (ps * q.normal_scale)).max(f32x4::splat(q.eps_min));
+        let [px, py, pz] = dir_lanes(dirs).map(|l| l * t4);
+        let d0 = f32x4::from(d0);
+        let gx = f32x4::from(self.sample4([px + h, py, pz], list).0) - d0;
+        let gy = f32x4::from(self.sample4([px, py + h, pz], list).0) - d0;
+        let gz = f32x4::from(self.sample4([px, py, pz + h], list).0) - d0;
+        let (gx, gy, gz) = (gx.to_array(), gy.to_array(), gz.to_array());
+        let mut out = [Vec3::ZERO; 4];
+        for k in 0..4 {
+            if found[k].is_some() {
+                let n = Vec3::new(gx[k], gy[k], gz[k]).normalize_or_zero();
+                out[k] = if n == Vec3::ZERO || !n.is_finite() {
+                    -dirs[k]
+                } else {
+                    n
+                };
+            }
+        }
+        out
     }
 
     /// Mark every pixel of a quad as a miss.
@@ -431,8 +658,10 @@ impl Marcher<'_, '_> {
             self.fill_miss(&quad, span.steps, span.list.len());
             return;
         }
-        if quad.w == 1 && quad.h == 1 {
-            self.pixel(quad.x0, quad.y0, &span);
+        if quad.w <= 2 && quad.h <= 2 {
+            // Up to four pixels: a packet traces each ray with its own step for the price of one
+            // quad step, so it is never slower than marching the quad first.
+            self.quad_pixels(&quad, &span);
             return;
         }
         let q = self.ctx.quality;
@@ -492,6 +721,19 @@ impl Marcher<'_, '_> {
         }
     }
 
+    /// Trace the (at most four) pixels of a quad as one packet.
+    fn quad_pixels(&mut self, quad: &Quad, span: &Span) {
+        let mut px = [(0, 0); 4];
+        let mut n = 0;
+        for y in quad.y0..quad.y0 + quad.h {
+            for x in quad.x0..quad.x0 + quad.w {
+                px[n] = (x, y);
+                n += 1;
+            }
+        }
+        self.pixels(&px[..n], span);
+    }
+
     /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
     fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
         let corners = quad.corners();
@@ -499,10 +741,11 @@ impl Marcher<'_, '_> {
             t: 0.0,
             who: NO_HIT,
             normal: Vec3::ZERO,
+            color: Vec3::ZERO,
         }; 4];
         // Traced pixels are cached, so when a test fails the children reuse these results.
-        for (k, &(x, y)) in corners.iter().enumerate() {
-            match self.pixel(x, y, span) {
+        for (k, hit) in self.pixels(&corners, span).into_iter().enumerate() {
+            match hit {
                 Some(hit) => hits[k] = hit,
                 None => return false,
             }
@@ -528,8 +771,9 @@ impl Marcher<'_, '_> {
         }
         // Patches with interior pixels also trace their centre pixel: it must hit the same object on
         // the same plane (this catches a thin object or a hole in the middle).
-        if quad.w >= 4 && quad.h >= 4 {
-            let (cx, cy) = (quad.x0 + quad.w / 2, quad.y0 + quad.h / 2);
+        let centre =
+            (quad.w >= 4 && quad.h >= 4).then(|| (quad.x0 + quad.w / 2, quad.y0 + quad.h / 2));
+        if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
                 Some(c) if c.who == hits[0].who => {
                     let pc = view.pixel_dir(cx, cy) * c.t;
@@ -540,51 +784,69 @@ impl Marcher<'_, '_> {
                 _ => return false,
             }
         }
+        // Fill row by row. Along a row the bilinear weights are linear in the column `k`, and for the
+        // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each pixel
+        // costs a few multiply-adds and a square root (the loop vectorises).
         let plane_d = pts[0].dot(n);
         let t_lo = hits.iter().map(|h| h.t).fold(f32::INFINITY, f32::min);
         let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
+        let who = hits[0].who;
+        // The traced pixels (corners, and the centre if traced) keep their own results.
+        let mut keep = [(0usize, 0.0f32, 0u32, 0u16); 5];
+        let mut kept = 0;
+        for (x, y) in corners.into_iter().chain(centre) {
+            let i = self.gb.index(x - self.x0, y - self.y0);
+            let g = &*self.gb;
+            keep[kept] = (i, g.t[i], g.rgba[i], g.steps[i]);
+            kept += 1;
+        }
+        let scene_id = self.ctx.field.objects[who as usize].scene_id;
+        let dx = view.ray_dx();
+        let (bn, q2) = (dx.dot(n), dx.length_squared());
+        let w = quad.w as usize;
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 / fh;
-            for x in quad.x0..quad.x0 + quad.w {
-                let i = self.gb.index(x - self.x0, y - self.y0);
-                if self.gb.done[i] {
-                    continue;
-                }
-                let u = (x - quad.x0) as f32 / fw;
-                let w = [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v];
-                let nv = hits[0].normal * w[0]
-                    + hits[1].normal * w[1]
-                    + hits[2].normal * w[2]
-                    + hits[3].normal * w[3];
+            let cl = hits[0].color.lerp(hits[2].color, v);
+            let dc = hits[1].color.lerp(hits[3].color, v) - cl;
+            let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
+            let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
+            let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
+            let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
+            let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
+            let row = i0..i0 + w;
+            let g = &mut *self.gb;
+            let cells = g.t[row.clone()].iter_mut().zip(&mut g.rgba[row.clone()]);
+            for (k, (t, px)) in cells.enumerate() {
+                let k = k as f32;
+                let u = k / fw;
+                *px = pack(cl + dc * u);
+                let lerp_t = tl + (tr - tl) * u;
                 // Depth from the pixel ray against the patch's plane (exact for flat patches, also at
                 // grazing angles where bilinear depth is not); bilinear if the ray is parallel to it.
-                let lerp_t =
-                    hits[0].t * w[0] + hits[1].t * w[1] + hits[2].t * w[2] + hits[3].t * w[3];
-                let along = view.pixel_dir(x, y).dot(n);
-                let plane_t = if along.abs() > 1e-6 {
-                    plane_d / along
-                } else {
-                    f32::NAN
-                };
-                let g = &mut *self.gb;
                 // On a plane the depth stays between the corners' depths (clamp to that range); on a
                 // curved patch the plane is a chord behind the surface, so keep the nearer estimate.
-                g.t[i] = if plane_t.is_finite() {
+                let along = an + bn * k;
+                let len = (q0 + k * (q1 + k * q2)).sqrt();
+                let plane_t = plane_d * len / along;
+                *t = if plane_t.is_finite() && along.abs() > 1e-6 * len {
                     plane_t.clamp(t_lo, t_max).min(lerp_t)
                 } else {
                     lerp_t
                 };
-                g.who[i] = hits[0].who;
-                g.normal[i] = nv.normalize_or(n0);
-                g.steps[i] = steps;
-                g.objects[i] = objects;
-                g.interpolated[i] = true;
-                g.done[i] = true;
-                self.stats.interpolated += 1;
             }
+            g.object[row.clone()].fill(scene_id);
+            g.steps[row.clone()].fill(steps);
+            g.objects[row.clone()].fill(objects);
+            g.interpolated[row].fill(true);
         }
+        for &(i, t, px, st) in &keep[..kept] {
+            let g = &mut *self.gb;
+            (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
+        }
+        // (Interpolated pixels are not marked done: nothing visits a patch's pixels again.)
+        self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
         true
     }
 }

@@ -6,8 +6,9 @@
 //!    relative to the camera (so precision follows the camera, not the world origin);
 //! 2. **march** — the image is cut into bands of tiles processed in parallel by rayon; each tile keeps
 //!    only the objects its cone can reach and is marched by the chosen [`Method`] into a small G-buffer
-//!    (depth, object, normal, step count);
-//! 3. **shade** — flat shading (or a debug view) of the G-buffer into RGBA.
+//!    (depth, object, colour, step count). Traced pixels are lit as they are found and patches
+//!    interpolate their corners' colours, so lighting is part of this stage;
+//! 3. **shade** — the tile's G-buffer written into the frame (three row copies), or a debug view.
 //!
 //! Every tile depends only on its own pixels, so the image is bit-identical for any thread count.
 
@@ -202,7 +203,8 @@ pub struct Stats {
     pub visible_objects: u32,
     /// Wall time of the cull stage.
     pub cull_ms: f64,
-    /// March and shade time per thread (CPU time summed over tiles ÷ threads).
+    /// March (including lighting) and shade (writing tiles out, debug views) time per thread (CPU
+    /// time summed over tiles ÷ threads).
     pub march_ms: f64,
     pub shade_ms: f64,
     /// Wall time of the whole frame.
@@ -289,6 +291,7 @@ pub fn render(
     let shader = shade::Shader::new(scene, &field, settings.debug);
     let ctx = march::FrameCtx {
         field: &field,
+        shader: &shader,
         view,
         quality: q,
         method: settings.method,
@@ -310,7 +313,16 @@ pub fn render(
                 let t0 = Instant::now();
                 let ts = ctx.march_tile(x0, y0, tw, rows, &mut gb);
                 let t1 = Instant::now();
-                shader.shade_tile(&gb, x0, tw, rows, w, rgba, depth, object);
+                let out = shade::TileOut {
+                    x0,
+                    w: tw,
+                    rows,
+                    width: w,
+                    rgba,
+                    depth,
+                    object,
+                };
+                shader.resolve_tile(&gb, out);
                 let t2 = Instant::now();
                 stats += TileStats {
                     march_ns: (t1 - t0).as_nanos() as u64,

@@ -1,19 +1,21 @@
-//! Flat shading of a tile's G-buffer, and the debug views.
+//! Flat shading and the debug views.
 //!
-//! `colour × min(1, ambient + diffuse · max(0, n · sun)) + emissive · colour`, then exponential fog by
-//! distance, clamped and truncated to 8 bits (no gamma), as in the seed demo.
+//! Lighting is `colour × min(1, ambient + diffuse · max(0, n · sun)) + emissive · colour`, then exponential
+//! fog by distance, clamped and truncated to 8 bits (no gamma), as in the seed demo. The marcher lights
+//! each pixel it traces with [`Shader::surface`] (so a patch's corners are lit once and the patch
+//! interpolates their colours, as the seed demo does); [`Shader::resolve_tile`] then turns a tile's
+//! colours into RGBA8, writes depth and object ids, and draws the counter-based debug views.
 
-use super::march::{GBuffer, NO_HIT};
+use super::march::GBuffer;
 use super::DebugView;
 use crate::field::Field;
-use crate::render::Frame;
 use crate::scene::{Fog, Lighting, Scene};
-use crate::shape::Material;
 use glam::Vec3;
 
 pub struct Shader<'a> {
     lighting: Lighting,
-    background: Vec3,
+    /// What a miss shows: the background, or the fog colour with fog.
+    pub sky: Vec3,
     fog: Option<Fog>,
     field: &'a Field,
     debug: DebugView,
@@ -29,104 +31,89 @@ fn heat(x: f32) -> Vec3 {
     }
 }
 
-/// Clamp to `0..=1` and truncate to 8 bits, opaque.
-#[inline]
-fn to_rgba(c: Vec3) -> [u8; 4] {
+/// Clamp to `0..=1`, truncate to 8 bits and pack as opaque RGBA8 (little-endian `u32`).
+#[inline(always)]
+pub fn pack(c: Vec3) -> u32 {
     let c = c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
-    [c.x as u8, c.y as u8, c.z as u8, 255]
+    u32::from_le_bytes([c.x as u8, c.y as u8, c.z as u8, 255])
+}
+
+/// The colour of a packed RGBA8 pixel.
+fn unpack(px: u32) -> Vec3 {
+    let [r, g, b, _] = px.to_le_bytes();
+    Vec3::new(r as f32, g as f32, b as f32) / 255.0
+}
+
+/// Where one tile's results go in the frame: the tile's column and size, and the band's buffers (of
+/// an image `width` pixels wide) starting at the tile's first row.
+pub struct TileOut<'b> {
+    pub x0: u32,
+    pub w: u32,
+    pub rows: u32,
+    pub width: u32,
+    pub rgba: &'b mut [u8],
+    pub depth: &'b mut [f32],
+    pub object: &'b mut [u32],
 }
 
 impl<'a> Shader<'a> {
     pub fn new(scene: &Scene, field: &'a Field, debug: DebugView) -> Shader<'a> {
         Shader {
             lighting: scene.env.lighting,
-            background: scene.env.background,
+            sky: match scene.env.fog {
+                Some(f) => f.color,
+                None => scene.env.background,
+            },
             fog: scene.env.fog,
             field,
             debug,
         }
     }
 
+    /// Colour of a traced surface point of object `who` with normal `n` at ray distance `t` (or the
+    /// normal as a colour, in the normals debug view).
     #[inline]
-    fn lit(&self, m: &Material, n: Vec3, t: f32) -> Vec3 {
+    pub fn surface(&self, who: crate::field::Local, n: Vec3, t: f32) -> Vec3 {
+        if self.debug == DebugView::Normals {
+            return n * 0.5 + 0.5;
+        }
+        let m = &self.field.objects[who as usize].material;
         let l = &self.lighting;
         let b = (l.ambient + l.diffuse * n.dot(l.sun).max(0.0)).min(1.0);
-        let c = m.color * b + m.color * m.emissive;
+        let c = m.color * (b + m.emissive);
         match self.fog {
             Some(f) => c.lerp(f.color, 1.0 - (-f.density * t).exp()),
             None => c,
         }
     }
 
-    /// Shade the tile whose G-buffer is `gb` (at column `x0`, `tw × rows` pixels) into the band buffers
-    /// of an image `width` pixels wide.
-    #[allow(clippy::too_many_arguments)]
-    pub fn shade_tile(
-        &self,
-        gb: &GBuffer,
-        x0: u32,
-        tw: u32,
-        rows: u32,
-        width: u32,
-        rgba: &mut [u8],
-        depth: &mut [f32],
-        object: &mut [u32],
-    ) {
-        let bg = match self.fog {
-            Some(f) => f.color,
-            None => self.background,
-        };
-        let bg_px = to_rgba(bg);
-        let (tw, w) = (tw as usize, width as usize);
-        let plain = matches!(
-            self.debug,
-            DebugView::Shaded | DebugView::Patches | DebugView::Normals
-        );
-        for y in 0..rows as usize {
+    /// Write the tile whose G-buffer is `gb` into `out`: row copies, or a debug view.
+    pub fn resolve_tile(&self, gb: &GBuffer, out: TileOut) {
+        let (tw, w) = (out.w as usize, out.width as usize);
+        for y in 0..out.rows as usize {
             let g = gb.index(0, y as u32);
-            let o = y * w + x0 as usize;
-            if plain && gb.who[g..g + tw].iter().all(|&who| who == NO_HIT) {
-                // A row of background: fill it in one go.
-                for px in rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4) {
-                    px.copy_from_slice(&bg_px);
+            let o = y * w + out.x0 as usize;
+            out.depth[o..o + tw].copy_from_slice(&gb.t[g..g + tw]);
+            out.object[o..o + tw].copy_from_slice(&gb.object[g..g + tw]);
+            let px = out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
+            let row = &gb.rgba[g..g + tw];
+            if matches!(self.debug, DebugView::Shaded | DebugView::Normals) {
+                for (px, c) in px.zip(row) {
+                    px.copy_from_slice(&c.to_le_bytes());
                 }
-                depth[o..o + tw].fill(f32::INFINITY);
-                object[o..o + tw].fill(Frame::MISS);
                 continue;
             }
-            let out = rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
-            let rows = depth[o..o + tw]
-                .iter_mut()
-                .zip(object[o..o + tw].iter_mut());
-            for (k, (px, (dep, obj))) in out.zip(rows).enumerate() {
+            for (k, (px, &c)) in px.zip(row).enumerate() {
                 let i = g + k;
-                let who = gb.who[i];
-                *dep = gb.t[i];
-                if who == NO_HIT && plain {
-                    px.copy_from_slice(&bg_px);
-                    *obj = Frame::MISS;
-                    continue;
-                }
                 let c = match self.debug {
-                    DebugView::Steps => heat(gb.steps[i] as f32 / 64.0),
-                    DebugView::Objects => heat(gb.objects[i] as f32 / 16.0),
-                    DebugView::Normals => gb.normal[i] * 0.5 + 0.5,
-                    DebugView::Shaded | DebugView::Patches => {
-                        let m = &self.field.objects[who as usize].material;
-                        let c = self.lit(m, gb.normal[i], gb.t[i]);
-                        if self.debug == DebugView::Patches && gb.interpolated[i] {
-                            c * 0.5 + Vec3::new(0.0, 0.5, 0.0)
-                        } else {
-                            c
-                        }
+                    DebugView::Patches if gb.interpolated[i] => {
+                        pack(unpack(c) * 0.5 + Vec3::new(0.0, 0.5, 0.0))
                     }
+                    DebugView::Steps => pack(heat(gb.steps[i] as f32 / 64.0)),
+                    DebugView::Objects => pack(heat(gb.objects[i] as f32 / 16.0)),
+                    _ => c,
                 };
-                px.copy_from_slice(&to_rgba(c));
-                *obj = if who == NO_HIT {
-                    Frame::MISS
-                } else {
-                    self.field.objects[who as usize].scene_id
-                };
+                px.copy_from_slice(&c.to_le_bytes());
             }
         }
     }
