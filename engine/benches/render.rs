@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
                 quality: scene.env.quality,
                 ..RenderSettings::default()
             };
-            let mut frame = Frame::new(1280, 720);
+            let mut frame = Frame::image_only(1280, 720);
             let stats = pool
                 .install(|| render(&scene, &scene.env.camera, &settings, &mut frame))
                 .unwrap();

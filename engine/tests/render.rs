@@ -147,6 +147,29 @@ fn images_are_identical_for_one_and_two_threads() {
     }
 }
 
+#[test]
+fn image_only_frames_show_the_same_image_and_leave_depth_alone() {
+    let scene = level("city_block.rhai");
+    let settings = |method| RenderSettings {
+        method,
+        quality: scene.env.quality,
+        ..RenderSettings::default()
+    };
+    for method in Method::ALL {
+        let (full, stats) = draw(&scene, &scene.env.camera, method, 200, 120, 2);
+        let mut lean = Frame::image_only(200, 120);
+        let lean_stats = render(&scene, &scene.env.camera, &settings(method), &mut lean).unwrap();
+        assert_eq!(lean.rgba, full.rgba, "{method}: image differs");
+        assert!(lean.depth.is_empty() && lean.object.is_empty(), "{method}");
+        assert!(!lean.has_aux() && full.has_aux());
+        assert_eq!(lean_stats.evals, stats.evals, "{method}: counts differ");
+        assert!(
+            full.depth.iter().any(|d| d.is_finite()),
+            "{method}: depth written"
+        );
+    }
+}
+
 fn assert_clean(frame: &Frame, stats: &Stats, what: &str) {
     assert!(frame.depth.iter().all(|d| !d.is_nan()), "{what}: NaN depth");
     assert!(

@@ -808,8 +808,12 @@ impl Marcher<'_, '_> {
         let w = quad.w as usize;
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 / fh;
-            let cl = hits[0].color.lerp(hits[2].color, v);
-            let dc = hits[1].color.lerp(hits[3].color, v) - cl;
+            // Colours in 16.16 fixed point of 0..=255 per channel: interpolation stays in range and
+            // packing is shifts (no float-to-byte conversions per pixel).
+            let fixed = |c: Vec3| (c.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0)).as_ivec3();
+            let cl = fixed(hits[0].color.lerp(hits[2].color, v));
+            let cr = fixed(hits[1].color.lerp(hits[3].color, v));
+            let dc = ((cr - cl).as_vec3() / fw).as_ivec3();
             let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
             let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
@@ -817,12 +821,16 @@ impl Marcher<'_, '_> {
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
-            let cells = g.t[row.clone()].iter_mut().zip(&mut g.rgba[row.clone()]);
-            for (k, (t, px)) in cells.enumerate() {
+            for (k, px) in g.rgba[row.clone()].iter_mut().enumerate() {
+                let c = cl + dc * k as i32;
+                *px = (c.x >> 16) as u32
+                    | ((c.y >> 16) as u32) << 8
+                    | ((c.z >> 16) as u32) << 16
+                    | 0xff00_0000;
+            }
+            for (k, t) in g.t[row.clone()].iter_mut().enumerate() {
                 let k = k as f32;
-                let u = k / fw;
-                *px = pack(cl + dc * u);
-                let lerp_t = tl + (tr - tl) * u;
+                let lerp_t = tl + (tr - tl) * (k / fw);
                 // Depth from the pixel ray against the patch's plane (exact for flat patches, also at
                 // grazing angles where bilinear depth is not); bilinear if the ray is parallel to it.
                 // On a plane the depth stays between the corners' depths (clamp to that range); on a

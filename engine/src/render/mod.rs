@@ -166,9 +166,10 @@ pub struct Frame {
     pub height: u32,
     /// Row-major RGBA8.
     pub rgba: Vec<u8>,
-    /// Distance along each pixel's ray to its hit, `f32::INFINITY` for a miss.
+    /// Distance along each pixel's ray to its hit, `f32::INFINITY` for a miss (empty for a frame made
+    /// by [`Frame::image_only`]).
     pub depth: Vec<f32>,
-    /// Scene index of the object hit, [`Frame::MISS`] for a miss.
+    /// Scene index of the object hit, [`Frame::MISS`] for a miss (empty like `depth`).
     pub object: Vec<u32>,
 }
 
@@ -176,15 +177,32 @@ impl Frame {
     /// Object id of a pixel that hit nothing.
     pub const MISS: u32 = u32::MAX;
 
+    /// A frame with all three buffers.
     pub fn new(width: u32, height: u32) -> Frame {
+        let n = width as usize * height as usize;
+        Frame {
+            depth: vec![f32::INFINITY; n],
+            object: vec![Frame::MISS; n],
+            ..Frame::image_only(width, height)
+        }
+    }
+
+    /// A frame with the image only: `depth` and `object` stay empty and are not written (what a
+    /// player sees needs neither, and writing them costs memory bandwidth on every frame).
+    pub fn image_only(width: u32, height: u32) -> Frame {
         let n = width as usize * height as usize;
         Frame {
             width,
             height,
             rgba: vec![0; n * 4],
-            depth: vec![f32::INFINITY; n],
-            object: vec![Frame::MISS; n],
+            depth: Vec::new(),
+            object: Vec::new(),
         }
+    }
+
+    /// Does this frame carry depth and object buffers?
+    pub fn has_aux(&self) -> bool {
+        !self.depth.is_empty()
     }
 }
 
@@ -270,8 +288,13 @@ pub fn render(
         )));
     }
     let n = w as usize * h as usize;
-    if frame.rgba.len() != n * 4 || frame.depth.len() != n || frame.object.len() != n {
-        *frame = Frame::new(w, h);
+    let aux = frame.has_aux();
+    if frame.rgba.len() != n * 4 || (aux && (frame.depth.len() != n || frame.object.len() != n)) {
+        *frame = if aux {
+            Frame::new(w, h)
+        } else {
+            Frame::image_only(w, h)
+        };
     }
     let q = settings.quality.sanitized();
     let view = camera.view(w, h);
@@ -296,15 +319,26 @@ pub fn render(
         quality: q,
         method: settings.method,
     };
+    // Each band's slice of the depth and object buffers (empty slices for an image-only frame).
+    fn bands<T>(buf: &mut [T], band_px: usize, count: usize) -> Vec<&mut [T]> {
+        if buf.is_empty() {
+            (0..count).map(|_| <&mut [T]>::default()).collect()
+        } else {
+            buf.chunks_mut(band_px).collect()
+        }
+    }
+    let count = (h as usize).div_ceil(tile);
+    let depth_bands = bands(&mut frame.depth, band_px, count);
+    let object_bands = bands(&mut frame.object, band_px, count);
     let per_band: Vec<TileStats> = frame
         .rgba
         .par_chunks_mut(band_px * 4)
-        .zip(frame.depth.par_chunks_mut(band_px))
-        .zip(frame.object.par_chunks_mut(band_px))
+        .zip(depth_bands)
+        .zip(object_bands)
         .enumerate()
         .map(|(band, ((rgba, depth), object))| {
             let y0 = (band * tile) as u32;
-            let rows = (depth.len() / w as usize) as u32;
+            let rows = (rgba.len() / 4 / w as usize) as u32;
             let mut stats = TileStats::default();
             let mut gb = march::GBuffer::new(tile);
             let mut x0 = 0;

@@ -45,7 +45,8 @@ fn unpack(px: u32) -> Vec3 {
 }
 
 /// Where one tile's results go in the frame: the tile's column and size, and the band's buffers (of
-/// an image `width` pixels wide) starting at the tile's first row.
+/// an image `width` pixels wide) starting at the tile's first row; `depth` and `object` are empty
+/// when the frame has no such buffers.
 pub struct TileOut<'b> {
     pub x0: u32,
     pub w: u32,
@@ -93,8 +94,10 @@ impl<'a> Shader<'a> {
         for y in 0..out.rows as usize {
             let g = gb.index(0, y as u32);
             let o = y * w + out.x0 as usize;
-            out.depth[o..o + tw].copy_from_slice(&gb.t[g..g + tw]);
-            out.object[o..o + tw].copy_from_slice(&gb.object[g..g + tw]);
+            if !out.depth.is_empty() {
+                out.depth[o..o + tw].copy_from_slice(&gb.t[g..g + tw]);
+                out.object[o..o + tw].copy_from_slice(&gb.object[g..g + tw]);
+            }
             let px = out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
             let row = &gb.rgba[g..g + tw];
             if matches!(self.debug, DebugView::Shaded | DebugView::Normals) {

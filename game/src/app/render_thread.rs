@@ -130,7 +130,7 @@ impl Drop for RenderThread {
 }
 
 fn worker(shared: &Shared, pool: &rayon::ThreadPool, repaint: &dyn Fn()) {
-    let mut frame = Frame::new(1, 1);
+    let mut frame = Frame::image_only(1, 1);
     loop {
         let job = {
             let mut p = shared
@@ -158,7 +158,7 @@ fn render_job(job: &Job, pool: &rayon::ThreadPool, frame: &mut Frame) -> Result<
     let started = Instant::now();
     let (w, h) = (job.width.max(1), job.height.max(1));
     if frame.width != w || frame.height != h {
-        *frame = Frame::new(w, h);
+        *frame = Frame::image_only(w, h);
     }
     let rendered = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         pool.install(|| engine::render(&job.scene, &job.camera, &job.settings, frame))

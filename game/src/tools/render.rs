@@ -101,7 +101,8 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         quality: scene.env.quality,
         debug: args.debug.unwrap_or_default(),
     };
-    let mut frame = Frame::new(args.size.0, args.size.1);
+    // The image is all this tool writes out.
+    let mut frame = Frame::image_only(args.size.0, args.size.1);
     let mut all: Vec<Stats> = Vec::with_capacity(args.frames);
     for _ in 0..args.frames {
         let s = pool
