@@ -4,6 +4,7 @@
 //! (planes, infinite cylinders) get infinite extents on the unbounded axes; all code here handles infinite
 //! bounds without producing NaN.
 
+use crate::primitive::Lane;
 use crate::shape::{Node, Shape};
 use glam::{DMat3, DVec3, Vec3};
 
@@ -166,9 +167,10 @@ impl Aabb32 {
             }
             let u = lo[i] * inv_dir[i];
             let v = hi[i] * inv_dir[i];
-            // u or v can be ±inf for infinite boxes, never NaN (lo/hi are not 0 * inf here).
-            a = a.max(u.min(v));
-            b = b.min(u.max(v));
+            // u or v can be ±inf for infinite boxes, never NaN (lo/hi are not 0 * inf here), so the
+            // plain compare-and-select min/max (one instruction each) are exact.
+            a = Lane::max(a, Lane::min(u, v));
+            b = Lane::min(b, Lane::max(u, v));
         }
         (a <= b).then_some((a, b))
     }

@@ -28,6 +28,7 @@ use super::shade::{pack, Shader};
 use super::{Method, Quality, TileStats};
 use crate::camera::View;
 use crate::field::{Field, Local};
+use crate::primitive::Lane;
 use glam::Vec3;
 use wide::f32x4;
 
@@ -288,10 +289,10 @@ impl Marcher<'_, '_> {
             }
             if let Some((a, b)) = o.bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
                 // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
-                let exit = (b * stretch).min(t1);
+                let exit = Lane::min(b * stretch, t1);
                 sorted.push((exit, i));
-                near = near.min(a);
-                far = far.max(exit);
+                near = Lane::min(near, a);
+                far = Lane::max(far, exit);
             }
         }
         sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
@@ -806,14 +807,16 @@ impl Marcher<'_, '_> {
         let dx = view.ray_dx();
         let (bn, q2) = (dx.dot(n), dx.length_squared());
         let w = quad.w as usize;
+        // Corner colours in 16.16 fixed point of 0..=255 per channel: interpolation stays in range
+        // (|Δ| · 64 rows < 2³¹) and packing is shifts, with no float-to-byte conversion per pixel.
+        let fixed =
+            hits.map(|h| (h.color.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0)).as_ivec3());
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 / fh;
-            // Colours in 16.16 fixed point of 0..=255 per channel: interpolation stays in range and
-            // packing is shifts (no float-to-byte conversions per pixel).
-            let fixed = |c: Vec3| (c.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0)).as_ivec3();
-            let cl = fixed(hits[0].color.lerp(hits[2].color, v));
-            let cr = fixed(hits[1].color.lerp(hits[3].color, v));
-            let dc = ((cr - cl).as_vec3() / fw).as_ivec3();
+            let r = (y - quad.y0) as i32;
+            let cl = fixed[0] + (fixed[2] - fixed[0]) * r / (quad.h as i32 - 1);
+            let cr = fixed[1] + (fixed[3] - fixed[1]) * r / (quad.h as i32 - 1);
+            let dc = (cr - cl) / (quad.w as i32 - 1);
             let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
             let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
