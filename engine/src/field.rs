@@ -43,6 +43,8 @@ pub struct Field {
     /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
     /// (infinite objects have an infinite half-extent, so their box never prunes them).
     boxes: Vec<[Vec3; 2]>,
+    /// Per object, its box (`None` for infinite objects), packed for the per-quad cone tests.
+    pub culling: Vec<Option<Aabb32>>,
 }
 
 /// Index of an object within a [`Field`].
@@ -90,8 +92,12 @@ impl Field {
             .collect();
         Field {
             origin,
-            objects,
             boxes,
+            culling: objects
+                .iter()
+                .map(|o| o.bounded.then_some(o.bounds))
+                .collect(),
+            objects,
         }
     }
 

@@ -280,14 +280,13 @@ impl Marcher<'_, '_> {
         sorted.clear();
         for k in parent.list.clone() {
             let i = self.arena[k];
-            let o = &self.ctx.field.objects[i as usize];
-            if !o.bounded {
+            let Some(bounds) = &self.ctx.field.culling[i as usize] else {
                 sorted.push((f32::INFINITY, i));
                 near = near.min(t0);
                 far = t1;
                 continue;
-            }
-            if let Some((a, b)) = o.bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
+            };
+            if let Some((a, b)) = bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
                 // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
                 let exit = Lane::min(b * stretch, t1);
                 sorted.push((exit, i));
