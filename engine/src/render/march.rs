@@ -25,7 +25,7 @@
 //! cached per pixel so the children reuse them.
 
 use super::shade::{pack, Shader};
-use super::{Method, Quality, TileStats};
+use super::{Frame, Method, Quality, TileStats};
 use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::Lane;
@@ -85,14 +85,11 @@ impl GBuffer {
         y as usize * self.side + x as usize
     }
 
-    /// Every pixel a miss showing `sky` (packed), not yet resolved.
-    fn reset(&mut self, sky: u32) {
+    /// Every pixel unresolved. (The per-pixel results are not cleared: every pixel of a tile is
+    /// written exactly once, by a trace, a miss fill or a patch, before the tile is written out.)
+    fn reset(&mut self) {
         self.done.fill(false);
         self.interpolated.fill(false);
-        self.t.fill(f32::INFINITY);
-        self.who.fill(NO_HIT);
-        self.rgba.fill(sky);
-        self.object.fill(super::Frame::MISS);
     }
 }
 
@@ -201,13 +198,15 @@ struct Marcher<'a, 'g> {
     exits: Vec<f32>,
     /// Scratch for sorting a list while narrowing.
     sort: Vec<(f32, Local)>,
+    /// What a miss shows, packed.
+    sky: u32,
     stats: TileStats,
 }
 
 impl FrameCtx<'_> {
     /// March the tile at `(x0, y0)` of `w × h` pixels into `gb`.
     pub fn march_tile(&self, x0: u32, y0: u32, w: u32, h: u32, gb: &mut GBuffer) -> TileStats {
-        gb.reset(pack(self.shader.sky));
+        gb.reset();
         let mut m = Marcher {
             ctx: self,
             gb,
@@ -216,6 +215,7 @@ impl FrameCtx<'_> {
             arena: Vec::with_capacity(256),
             exits: Vec::with_capacity(256),
             sort: Vec::new(),
+            sky: pack(self.shader.sky),
             stats: TileStats::default(),
         };
         let tile = Quad::new(&self.view, x0, y0, w, h);
@@ -238,6 +238,10 @@ impl FrameCtx<'_> {
             }
             Method::Cone | Method::ConeLerp => m.quad(tile, span),
         }
+        debug_assert!(
+            (0..h).all(|y| (0..w).all(|x| m.gb.done[m.gb.index(x, y)])),
+            "every pixel of a tile is resolved"
+        );
         m.stats
     }
 }
@@ -427,14 +431,21 @@ impl Marcher<'_, '_> {
         g.done[i] = true;
         g.steps[i] = steps.min(u16::MAX as u32) as u16;
         g.objects[i] = objects.min(u16::MAX as usize) as u16;
-        // (A miss keeps the depth, object and colour of the reset.)
-        if let Some(h) = hit {
-            g.t[i] = h.t;
-            g.who[i] = h.who;
-            g.normal[i] = h.normal;
-            g.color[i] = h.color;
-            g.rgba[i] = pack(h.color);
-            g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
+        match hit {
+            Some(h) => {
+                g.t[i] = h.t;
+                g.who[i] = h.who;
+                g.normal[i] = h.normal;
+                g.color[i] = h.color;
+                g.rgba[i] = pack(h.color);
+                g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
+            }
+            None => {
+                g.t[i] = f32::INFINITY;
+                g.who[i] = NO_HIT;
+                g.rgba[i] = self.sky;
+                g.object[i] = Frame::MISS;
+            }
         }
     }
 
@@ -641,11 +652,15 @@ impl Marcher<'_, '_> {
     fn fill_miss(&mut self, quad: &Quad, steps: u32, objects: usize) {
         let steps = steps.min(u16::MAX as u32) as u16;
         let objects = objects.min(u16::MAX as usize) as u16;
-        // Depth and object are already "miss" from the reset; mark resolved, keep the counters.
+        let sky = self.sky;
         let g = &mut *self.gb;
         for y in quad.y0..quad.y0 + quad.h {
             let i = g.index(quad.x0 - self.x0, y - self.y0);
             let row = i..i + quad.w as usize;
+            g.t[row.clone()].fill(f32::INFINITY);
+            g.who[row.clone()].fill(NO_HIT);
+            g.rgba[row.clone()].fill(sky);
+            g.object[row.clone()].fill(Frame::MISS);
             g.done[row.clone()].fill(true);
             g.steps[row.clone()].fill(steps);
             g.objects[row].fill(objects);
@@ -849,13 +864,13 @@ impl Marcher<'_, '_> {
             g.object[row.clone()].fill(scene_id);
             g.steps[row.clone()].fill(steps);
             g.objects[row.clone()].fill(objects);
-            g.interpolated[row].fill(true);
+            g.interpolated[row.clone()].fill(true);
+            g.done[row].fill(true);
         }
         for &(i, t, px, st) in &keep[..kept] {
             let g = &mut *self.gb;
             (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
         }
-        // (Interpolated pixels are not marked done: nothing visits a patch's pixels again.)
         self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
         true
     }
