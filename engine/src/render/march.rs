@@ -250,7 +250,7 @@ impl Marcher<'_, '_> {
     #[inline]
     fn eps(&self, t: f32) -> f32 {
         let q = &self.ctx.quality;
-        (t * self.ctx.view.pixel_size * q.eps_scale).max(q.eps_min)
+        Lane::max(t * self.ctx.view.pixel_size * q.eps_scale, q.eps_min)
     }
 
     /// Drop from the front of `list` the objects whose exit distance is before `t`.
@@ -558,7 +558,7 @@ impl Marcher<'_, '_> {
             // A marching ray past the far distance or out of steps misses.
             march &= t.simd_le(tfar) & steps.simd_lt(max_steps);
             // A refinement ends when close enough, out of steps or refinements, or stuck.
-            let t2 = (rt + rd).max(ts);
+            let t2 = Lane::max(rt + rd, ts);
             let fin = refine
                 & ((rd.abs().simd_le(reps * REFINE_TOLERANCE))
                     | steps.simd_ge(max_steps)
@@ -571,21 +571,22 @@ impl Marcher<'_, '_> {
                 break;
             }
             let at = march.select(t, refine.select(t2, inf));
-            let lo = at.to_array().into_iter().fold(f32::INFINITY, f32::min);
+            let [a0, a1, a2, a3] = at.to_array();
+            let lo = Lane::min(Lane::min(a0, a1), Lane::min(a2, a3));
             let at = active.select(at, splat(lo));
             self.drop_passed(&mut list, lo);
             let (d, who) = self.sample4(lanes.map(|l| l * at), &list);
             let d = f32x4::from(d);
             steps += active & one;
             // Marching rays that hit start refining; the others step on.
-            let hit = march & d.simd_lt((t * eps_k).max(eps_min));
+            let hit = march & d.simd_lt(Lane::max(t * eps_k, eps_min));
             // Refining rays keep the new sample while it stays inside its own epsilon.
-            let stay = refine & d.simd_lt((at * eps_k).max(eps_min));
+            let stay = refine & d.simd_lt(Lane::max(at * eps_k, eps_min));
             found |= refine & !stay;
             t = (march & !hit).select(t + d, t);
             rt = hit.select(t, stay.select(at, rt));
             rd = (hit | stay).select(d, rd);
-            reps = hit.select((t * eps_k).max(eps_min), reps);
+            reps = hit.select(Lane::max(t * eps_k, eps_min), reps);
             rk = hit.select(zero, stay.select(rk + one, rk));
             let take = (hit | stay).to_bitmask();
             for (k, w) in rwho.iter_mut().enumerate() {
@@ -627,7 +628,7 @@ impl Marcher<'_, '_> {
             }
         }
         let t4 = f32x4::from(t);
-        let h = (t4 * (ps * q.normal_scale)).max(f32x4::splat(q.eps_min));
+        let h = Lane::max(t4 * (ps * q.normal_scale), f32x4::splat(q.eps_min));
         let [px, py, pz] = dir_lanes(dirs).map(|l| l * t4);
         let d0 = f32x4::from(d0);
         let gx = f32x4::from(self.sample4([px + h, py, pz], list).0) - d0;
