@@ -185,49 +185,90 @@ struct Span {
     steps: u32,
 }
 
-/// The mutable state of marching one tile.
-struct Marcher<'a, 'g> {
-    ctx: &'a FrameCtx<'a>,
-    gb: &'g mut GBuffer,
-    x0: u32,
-    y0: u32,
-    /// Object lists of the quads on the current recursion path, back to back.
+/// Object lists of the quads on the current recursion path, back to back in an arena.
+#[derive(Default)]
+struct Lists {
     arena: Vec<Local>,
     /// For each arena entry, the ray distance beyond which its object can no longer be hit; each
     /// list is sorted by it, so objects a march has passed form a prefix it can drop.
     exits: Vec<f32>,
     /// Scratch for sorting a list while narrowing.
     sort: Vec<(f32, Local)>,
+}
+
+/// The objects a group of tiles can see (narrowed once from the whole field for the group's
+/// cone, so each tile narrows from this short list rather than from every visible object).
+pub struct Candidates {
+    list: Vec<Local>,
+    exits: Vec<f32>,
+    t: f32,
+    t_far: f32,
+}
+
+/// The mutable state of marching one tile.
+struct Marcher<'a, 'g> {
+    ctx: &'a FrameCtx<'a>,
+    gb: &'g mut GBuffer,
+    x0: u32,
+    y0: u32,
+    lists: Lists,
     /// What a miss shows, packed.
     sky: u32,
     stats: TileStats,
 }
 
 impl FrameCtx<'_> {
-    /// March the tile at `(x0, y0)` of `w × h` pixels into `gb`.
-    pub fn march_tile(&self, x0: u32, y0: u32, w: u32, h: u32, gb: &mut GBuffer) -> TileStats {
+    /// The objects the pixels `x0..x0+w, y0..y0+h` can see.
+    pub fn candidates(&self, x0: u32, y0: u32, w: u32, h: u32) -> Candidates {
+        let mut lists = Lists::default();
+        lists.arena.extend(0..self.field.objects.len() as Local);
+        lists.exits.resize(lists.arena.len(), f32::INFINITY);
+        let all = Span {
+            t: 0.0,
+            list: 0..lists.arena.len(),
+            t_far: self.quality.max_distance,
+            steps: 0,
+        };
+        let span = lists.narrow(self, &all, &Quad::new(&self.view, x0, y0, w, h));
+        Candidates {
+            list: lists.arena[span.list.clone()].to_vec(),
+            exits: lists.exits[span.list].to_vec(),
+            t: span.t,
+            t_far: span.t_far,
+        }
+    }
+
+    /// March the tile at `(x0, y0)` of `w × h` pixels, inside a group whose `candidates` are
+    /// given, into `gb`.
+    pub fn march_tile(
+        &self,
+        x0: u32,
+        y0: u32,
+        w: u32,
+        h: u32,
+        candidates: &Candidates,
+        gb: &mut GBuffer,
+    ) -> TileStats {
         gb.reset();
         let mut m = Marcher {
             ctx: self,
             gb,
             x0,
             y0,
-            arena: Vec::with_capacity(256),
-            exits: Vec::with_capacity(256),
-            sort: Vec::new(),
+            lists: Lists::default(),
             sky: pack(self.shader.sky),
             stats: TileStats::default(),
         };
         let tile = Quad::new(&self.view, x0, y0, w, h);
-        m.arena.extend(0..self.field.objects.len() as Local);
-        m.exits.resize(m.arena.len(), f32::INFINITY);
-        let all = Span {
-            t: 0.0,
-            list: 0..m.arena.len(),
-            t_far: self.quality.max_distance,
+        m.lists.arena.extend_from_slice(&candidates.list);
+        m.lists.exits.extend_from_slice(&candidates.exits);
+        let group = Span {
+            t: candidates.t,
+            list: 0..m.lists.arena.len(),
+            t_far: candidates.t_far,
             steps: 0,
         };
-        let span = m.narrow(&all, &tile);
+        let span = m.lists.narrow(self, &group, &tile);
         match self.method {
             Method::Sphere | Method::Relaxed => {
                 for y in y0..y0 + h {
@@ -246,13 +287,7 @@ impl FrameCtx<'_> {
     }
 }
 
-impl Marcher<'_, '_> {
-    #[inline]
-    fn eps(&self, t: f32) -> f32 {
-        let q = &self.ctx.quality;
-        Lane::max(t * self.ctx.view.pixel_size * q.eps_scale, q.eps_min)
-    }
-
+impl Lists {
     /// Drop from the front of `list` the objects whose exit distance is before `t`.
     #[inline]
     fn drop_passed(&self, list: &mut std::ops::Range<usize>, t: f32) {
@@ -261,21 +296,15 @@ impl Marcher<'_, '_> {
         }
     }
 
-    #[inline(always)]
-    fn sample(&mut self, p: Vec3, list: &std::ops::Range<usize>) -> (f32, Local) {
-        self.stats.evals += 1;
-        self.ctx.field.nearest(p, &self.arena[list.clone()])
-    }
-
     /// The span of `quad` inside `parent`: appends to the arena the parent's objects whose box the
     /// quad's cone meets beyond `parent.t`, and tightens the start and far distances (ray distances).
-    fn narrow(&mut self, parent: &Span, quad: &Quad) -> Span {
+    fn narrow(&mut self, ctx: &FrameCtx, parent: &Span, quad: &Quad) -> Span {
         let (dir, s) = (quad.dir, quad.s);
         let (t0, t1) = (parent.t, parent.t_far);
         let inv = dir.recip();
         // Rays hit within the epsilon, so grow the cone by it: eps(t) <= t·pixel·scale + eps_min.
-        let q = &self.ctx.quality;
-        let s_hit = hit_slope(s, self.ctx.view.pixel_size, q.eps_scale);
+        let q = &ctx.quality;
+        let s_hit = hit_slope(s, ctx.view.pixel_size, q.eps_scale);
         let mut near = f32::INFINITY;
         let mut far = 0.0f32;
         let stretch = (1.0 + s * s).sqrt();
@@ -284,7 +313,7 @@ impl Marcher<'_, '_> {
         sorted.clear();
         for k in parent.list.clone() {
             let i = self.arena[k];
-            let Some(bounds) = &self.ctx.field.culling[i as usize] else {
+            let Some(bounds) = &ctx.field.culling[i as usize] else {
                 sorted.push((f32::INFINITY, i));
                 near = near.min(t0);
                 far = t1;
@@ -304,12 +333,32 @@ impl Marcher<'_, '_> {
             self.exits.push(exit);
         }
         self.sort = sorted;
+        let list = start..self.arena.len();
         Span {
-            t: near.max(t0).min(t1),
-            list: start..self.arena.len(),
+            // An empty list starts beyond its far distance, so its rays miss without a step.
+            t: if list.is_empty() {
+                f32::INFINITY
+            } else {
+                near.max(t0).min(t1)
+            },
+            list,
             t_far: far,
             steps: parent.steps,
         }
+    }
+}
+
+impl Marcher<'_, '_> {
+    #[inline]
+    fn eps(&self, t: f32) -> f32 {
+        let q = &self.ctx.quality;
+        Lane::max(t * self.ctx.view.pixel_size * q.eps_scale, q.eps_min)
+    }
+
+    #[inline(always)]
+    fn sample(&mut self, p: Vec3, list: &std::ops::Range<usize>) -> (f32, Local) {
+        self.stats.evals += 1;
+        self.ctx.field.nearest(p, &self.lists.arena[list.clone()])
     }
 
     /// Sphere-trace (or over-relax, per method) one ray from `t`; returns the hit and the steps taken.
@@ -345,7 +394,7 @@ impl Marcher<'_, '_> {
             }
             if omega == 1.0 {
                 // (Over-relaxation may step back, so it keeps every object.)
-                self.drop_passed(&mut list, t);
+                self.lists.drop_passed(&mut list, t);
             }
             let list = &list;
             let (d, who) = self.sample(dir * t, list);
@@ -520,7 +569,7 @@ impl Marcher<'_, '_> {
     #[inline(always)]
     fn sample4(&mut self, p: [f32x4; 3], list: &std::ops::Range<usize>) -> ([f32; 4], [Local; 4]) {
         self.stats.evals += 4;
-        let (d, who) = self.ctx.field.nearest4(p, &self.arena[list.clone()]);
+        let (d, who) = self.ctx.field.nearest4(p, &self.lists.arena[list.clone()]);
         (d.to_array(), who)
     }
 
@@ -574,7 +623,7 @@ impl Marcher<'_, '_> {
             let [a0, a1, a2, a3] = at.to_array();
             let lo = Lane::min(Lane::min(a0, a1), Lane::min(a2, a3));
             let at = active.select(at, splat(lo));
-            self.drop_passed(&mut list, lo);
+            self.lists.drop_passed(&mut list, lo);
             let (d, who) = self.sample4(lanes.map(|l| l * at), &list);
             let d = f32x4::from(d);
             steps += active & one;
@@ -692,7 +741,7 @@ impl Marcher<'_, '_> {
                 self.fill_miss(&quad, span.steps + steps, span.list.len());
                 return;
             }
-            self.drop_passed(&mut span.list, span.t);
+            self.lists.drop_passed(&mut span.list, span.t);
             d = self.sample(quad.dir * span.t, &span.list).0;
             steps += 1;
             let r = span.t * s_hit + q.eps_min;
@@ -729,11 +778,11 @@ impl Marcher<'_, '_> {
                 self.quad(child, span.clone());
                 continue;
             }
-            let start = self.arena.len();
-            let child_span = self.narrow(&span, &child);
+            let start = self.lists.arena.len();
+            let child_span = self.lists.narrow(self.ctx, &span, &child);
             self.quad(child, child_span);
-            self.arena.truncate(start);
-            self.exits.truncate(start);
+            self.lists.arena.truncate(start);
+            self.lists.exits.truncate(start);
         }
     }
 

@@ -272,6 +272,10 @@ impl std::ops::AddAssign for TileStats {
     }
 }
 
+/// Tiles per group along a band: each group narrows the frame's objects once for its cone, and its
+/// tiles narrow from that shorter list.
+const GROUP_TILES: u32 = 4;
+
 /// Render `scene` from `camera` into `frame` (its size is the image size), on the current rayon pool.
 pub fn render(
     scene: &Scene,
@@ -342,10 +346,17 @@ pub fn render(
             let mut stats = TileStats::default();
             let mut gb = march::GBuffer::new(tile);
             let mut x0 = 0;
+            let mut group = (0, None);
             while x0 < w {
                 let tw = (w - x0).min(tile as u32);
                 let t0 = Instant::now();
-                let ts = ctx.march_tile(x0, y0, tw, rows, &mut gb);
+                if x0 >= group.0 {
+                    // A new group of tiles: the objects its cone can see, once for all of them.
+                    let gw = (w - x0).min(GROUP_TILES * tile as u32);
+                    group = (x0 + gw, Some(ctx.candidates(x0, y0, gw, rows)));
+                }
+                let candidates = group.1.as_ref().expect("set above");
+                let ts = ctx.march_tile(x0, y0, tw, rows, candidates, &mut gb);
                 let t1 = Instant::now();
                 let out = shade::TileOut {
                     x0,
