@@ -17,12 +17,15 @@
 //! tightens `t_far` (beyond it no ray of the quad can hit anything). An occlusion probe just past where a
 //! quad stopped tightens `t_far` further when every ray of the quad is inside solid there.
 //!
-//! **Patches** (`cone-lerp`). A quad of at most `patch_max` pixels a side that must split traces its four
+//! **Patches** (`cone-lerp`). A quad of at most `patch_max` pixels a side that must split traces four
 //! corner pixels (and its centre, from 4x4 up); if they hit the same object, their normals agree within
 //! `patch_normal_dot` and their hit points lie on one plane (a step or a thin object in front would break
 //! it), the patch's colours are interpolated bilinearly from the lit corners (as the seed demo does) and
 //! its depths intersect each pixel ray with that plane. Otherwise it splits as usual; traced results are
-//! cached per pixel so the children reuse them.
+//! cached per pixel so the children reuse them. The corners are the quad's own top-left pixel and the
+//! top-left pixels of its right, lower and diagonal neighbours: every quad's cone also holds that
+//! one-pixel *apron*, so those traces are valid, and neighbouring patches share them (about one new
+//! corner per patch instead of four).
 
 use super::shade::{pack, Shader};
 use super::{Frame, Method, Quality, TileStats};
@@ -63,7 +66,9 @@ pub struct GBuffer {
 }
 
 impl GBuffer {
+    /// A G-buffer for tiles of up to `side` pixels a side, plus the one-pixel apron of patches.
     pub fn new(side: usize) -> GBuffer {
+        let side = side + 1;
         let n = side * side;
         GBuffer {
             side,
@@ -139,14 +144,16 @@ struct Quad {
     y0: u32,
     w: u32,
     h: u32,
-    /// Unit centre direction and cone slope (see [`View::quad_cone`]).
+    /// Unit centre direction and cone slope (see [`View::quad_cone`]) of the rays of the quad and of
+    /// its apron: `apron` more pixels to the right and below (patches interpolate toward them).
     dir: Vec3,
     s: f32,
+    apron: u32,
 }
 
 impl Quad {
-    fn new(view: &View, x0: u32, y0: u32, w: u32, h: u32) -> Quad {
-        let (dir, s) = view.quad_cone(x0, y0, w, h);
+    fn new(view: &View, x0: u32, y0: u32, w: u32, h: u32, apron: u32) -> Quad {
+        let (dir, s) = view.quad_cone(x0, y0, w + apron, h + apron);
         Quad {
             x0,
             y0,
@@ -154,6 +161,7 @@ impl Quad {
             h,
             dir,
             s,
+            apron,
         }
     }
 
@@ -166,11 +174,15 @@ impl Quad {
         ys.into_iter()
             .flat_map(move |y| xs.into_iter().map(move |x| (x, y)))
             .filter(|((_, w), (_, h))| *w > 0 && *h > 0)
-            .map(move |((x, w), (y, h))| Quad::new(&view, x, y, w, h))
+            .map(move |((x, w), (y, h))| Quad::new(&view, x, y, w, h, self.apron))
     }
 
+    /// The corner pixels of the quad grown by its apron.
     fn corners(&self) -> [(u32, u32); 4] {
-        let (x1, y1) = (self.x0 + self.w - 1, self.y0 + self.h - 1);
+        let (x1, y1) = (
+            self.x0 + self.w - 1 + self.apron,
+            self.y0 + self.h - 1 + self.apron,
+        );
         [(self.x0, self.y0), (x1, self.y0), (self.x0, y1), (x1, y1)]
     }
 }
@@ -218,6 +230,13 @@ struct Marcher<'a, 'g> {
 }
 
 impl FrameCtx<'_> {
+    /// Pixels every quad's cone reaches beyond its right and bottom edges: one for `cone-lerp`, whose
+    /// patches interpolate from their own top-left pixel to the top-left pixels of the neighbours
+    /// (so neighbouring patches share their corner traces), none otherwise.
+    fn apron(&self) -> u32 {
+        (self.method == Method::ConeLerp && self.quality.patch_max >= 2) as u32
+    }
+
     /// The objects the pixels `x0..x0+w, y0..y0+h` can see.
     pub fn candidates(&self, x0: u32, y0: u32, w: u32, h: u32) -> Candidates {
         let mut lists = Lists::default();
@@ -229,7 +248,11 @@ impl FrameCtx<'_> {
             t_far: self.quality.max_distance,
             steps: 0,
         };
-        let span = lists.narrow(self, &all, &Quad::new(&self.view, x0, y0, w, h));
+        let span = lists.narrow(
+            self,
+            &all,
+            &Quad::new(&self.view, x0, y0, w, h, self.apron()),
+        );
         Candidates {
             list: lists.arena[span.list.clone()].to_vec(),
             exits: lists.exits[span.list].to_vec(),
@@ -259,7 +282,7 @@ impl FrameCtx<'_> {
             sky: pack(self.shader.sky),
             stats: TileStats::default(),
         };
-        let tile = Quad::new(&self.view, x0, y0, w, h);
+        let tile = Quad::new(&self.view, x0, y0, w, h, self.apron());
         m.lists.arena.extend_from_slice(&candidates.list);
         m.lists.exits.extend_from_slice(&candidates.exits);
         let group = Span {
@@ -854,14 +877,18 @@ impl Marcher<'_, '_> {
         // costs a few multiply-adds and a square root (the loop vectorises).
         let plane_d = pts[0].dot(n);
         let t_lo = hits.iter().map(|h| h.t).fold(f32::INFINITY, f32::min);
-        let (fw, fh) = ((quad.w - 1) as f32, (quad.h - 1) as f32);
+        let (fw, fh) = (
+            (quad.w - 1 + quad.apron) as f32,
+            (quad.h - 1 + quad.apron) as f32,
+        );
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
         let who = hits[0].who;
         // The traced pixels (corners, and the centre if traced) keep their own results.
         let mut keep = [(0usize, 0.0f32, 0u32, 0u16); 5];
         let mut kept = 0;
-        for (x, y) in corners.into_iter().chain(centre) {
+        let inside = |&(x, y): &(u32, u32)| x < quad.x0 + quad.w && y < quad.y0 + quad.h;
+        for (x, y) in corners.into_iter().chain(centre).filter(inside) {
             let i = self.gb.index(x - self.x0, y - self.y0);
             let g = &*self.gb;
             keep[kept] = (i, g.t[i], g.rgba[i], g.steps[i]);
@@ -878,9 +905,13 @@ impl Marcher<'_, '_> {
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 / fh;
             let r = (y - quad.y0) as i32;
-            let cl = fixed[0] + (fixed[2] - fixed[0]) * r / (quad.h as i32 - 1);
-            let cr = fixed[1] + (fixed[3] - fixed[1]) * r / (quad.h as i32 - 1);
-            let dc = (cr - cl) / (quad.w as i32 - 1);
+            let (gw, gh) = (
+                (quad.w - 1 + quad.apron) as i32,
+                (quad.h - 1 + quad.apron) as i32,
+            );
+            let cl = fixed[0] + (fixed[2] - fixed[0]) * r / gh;
+            let cr = fixed[1] + (fixed[3] - fixed[1]) * r / gh;
+            let dc = (cr - cl) / gw;
             let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
             let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
