@@ -825,19 +825,11 @@ impl Marcher<'_, '_> {
     /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
     fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
         let corners = quad.corners();
-        let mut hits = [Hit {
-            t: 0.0,
-            who: NO_HIT,
-            normal: Vec3::ZERO,
-            color: Vec3::ZERO,
-        }; 4];
         // Traced pixels are cached, so when a test fails the children reuse these results.
-        for (k, hit) in self.pixels(&corners, span).into_iter().enumerate() {
-            match hit {
-                Some(hit) => hits[k] = hit,
-                None => return false,
-            }
-        }
+        let [Some(a), Some(b), Some(c), Some(d)] = self.pixels(&corners, span) else {
+            return false;
+        };
+        let hits = [a, b, c, d];
         let q = self.ctx.quality;
         let view = self.ctx.view;
         let n0 = hits[0].normal;
@@ -902,13 +894,11 @@ impl Marcher<'_, '_> {
         // (|Δ| · 64 rows < 2³¹) and packing is shifts, with no float-to-byte conversion per pixel.
         let fixed =
             hits.map(|h| (h.color.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0)).as_ivec3());
+        // The interpolation grid's steps (the quad's size less one, plus its apron).
+        let (gw, gh) = (fw as i32, fh as i32);
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 / fh;
             let r = (y - quad.y0) as i32;
-            let (gw, gh) = (
-                (quad.w - 1 + quad.apron) as i32,
-                (quad.h - 1 + quad.apron) as i32,
-            );
             let cl = fixed[0] + (fixed[2] - fixed[0]) * r / gh;
             let cr = fixed[1] + (fixed[3] - fixed[1]) * r / gh;
             let dc = (cr - cl) / gw;

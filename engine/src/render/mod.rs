@@ -345,36 +345,34 @@ pub fn render(
             let rows = (rgba.len() / 4 / w as usize) as u32;
             let mut stats = TileStats::default();
             let mut gb = march::GBuffer::new(tile);
-            let mut x0 = 0;
-            let mut group = (0, None);
-            while x0 < w {
-                let tw = (w - x0).min(tile as u32);
+            let group_px = GROUP_TILES * tile as u32;
+            for gx in (0..w).step_by(group_px as usize) {
+                // The objects this group's cone can see, once for all of its tiles (timed as march).
                 let t0 = Instant::now();
-                if x0 >= group.0 {
-                    // A new group of tiles: the objects its cone can see, once for all of them.
-                    let gw = (w - x0).min(GROUP_TILES * tile as u32);
-                    group = (x0 + gw, Some(ctx.candidates(x0, y0, gw, rows)));
+                let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
+                stats.march_ns += t0.elapsed().as_nanos() as u64;
+                for x0 in (gx..(gx + group_px).min(w)).step_by(tile) {
+                    let tw = (w - x0).min(tile as u32);
+                    let t0 = Instant::now();
+                    let ts = ctx.march_tile(x0, y0, tw, rows, &candidates, &mut gb);
+                    let t1 = Instant::now();
+                    let out = shade::TileOut {
+                        x0,
+                        w: tw,
+                        rows,
+                        width: w,
+                        rgba: &mut *rgba,
+                        depth: &mut *depth,
+                        object: &mut *object,
+                    };
+                    shader.resolve_tile(&gb, out);
+                    let t2 = Instant::now();
+                    stats += TileStats {
+                        march_ns: (t1 - t0).as_nanos() as u64,
+                        shade_ns: (t2 - t1).as_nanos() as u64,
+                        ..ts
+                    };
                 }
-                let candidates = group.1.as_ref().expect("set above");
-                let ts = ctx.march_tile(x0, y0, tw, rows, candidates, &mut gb);
-                let t1 = Instant::now();
-                let out = shade::TileOut {
-                    x0,
-                    w: tw,
-                    rows,
-                    width: w,
-                    rgba,
-                    depth,
-                    object,
-                };
-                shader.resolve_tile(&gb, out);
-                let t2 = Instant::now();
-                stats += TileStats {
-                    march_ns: (t1 - t0).as_nanos() as u64,
-                    shade_ns: (t2 - t1).as_nanos() as u64,
-                    ..ts
-                };
-                x0 += tw;
             }
             stats
         })

@@ -1,0 +1,62 @@
+//! Evaluator benchmark: four scalar `Tape::eval` calls against one `Tape::eval4` on the seed demo's
+//! shape (a box minus three cylinders), at points around it, and the cost of compiling it.
+//!
+//! `cargo bench -p engine --bench eval`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use engine::primitive::f32x4;
+use engine::shape::{Axis, Shape};
+use engine::tape::compile;
+use glam::{DVec3, Vec3};
+
+fn bench(c: &mut Criterion) {
+    let tunnels = Shape::infinite_cylinder(Axis::X, 25.0)
+        .unwrap()
+        .union(&Shape::infinite_cylinder(Axis::Y, 25.0).unwrap())
+        .union(&Shape::infinite_cylinder(Axis::Z, 25.0).unwrap());
+    let seed = Shape::cuboid(Vec3::splat(40.0)).unwrap().subtract(&tunnels);
+    let origin = DVec3::new(0.0, -200.0, 0.0);
+    let tape = compile(&seed, origin).unwrap();
+    // Packets of four nearby points (as a 2x2 pixel packet samples), within 60 units of the shape.
+    let mut state = 1u32;
+    let mut next = move || {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (state >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+    };
+    let packets: Vec<[Vec3; 4]> = (0..1024)
+        .map(|_| {
+            let c = Vec3::new(0.0, 200.0, 0.0) + Vec3::new(next(), next(), next()) * 60.0;
+            [0; 4].map(|_| c + Vec3::new(next(), next(), next()) * 0.5)
+        })
+        .collect();
+    let lanes: Vec<[f32x4; 3]> = packets
+        .iter()
+        .map(|ps| [0, 1, 2].map(|a| f32x4::new(ps.map(|p| p[a]))))
+        .collect();
+    let mut group = c.benchmark_group("seed_shape_1024_packets");
+    group.bench_function("4x eval", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for p in packets.iter().flatten() {
+                acc += tape.eval(std::hint::black_box(*p));
+            }
+            acc
+        })
+    });
+    group.bench_function("eval4", |b| {
+        b.iter(|| {
+            let mut acc = f32x4::splat(0.0);
+            for [x, y, z] in &lanes {
+                acc += tape.eval4(std::hint::black_box(*x), *y, *z);
+            }
+            acc.reduce_add()
+        })
+    });
+    group.bench_function("compile (both paths)", |b| {
+        b.iter(|| compile(&seed, origin).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
