@@ -1,10 +1,11 @@
-//! Evaluator benchmark: four scalar `Tape::eval` calls against one `Tape::eval4` on the seed demo's
-//! shape (a box minus three cylinders), at points around it, and the cost of compiling it.
+//! Evaluator benchmark on the seed demo's shape (a box minus three cylinders), at points around it:
+//! four scalar `Tape::eval` calls against one `Tape::eval4`, four `eval4` against one `Tape::eval16`,
+//! and the cost of compiling it.
 //!
 //! `cargo bench -p engine --bench eval`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use engine::primitive::f32x4;
+use engine::primitive::{f32x16, f32x4};
 use engine::shape::{Axis, Shape};
 use engine::tape::compile;
 use glam::{DVec3, Vec3};
@@ -52,7 +53,24 @@ fn bench(c: &mut Criterion) {
             acc.reduce_add()
         })
     });
-    group.bench_function("compile (both paths)", |b| {
+    // The same points as 256 packets of sixteen.
+    let lanes16: Vec<[f32x16; 3]> = packets
+        .chunks(4)
+        .map(|ps| {
+            let ps: Vec<Vec3> = ps.iter().flatten().copied().collect();
+            [0, 1, 2].map(|a| f32x16::new(std::array::from_fn(|k| ps[k][a])))
+        })
+        .collect();
+    group.bench_function("eval16 (256 packets)", |b| {
+        b.iter(|| {
+            let mut acc = f32x16::splat(0.0);
+            for [x, y, z] in &lanes16 {
+                acc += tape.eval16(std::hint::black_box(*x), *y, *z);
+            }
+            acc.reduce_add()
+        })
+    });
+    group.bench_function("compile (every lane type)", |b| {
         b.iter(|| compile(&seed, origin).unwrap())
     });
     group.finish();

@@ -7,13 +7,13 @@
 //! each object contributes `max(tape, signed box distance)`, which keeps the field exact where the tape
 //! is exact, Lipschitz-1, and never larger than the true distance.
 //!
-//! [`Field::nearest4`] is the batch form of [`Field::nearest`] for four points (packets of four rays, or
-//! the probes of a normal, in the marcher), written once with it over a [`Lane`]: an object is skipped
+//! [`Field::nearest4`] and [`Field::nearest16`] are the batch forms of [`Field::nearest`] for four and
+//! sixteen points (packets of rays, or the probes of their normals, in the marcher), written once with it over a [`Lane`]: an object is skipped
 //! only where its box prunes it for all four lanes, and since a pruned object is never nearer than the
 //! best found, every lane's distance and object equal `nearest` at that lane's point, bit for bit.
 
 use crate::bounds::Aabb32;
-use crate::primitive::{self as prim, f32x4, Lane, V3};
+use crate::primitive::{self as prim, f32x16, f32x4, Lane, V3};
 use crate::scene::Scene;
 use crate::shape::Material;
 use crate::tape::{self, Tape, TapeLane};
@@ -127,9 +127,17 @@ impl Field {
         (d, who.to_array().map(|w| w as Local))
     }
 
-    /// `nearest` for any lane type.
+    /// [`Field::nearest4`] at sixteen points.
+    #[inline]
+    pub fn nearest16(&self, p: [f32x16; 3], list: &[Local]) -> (f32x16, [Local; 16]) {
+        let (d, who) = self.scan(V3::new(p[0], p[1], p[2]), list);
+        (d, who.to_array().map(|w| w as Local))
+    }
+
+    /// [`Field::nearest`] at one point per lane, for any lane type: per lane, exactly the distance
+    /// and object `nearest` gives at that point (objects as lanes, see [`FieldLane`]).
     #[inline(always)]
-    fn scan<L: FieldLane>(&self, p: V3<L>, list: &[Local]) -> (L, L::Who) {
+    pub(crate) fn scan<L: FieldLane>(&self, p: V3<L>, list: &[Local]) -> (L, L::Who) {
         let zero = L::splat(0.0);
         if let [i] = list {
             // One object: nothing to prune, but its box still tightens a loose bound far away.
@@ -159,7 +167,7 @@ impl Field {
 }
 
 /// What [`Field::scan`] needs beyond a tape's lanes: per-lane object indices.
-trait FieldLane: TapeLane {
+pub(crate) trait FieldLane: TapeLane {
     type Who: Copy;
     /// `i` in every lane.
     fn only(i: Local) -> Self::Who;
@@ -184,14 +192,21 @@ impl FieldLane for f32 {
 }
 
 /// Indices travel as floats (every `u16` is exact in `f32`), so choosing one is a lane blend.
-impl FieldLane for f32x4 {
-    type Who = f32x4;
-    #[inline(always)]
-    fn only(i: Local) -> f32x4 {
-        f32x4::splat(i as f32)
-    }
-    #[inline(always)]
-    fn keep(m: f32x4, i: Local, who: f32x4) -> f32x4 {
-        Lane::select(m, Self::only(i), who)
-    }
+macro_rules! simd_field_lane {
+    ($t:ident) => {
+        impl FieldLane for $t {
+            type Who = $t;
+            #[inline(always)]
+            fn only(i: Local) -> $t {
+                $t::splat(i as f32)
+            }
+            #[inline(always)]
+            fn keep(m: $t, i: Local, who: $t) -> $t {
+                Lane::select(m, Self::only(i), who)
+            }
+        }
+    };
 }
+
+simd_field_lane!(f32x4);
+simd_field_lane!(f32x16);

@@ -1,20 +1,22 @@
 //! Distance formulas of the primitives and of the CSG blends, each at the origin of its own frame, written
-//! once over a [`Lane`]: `f32` for one point, or [`f32x4`] for four points at a time (one per lane).
+//! once over a [`Lane`]: `f32` for one point, or [`f32x4`] / [`f32x16`] for four or sixteen points at a
+//! time (one per lane).
 //!
 //! These are the closed forms (after Inigo Quilez's catalogue) that the compiled tape calls; the tests
 //! compare them against brute-force distances and check that each is Lipschitz-1.
 //!
 //! Every [`Lane`] operation is an IEEE operation applied lane by lane (`+ - * /`, `sqrt`, `abs`, negation,
 //! comparisons, and `min`/`max` with one fixed NaN rule), evaluated in the same order for both lane types
-//! and never fused into an FMA, so a formula evaluated on an [`f32x4`] gives in every lane *exactly* the
+//! and never fused into an FMA, so a formula evaluated on SIMD lanes gives in every lane *exactly* the
 //! bits it gives on that lane's point as `f32`. Points are a [`V3`] of lanes; the formulas also accept a
 //! glam [`Vec3`] (see [`Point`]), evaluated with the same `f32` code.
 
 use glam::{Mat3, Vec3};
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
-pub use wide::f32x4;
+pub use wide::{f32x16, f32x4};
 
-/// A number type the formulas run on: `f32` (one point) or [`f32x4`] (four points, one per lane).
+/// A number type the formulas run on: `f32` (one point), or [`f32x4`] / [`f32x16`] (four or sixteen
+/// points, one per lane).
 ///
 /// `min` and `max` follow one rule for both types (the x86 `minps`/`maxps` one, which is also glam's
 /// `Vec3::min`/`max`): `a.min(b)` is `if a < b { a } else { b }`, so a NaN in either operand gives `b`, and
@@ -125,66 +127,74 @@ impl Lane for f32 {
     }
 }
 
-impl Lane for f32x4 {
-    type Mask = f32x4;
+/// The [`Lane`] impl of a `wide` SIMD float type (every one follows the same rules, see the trait).
+macro_rules! simd_lane {
+    ($t:ident) => {
+        impl Lane for $t {
+            type Mask = $t;
 
-    #[inline(always)]
-    fn splat(v: f32) -> f32x4 {
-        f32x4::splat(v)
-    }
-    #[inline(always)]
-    fn min(self, o: f32x4) -> f32x4 {
-        // `minps` is exactly `self < o ? self : o`; elsewhere spell it out.
-        #[cfg(target_feature = "sse")]
-        return self.fast_min(o);
-        #[cfg(not(target_feature = "sse"))]
-        return self.cmp_lt(o).select(self, o);
-    }
-    #[inline(always)]
-    fn max(self, o: f32x4) -> f32x4 {
-        #[cfg(target_feature = "sse")]
-        return self.fast_max(o);
-        #[cfg(not(target_feature = "sse"))]
-        return self.cmp_gt(o).select(self, o);
-    }
-    #[inline(always)]
-    fn abs(self) -> f32x4 {
-        f32x4::abs(self)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> f32x4 {
-        f32x4::sqrt(self)
-    }
-    #[inline(always)]
-    fn cmp_lt(self, o: f32x4) -> f32x4 {
-        self.simd_lt(o)
-    }
-    #[inline(always)]
-    fn cmp_gt(self, o: f32x4) -> f32x4 {
-        self.simd_gt(o)
-    }
-    #[inline(always)]
-    fn cmp_le(self, o: f32x4) -> f32x4 {
-        self.simd_le(o)
-    }
-    #[inline(always)]
-    fn cmp_ge(self, o: f32x4) -> f32x4 {
-        self.simd_ge(o)
-    }
-    #[inline(always)]
-    fn select(m: f32x4, a: f32x4, b: f32x4) -> f32x4 {
-        m.select(a, b)
-    }
-    #[inline(always)]
-    fn all(m: f32x4) -> bool {
-        m.all()
-    }
-    #[inline(always)]
-    fn per_lane(x: f32x4, y: f32x4, z: f32x4, f: impl Fn(f32, f32, f32) -> f32) -> f32x4 {
-        let (x, y, z) = (x.to_array(), y.to_array(), z.to_array());
-        f32x4::new(std::array::from_fn(|i| f(x[i], y[i], z[i])))
-    }
+            #[inline(always)]
+            fn splat(v: f32) -> $t {
+                $t::splat(v)
+            }
+            #[inline(always)]
+            fn min(self, o: $t) -> $t {
+                // `minps` is exactly `self < o ? self : o`; elsewhere spell it out.
+                #[cfg(target_feature = "sse")]
+                return self.fast_min(o);
+                #[cfg(not(target_feature = "sse"))]
+                return self.cmp_lt(o).select(self, o);
+            }
+            #[inline(always)]
+            fn max(self, o: $t) -> $t {
+                #[cfg(target_feature = "sse")]
+                return self.fast_max(o);
+                #[cfg(not(target_feature = "sse"))]
+                return self.cmp_gt(o).select(self, o);
+            }
+            #[inline(always)]
+            fn abs(self) -> $t {
+                $t::abs(self)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> $t {
+                $t::sqrt(self)
+            }
+            #[inline(always)]
+            fn cmp_lt(self, o: $t) -> $t {
+                self.simd_lt(o)
+            }
+            #[inline(always)]
+            fn cmp_gt(self, o: $t) -> $t {
+                self.simd_gt(o)
+            }
+            #[inline(always)]
+            fn cmp_le(self, o: $t) -> $t {
+                self.simd_le(o)
+            }
+            #[inline(always)]
+            fn cmp_ge(self, o: $t) -> $t {
+                self.simd_ge(o)
+            }
+            #[inline(always)]
+            fn select(m: $t, a: $t, b: $t) -> $t {
+                m.select(a, b)
+            }
+            #[inline(always)]
+            fn all(m: $t) -> bool {
+                m.all()
+            }
+            #[inline(always)]
+            fn per_lane(x: $t, y: $t, z: $t, f: impl Fn(f32, f32, f32) -> f32) -> $t {
+                let (x, y, z) = (x.to_array(), y.to_array(), z.to_array());
+                $t::new(std::array::from_fn(|i| f(x[i], y[i], z[i])))
+            }
+        }
+    };
 }
+
+simd_lane!(f32x4);
+simd_lane!(f32x16);
 
 /// A 3-vector of lanes: one point (`V3<f32>`) or four (`V3<f32x4>`, lane `i` of each coordinate).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -468,6 +478,33 @@ mod tests {
             assert_eq!(bits4(Lane::abs(a4)), [a.abs().to_bits(); 4]);
             assert_eq!(bits4(Lane::sqrt(a4)), [a.sqrt().to_bits(); 4]);
             assert_eq!(bits4(-a4), [(-a).to_bits(); 4]);
+        }
+        // The 16-lane type: every pair of special values at once, against the scalar rule.
+        let pairs: Vec<(f32, f32)> = vals
+            .iter()
+            .flat_map(|&a| vals.iter().map(move |&b| (a, b)))
+            .collect();
+        for chunk in pairs.chunks(16) {
+            let lanes = |f: &dyn Fn((f32, f32)) -> f32| {
+                f32x16::new(std::array::from_fn(|i| f(chunk[i % chunk.len()])))
+            };
+            let (a16, b16) = (lanes(&|p| p.0), lanes(&|p| p.1));
+            let check = |got: f32x16, f: fn(f32, f32) -> f32| {
+                let got = got.to_array();
+                for i in 0..16 {
+                    let (a, b) = chunk[i % chunk.len()];
+                    assert_eq!(got[i].to_bits(), f(a, b).to_bits(), "{a} {b}");
+                }
+            };
+            check(Lane::min(a16, b16), Lane::min);
+            check(Lane::max(a16, b16), Lane::max);
+            check(smooth_min(a16, b16, 0.5), |a, b| smooth_min(a, b, 0.5));
+            check(
+                <f32x16 as Lane>::select(a16.cmp_lt(b16), a16, b16),
+                |a, b| Lane::select(a < b, a, b),
+            );
+            check(Lane::sqrt(a16), |a, _| a.sqrt());
+            check(Lane::clamp(a16, 0.0, 1.0), |a, _| a.clamp(0.0, 1.0));
         }
     }
 }

@@ -8,15 +8,15 @@
 //! unions/intersections are flattened, and the remaining nesting depth is limited so evaluation can
 //! never overflow a thread's stack.
 //!
-//! One traversal builds two closure trees from the same generic code (every leaf and operator is written
-//! once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path), and
-//! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes — packets of four rays, or the probes of a
-//! normal, in the marcher. Every lane of `eval4` equals `eval` at that lane's point bit for bit (same
-//! operations in the same order, see [`crate::primitive`]). Finite repetition alone runs its
-//! per-cell branches lane by lane with the scalar code.
+//! One traversal builds three closure trees from the same generic code (every leaf and operator is
+//! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
+//! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes and [`Tape::eval16`] for sixteen in
+//! [`f32x16`] lanes (the marcher's pixel packets and normal probes). Every lane equals `eval` at that
+//! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]). Finite
+//! repetition alone runs its per-cell branches lane by lane with the scalar code.
 
 use crate::bounds::{shape_bounds, Aabb32};
-use crate::primitive::{self as prim, f32x4, Lane, M3, V3};
+use crate::primitive::{self as prim, f32x16, f32x4, Lane, M3, V3};
 use crate::shape::{Node, Shape, ShapeError};
 use glam::{DMat3, DVec3, Vec3};
 use std::sync::Arc;
@@ -32,6 +32,7 @@ type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 pub struct Tape {
     f: Sdf<f32>,
     f4: Sdf<f32x4>,
+    f16: Sdf<f32x16>,
 }
 
 impl Default for Tape {
@@ -40,6 +41,7 @@ impl Default for Tape {
         Tape {
             f: Arc::new(|_, _, _| f32::INFINITY),
             f4: Arc::new(|_, _, _| f32x4::splat(f32::INFINITY)),
+            f16: Arc::new(|_, _, _| f32x16::splat(f32::INFINITY)),
         }
     }
 }
@@ -64,6 +66,12 @@ impl Tape {
         (self.f4)(x, y, z)
     }
 
+    /// Distance bounds at sixteen points, as [`Tape::eval4`].
+    #[inline]
+    pub fn eval16(&self, x: f32x16, y: f32x16, z: f32x16) -> f32x16 {
+        (self.f16)(x, y, z)
+    }
+
     /// [`Tape::eval`] or [`Tape::eval4`], by lane type (for code written once over both).
     #[inline(always)]
     pub fn eval_lanes<L: TapeLane>(&self, p: V3<L>) -> L {
@@ -75,9 +83,10 @@ mod sealed {
     pub trait Sealed {}
     impl Sealed for f32 {}
     impl Sealed for super::f32x4 {}
+    impl Sealed for super::f32x16 {}
 }
 
-/// The lane types a [`Tape`] is compiled for: `f32` and [`f32x4`].
+/// The lane types a [`Tape`] is compiled for: `f32`, [`f32x4`] and [`f32x16`].
 pub trait TapeLane: Lane + sealed::Sealed {
     /// Run the tape's closure tree for this lane type.
     fn eval_tape(t: &Tape, x: Self, y: Self, z: Self) -> Self;
@@ -94,6 +103,13 @@ impl TapeLane for f32x4 {
     #[inline(always)]
     fn eval_tape(t: &Tape, x: f32x4, y: f32x4, z: f32x4) -> f32x4 {
         (t.f4)(x, y, z)
+    }
+}
+
+impl TapeLane for f32x16 {
+    #[inline(always)]
+    fn eval_tape(t: &Tape, x: f32x16, y: f32x16, z: f32x16) -> f32x16 {
+        (t.f16)(x, y, z)
     }
 }
 
@@ -205,11 +221,12 @@ fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
     }
 }
 
-/// A leaf for both lane types.
+/// A leaf for every lane type.
 fn leaf<F: Formula>(f: F, p: &Pending) -> Tape {
     Tape {
         f: leaf_lanes(f.clone(), p),
-        f4: leaf_lanes(f, p),
+        f4: leaf_lanes(f.clone(), p),
+        f16: leaf_lanes(f, p),
     }
 }
 
@@ -288,11 +305,12 @@ impl Op {
         }
     }
 
-    /// The operator over `cs`, for both lane types.
+    /// The operator over `cs`, for every lane type.
     fn apply(&self, cs: Vec<Tape>) -> Tape {
         Tape {
             f: self.build(cs.iter().map(|c| c.f.clone()).collect()),
-            f4: self.build(cs.into_iter().map(|c| c.f4).collect()),
+            f4: self.build(cs.iter().map(|c| c.f4.clone()).collect()),
+            f16: self.build(cs.into_iter().map(|c| c.f16).collect()),
         }
     }
 }
@@ -360,6 +378,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
             Tape {
                 f: plane_lanes(nn, h, sc),
                 f4: plane_lanes(nn, h, sc),
+                f16: plane_lanes(nn, h, sc),
             }
         }
         Node::Capsule { a, b, r } => leaf(

@@ -3,7 +3,7 @@
 //! batch path (four points per call) equal to the scalar one bit for bit, for tapes and fields.
 
 use engine::field::{Field, Local};
-use engine::primitive::f32x4;
+use engine::primitive::{f32x16, f32x4};
 use engine::shape::{Axis, Shape};
 use engine::tape::{compile, Tape, MAX_DEPTH};
 use engine::{Environment, Scene};
@@ -563,6 +563,21 @@ fn eval4(tape: &Tape, ps: &[Vec3; 4]) -> [f32; 4] {
     tape.eval4(x, y, z).to_array()
 }
 
+/// Four packets as the sixteen lanes of one.
+fn lanes16(ps: &[[Vec3; 4]; 4]) -> [f32x16; 3] {
+    let at = |k: usize| ps[k / 4][k % 4];
+    [
+        f32x16::new(std::array::from_fn(|k| at(k).x)),
+        f32x16::new(std::array::from_fn(|k| at(k).y)),
+        f32x16::new(std::array::from_fn(|k| at(k).z)),
+    ]
+}
+
+fn eval16(tape: &Tape, ps: &[[Vec3; 4]; 4]) -> [f32; 16] {
+    let [x, y, z] = lanes16(ps);
+    tape.eval16(x, y, z).to_array()
+}
+
 #[test]
 fn eval4_lanes_equal_eval_bit_for_bit() {
     let mut rng = Rng(21);
@@ -577,6 +592,18 @@ fn eval4_lanes_equal_eval_bit_for_bit() {
                     g.to_bits(),
                     want.to_bits(),
                     "{name}: eval4 lane {g} != eval {want} at {p}"
+                );
+            }
+        }
+        for _ in 0..250 {
+            let ps = [0; 4].map(|_| packet(&mut rng, 1.0));
+            let got = eval16(&tape, &ps);
+            for (p, g) in ps.iter().flatten().zip(got) {
+                let want = tape.eval(*p);
+                assert_eq!(
+                    g.to_bits(),
+                    want.to_bits(),
+                    "{name}: eval16 lane {g} != eval {want} at {p}"
                 );
             }
         }
@@ -663,10 +690,23 @@ fn nearest4_lanes_equal_nearest() {
                 );
             }
         }
+        for _ in 0..500 {
+            let c = rng.point(9.0);
+            let ps = [0; 4].map(|_| [0; 4].map(|_| c + rng.point(0.4)));
+            let (d, who) = field.nearest16(lanes16(&ps), list);
+            for (i, p) in ps.iter().flatten().enumerate() {
+                let (want, want_who) = field.nearest(*p, list);
+                assert_eq!(
+                    (d.to_array()[i].to_bits(), who[i]),
+                    (want.to_bits(), want_who),
+                    "list {list:?}: nearest16 lane {i} != nearest ({want}, {want_who}) at {p}",
+                );
+            }
+        }
     }
 }
 
-/// The deepest tape compiles, and both paths evaluate it on a small thread stack (render threads do not
+/// The deepest tape compiles, and every path evaluates it on a small thread stack (render threads do not
 /// get a large one), with equal lanes.
 #[test]
 fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
@@ -690,6 +730,11 @@ fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
                 for (p, g) in ps.iter().zip(got) {
                     assert!(g.is_finite());
                     assert_eq!(g.to_bits(), tape.eval(*p).to_bits(), "at {p}");
+                }
+                let ps = [ps; 4];
+                let got = eval16(&tape, &ps);
+                for (p, g) in ps.iter().flatten().zip(got) {
+                    assert_eq!(g.to_bits(), tape.eval(*p).to_bits(), "16 lanes at {p}");
                 }
             }
         })

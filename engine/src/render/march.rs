@@ -8,10 +8,13 @@
 //! and each child continues from the parent's `t` (its rays are inside the parent cone, so the segment
 //! before `t` is empty for them too).
 //!
-//! **Packets.** Quads of at most 2x2 pixels are not cone-marched: their pixels are traced together as one
-//! packet of four SIMD lanes ([`Field::nearest4`]), each ray with its own sphere-tracing step, for the
-//! price of one quad step; their normals take three more packet evaluations. Patch corners are traced the
-//! same way. Every lane counts as an evaluation, finished ones too.
+//! **Packets.** A quad of at most 4x4 pixels marches as a quad, then (unless it becomes a patch) its
+//! pixels are traced together as one packet of SIMD lanes, each ray with its own sphere-tracing step
+//! (one [`Field::scan`] per step for all of them); quads of at most 2x2 pixels skip the quad march. A
+//! packet uses sixteen lanes ([`f32x16`]) while more than four of its rays are active and four
+//! ([`f32x4`]) after that, and its normals take three more evaluations in as few lanes as hold the
+//! rays that hit. Patch corners are traced the same way. Every lane counts as an evaluation, spare
+//! and finished ones too.
 //!
 //! **Culling.** Each child keeps only the objects whose grown box its cone meets within `[t, t_far]`, and
 //! tightens `t_far` (beyond it no ray of the quad can hit anything). An occlusion probe just past where a
@@ -27,13 +30,13 @@
 //! one-pixel *apron*, so those traces are valid, and neighbouring patches share them (about one new
 //! corner per patch instead of four).
 
+use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, Shader};
 use super::{Frame, Method, Quality, TileStats};
 use crate::camera::View;
 use crate::field::{Field, Local};
-use crate::primitive::Lane;
+use crate::primitive::{f32x16, f32x4, Lane, V3};
 use glam::Vec3;
-use wide::f32x4;
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
 const REFINE_STEPS: u32 = 2;
@@ -105,16 +108,11 @@ pub struct FrameCtx<'a> {
     pub view: View,
     pub quality: Quality,
     pub method: Method,
-}
-
-/// Four directions as lanes: `[x, y, z]`, lane `k` of each from direction `k`.
-#[inline]
-fn dir_lanes(d: &[Vec3; 4]) -> [f32x4; 3] {
-    [
-        f32x4::from([d[0].x, d[1].x, d[2].x, d[3].x]),
-        f32x4::from([d[0].y, d[1].y, d[2].y, d[3].y]),
-        f32x4::from([d[0].z, d[1].z, d[2].z, d[3].z]),
-    ]
+    /// Does the frame keep depth and object ids? Without them, interpolated pixels skip their
+    /// per-pixel depth (a square root and a division each) and object id.
+    pub aux: bool,
+    /// Does a debug view read the per-pixel counters (steps, objects, interpolated)?
+    pub counters: bool,
 }
 
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
@@ -127,6 +125,104 @@ fn hit_slope(s: f32, pixel_size: f32, eps_scale: f32) -> f32 {
 
 /// What tracing one ray found: hit distance, field value there and object, or `None` for a miss.
 type Traced = Option<(f32, f32, Local)>;
+
+/// The rays of a packet being traced, one array entry per ray: direction, march distance and
+/// steps; as bit sets, which are still marching, refining a hit, or done with one; and the hit being
+/// refined (distance, field value, epsilon where first found, refinement steps, object as a float).
+#[derive(Clone, Copy, Default)]
+struct Rays {
+    dir: [[f32; MAX_LANES]; 3],
+    t: [f32; MAX_LANES],
+    steps: [f32; MAX_LANES],
+    march: u32,
+    refine: u32,
+    found: u32,
+    rt: [f32; MAX_LANES],
+    rd: [f32; MAX_LANES],
+    reps: [f32; MAX_LANES],
+    rk: [f32; MAX_LANES],
+    rwho: [f32; MAX_LANES],
+}
+
+impl Rays {
+    fn dir(&self, k: usize) -> Vec3 {
+        Vec3::new(self.dir[0][k], self.dir[1][k], self.dir[2][k])
+    }
+}
+
+/// Which rays of a [`Rays`] the lanes of a packet carry: lane `k` carries ray `idx[k]` for the
+/// first `n` lanes (spare lanes repeat the last ray). When the rays are `0..n` in order (the usual
+/// case), moving them in and out of lanes is plain loads and stores.
+struct Pick {
+    idx: [usize; MAX_LANES],
+    n: usize,
+    in_order: bool,
+}
+
+impl Pick {
+    /// The rays in the bit set `set`, at most `lanes` of them.
+    fn new(set: u32, lanes: usize) -> Pick {
+        let mut idx = [0; MAX_LANES];
+        let mut n = 0;
+        let mut bits = set;
+        while bits != 0 && n < lanes {
+            idx[n] = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            n += 1;
+        }
+        let last = idx[n.max(1) - 1];
+        idx[n..].fill(last);
+        let in_order = n == 0 || idx[n - 1] == n - 1;
+        Pick { idx, n, in_order }
+    }
+
+    /// Lane `k` from `a[idx[k]]`.
+    #[inline(always)]
+    fn get<L: Packet>(&self, a: &[f32; MAX_LANES]) -> L {
+        if self.in_order {
+            return L::load(a);
+        }
+        L::load(&self.idx.map(|i| a[i]))
+    }
+
+    /// `a[idx[k]]` from lane `k` of `v`, for the carried rays.
+    #[inline(always)]
+    fn put<L: Packet>(&self, v: L, a: &mut [f32; MAX_LANES]) {
+        let v = v.lanes();
+        if self.in_order {
+            a[..self.n].copy_from_slice(&v.as_ref()[..self.n]);
+            return;
+        }
+        for (k, &i) in self.idx[..self.n].iter().enumerate() {
+            a[i] = v.as_ref()[k];
+        }
+    }
+
+    /// Lanes all-one where the carried ray is in the bit set `set`.
+    #[inline(always)]
+    fn get_mask<L: Packet>(&self, set: u32) -> L {
+        L::load(
+            &self
+                .idx
+                .map(|i| f32::from_bits(0u32.wrapping_sub((set >> i) & 1))),
+        )
+    }
+
+    /// The bit set of the carried rays whose lane of `m` holds.
+    #[inline(always)]
+    fn put_mask<L: Packet>(&self, m: L) -> u32 {
+        let bits = m.bitmask() & ((1u32 << self.n) - 1);
+        if self.in_order {
+            return bits;
+        }
+        (0..self.n).fold(0, |set, k| set | ((bits >> k) & 1) << self.idx[k])
+    }
+
+    /// The bit set of the carried rays.
+    fn all(&self) -> u32 {
+        self.idx[..self.n].iter().fold(0, |set, &i| set | 1 << i)
+    }
+}
 
 /// One traced pixel.
 #[derive(Clone, Copy)]
@@ -501,16 +597,23 @@ impl Marcher<'_, '_> {
     fn store(&mut self, i: usize, hit: Option<Hit>, steps: u32, objects: usize) {
         let g = &mut *self.gb;
         g.done[i] = true;
-        g.steps[i] = steps.min(u16::MAX as u32) as u16;
-        g.objects[i] = objects.min(u16::MAX as usize) as u16;
+        if self.ctx.counters {
+            g.steps[i] = steps.min(u16::MAX as u32) as u16;
+            g.objects[i] = objects.min(u16::MAX as usize) as u16;
+        }
         match hit {
             Some(h) => {
                 g.t[i] = h.t;
                 g.who[i] = h.who;
-                g.normal[i] = h.normal;
-                g.color[i] = h.color;
+                if self.ctx.method == Method::ConeLerp {
+                    // Only patches read a traced pixel back.
+                    g.normal[i] = h.normal;
+                    g.color[i] = h.color;
+                }
                 g.rgba[i] = pack(h.color);
-                g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
+                if self.ctx.aux {
+                    g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
+                }
             }
             None => {
                 g.t[i] = f32::INFINITY;
@@ -544,181 +647,187 @@ impl Marcher<'_, '_> {
         hit
     }
 
-    /// Resolve up to four pixels from one span: cached ones are reused, the others traced together
-    /// as one packet (one SIMD evaluation per step for all of them) when there are at least two.
-    fn pixels(&mut self, px: &[(u32, u32)], span: &Span) -> [Option<Hit>; 4] {
-        let mut out = [None; 4];
-        // Lanes to trace: (slot in `px`, tile index, direction).
-        let mut todo = [(0usize, 0usize, Vec3::ZERO); 4];
+    /// Resolve the pixels `px` (at most [`MAX_LANES`]) from one span: cached ones are kept, the others
+    /// traced together as one packet (one SIMD evaluation per step for all of them), or alone if
+    /// there is only one.
+    fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span) {
+        let mut todo = [(0usize, Vec3::ZERO); MAX_LANES];
         let mut n = 0;
-        for (k, &(x, y)) in px.iter().enumerate().take(4) {
+        for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
-            match self.cached(i) {
-                Some(hit) => out[k] = hit,
-                None => {
-                    todo[n] = (k, i, self.ctx.view.pixel_dir(x, y));
-                    n += 1;
-                }
+            if !self.gb.done[i] {
+                todo[n] = (i, self.ctx.view.pixel_dir(x, y));
+                n += 1;
             }
         }
         if n == 1 {
-            let (k, _, _) = todo[0];
-            out[k] = self.pixel(px[k].0, px[k].1, span);
-            return out;
+            let (x, y) = px
+                .iter()
+                .copied()
+                .find(|&(x, y)| !self.gb.done[self.gb.index(x - self.x0, y - self.y0)])
+                .expect("one pixel to trace");
+            self.pixel(x, y, span);
+        } else if n > 1 {
+            self.packet(&todo[..n], span);
         }
-        if n == 0 {
-            return out;
+    }
+
+    /// Trace the rays `todo` (tile index, direction) as one packet and store their pixels.
+    fn packet(&mut self, todo: &[(usize, Vec3)], span: &Span) {
+        let n = todo.len();
+        let mut rays = Rays {
+            t: [span.t; MAX_LANES],
+            rwho: [NO_HIT as f32; MAX_LANES],
+            march: (1u32 << n) - 1,
+            ..Rays::default()
+        };
+        for (k, &(_, dir)) in todo.iter().enumerate() {
+            (rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) = (dir.x, dir.y, dir.z);
         }
-        let dirs = todo.map(|(_, _, d)| d);
-        let (found, steps) = self.trace4(dirs, n, span.t, &span.list, span.t_far);
-        let normals = self.normals4(&dirs, &found, &span.list);
-        for lane in 0..n {
-            let (k, i, _) = todo[lane];
-            let hit = found[lane].map(|(t, _, who)| Hit {
+        // Sixteen lanes while more than four rays are active, then four: every lane counts.
+        if n > 4 {
+            self.trace_lanes::<f32x16>(&mut rays, span, 4);
+        }
+        self.trace_lanes::<f32x4>(&mut rays, span, 0);
+        // Normals of the rays that hit, in as few lanes as hold them.
+        let mut normals = [Vec3::ZERO; MAX_LANES];
+        if rays.found.count_ones() > 4 {
+            self.normals_lanes::<f32x16>(&rays, &span.list, &mut normals);
+        } else if rays.found != 0 {
+            self.normals_lanes::<f32x4>(&rays, &span.list, &mut normals);
+        }
+        for (k, &(i, _)) in todo.iter().enumerate() {
+            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
+            let hit = (rays.found & (1 << k) != 0).then(|| Hit {
                 t,
                 who,
-                normal: normals[lane],
-                color: self.ctx.shader.surface(who, normals[lane], t),
+                normal: normals[k],
+                color: self.ctx.shader.surface(who, normals[k], t),
             });
-            self.stats.steps += steps[lane] as u64;
-            self.store(i, hit, span.steps + steps[lane], span.list.len());
-            out[k] = hit;
+            let steps = rays.steps[k] as u32;
+            self.stats.steps += steps as u64;
+            self.store(i, hit, span.steps + steps, span.list.len());
         }
-        out
     }
 
-    /// Evaluate the field at four points at once (lane `k` of `p[0..3]` is point `k`); every lane
-    /// counts as an evaluation.
+    /// Evaluate the field at one point per lane; every lane counts as an evaluation.
     #[inline(always)]
-    fn sample4(&mut self, p: [f32x4; 3], list: &std::ops::Range<usize>) -> ([f32; 4], [Local; 4]) {
-        self.stats.evals += 4;
-        let (d, who) = self.ctx.field.nearest4(p, &self.lists.arena[list.clone()]);
-        (d.to_array(), who)
+    fn sample_lanes<L: Packet>(&mut self, p: V3<L>, list: &std::ops::Range<usize>) -> (L, L) {
+        self.stats.evals += L::N as u64;
+        self.ctx.field.scan(p, &self.lists.arena[list.clone()])
     }
 
-    /// [`Marcher::trace`] for the first `n` of four rays in lockstep, as lane masks: plain sphere
-    /// tracing with the same hit test, refinement and step limits per ray. Lanes that finished keep
-    /// riding along (sampling where the nearest active lane does; their values are ignored).
-    fn trace4(
-        &mut self,
-        dirs: [Vec3; 4],
-        n: usize,
-        t_start: f32,
-        list: &std::ops::Range<usize>,
-        t_far: f32,
-    ) -> ([Traced; 4], [u32; 4]) {
+    /// [`Marcher::trace`] for the active rays of `rays` (at most `L::N`) in lockstep on the lanes of
+    /// `L`, as lane masks: plain sphere tracing with the same hit test, refinement and step limits
+    /// per ray, until at most `until` of them are still active. Rays that finished keep riding along
+    /// (sampling where the nearest active ray does; their values are ignored), as do spare lanes.
+    fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span, until: u32) {
+        if (rays.march | rays.refine).count_ones() <= until {
+            return;
+        }
+        let pick = Pick::new(rays.march | rays.refine, L::N);
+        let n = pick.n;
         let q = self.ctx.quality;
-        let lanes = dir_lanes(&dirs);
-        let splat = f32x4::splat;
-        let (zero, one, inf) = (f32x4::ZERO, f32x4::ONE, splat(f32::INFINITY));
-        let (ts, tfar, max_steps) = (splat(t_start), splat(t_far), splat(q.max_steps as f32));
+        let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
+        let lanes = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
+        let splat = L::splat;
+        let (zero, one, inf) = (splat(0.0), splat(1.0), splat(f32::INFINITY));
+        let (ts, tfar, max_steps) = (splat(span.t), splat(span.t_far), splat(q.max_steps as f32));
         let (eps_k, eps_min) = (
             splat(self.ctx.view.pixel_size * q.eps_scale),
             splat(q.eps_min),
         );
-        let mut t = ts;
-        let mut steps = zero;
+        let eps = |t: L| Lane::max(t * eps_k, eps_min);
+        const IOTA: [f32; MAX_LANES] = [
+            0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
+        ];
+        let real = L::load(&IOTA).cmp_lt(splat(n as f32));
+        let (mut t, mut steps) = (get(&rays.t), get(&rays.steps));
         // Lane masks: still marching, refining a hit, finished with a hit.
-        let mut march = f32x4::from([0.0, 1.0, 2.0, 3.0]).simd_lt(splat(n as f32));
-        let mut refine = zero;
-        let mut found = zero;
-        // The hit being refined: distance, field value, epsilon where first found, extra steps.
-        let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
-        let mut rwho = [NO_HIT; 4];
-        let mut list = list.clone();
+        let mut march = pick.get_mask::<L>(rays.march) & real;
+        let mut refine = pick.get_mask::<L>(rays.refine) & real;
+        let mut found = pick.get_mask::<L>(rays.found) & real;
+        // The hit being refined: distance, field value, epsilon where first found, extra steps, object.
+        let (mut rt, mut rd, mut reps) = (get(&rays.rt), get(&rays.rd), get(&rays.reps));
+        let (mut rk, mut rwho) = (get(&rays.rk), get(&rays.rwho));
+        let mut list = span.list.clone();
         loop {
             // A marching ray past the far distance or out of steps misses.
-            march &= t.simd_le(tfar) & steps.simd_lt(max_steps);
+            march = march & t.cmp_le(tfar) & steps.cmp_lt(max_steps);
             // A refinement ends when close enough, out of steps or refinements, or stuck.
             let t2 = Lane::max(rt + rd, ts);
             let fin = refine
-                & ((rd.abs().simd_le(reps * REFINE_TOLERANCE))
-                    | steps.simd_ge(max_steps)
-                    | rk.simd_ge(splat(REFINE_STEPS as f32))
-                    | t2.simd_eq(rt));
-            found |= fin;
-            refine &= !fin;
+                & (rd.abs().cmp_le(reps * splat(REFINE_TOLERANCE))
+                    | steps.cmp_ge(max_steps)
+                    | rk.cmp_ge(splat(REFINE_STEPS as f32))
+                    | t2.cmp_eq(rt));
+            found = found | fin;
+            refine = refine & !fin;
             let active = march | refine;
-            if active.to_bitmask() == 0 {
+            if active.bitmask().count_ones() <= until {
                 break;
             }
-            let at = march.select(t, refine.select(t2, inf));
-            let [a0, a1, a2, a3] = at.to_array();
-            let lo = Lane::min(Lane::min(a0, a1), Lane::min(a2, a3));
-            let at = active.select(at, splat(lo));
+            let at = L::select(march, t, L::select(refine, t2, inf));
+            let lo = at.min_lane();
+            let at = L::select(active, at, splat(lo));
             self.lists.drop_passed(&mut list, lo);
-            let (d, who) = self.sample4(lanes.map(|l| l * at), &list);
-            let d = f32x4::from(d);
-            steps += active & one;
+            let (d, who) = self.sample_lanes(lanes * at, &list);
+            steps = steps + (active & one);
             // Marching rays that hit start refining; the others step on.
-            let hit = march & d.simd_lt(Lane::max(t * eps_k, eps_min));
+            let hit = march & d.cmp_lt(eps(t));
             // Refining rays keep the new sample while it stays inside its own epsilon.
-            let stay = refine & d.simd_lt(Lane::max(at * eps_k, eps_min));
-            found |= refine & !stay;
-            t = (march & !hit).select(t + d, t);
-            rt = hit.select(t, stay.select(at, rt));
-            rd = (hit | stay).select(d, rd);
-            reps = hit.select(Lane::max(t * eps_k, eps_min), reps);
-            rk = hit.select(zero, stay.select(rk + one, rk));
-            let take = (hit | stay).to_bitmask();
-            for (k, w) in rwho.iter_mut().enumerate() {
-                if take & (1 << k) != 0 {
-                    *w = who[k];
-                }
-            }
-            march &= !hit;
+            let stay = refine & d.cmp_lt(eps(at));
+            found = found | (refine & !stay);
+            t = L::select(march & !hit, t + d, t);
+            rt = L::select(hit, t, L::select(stay, at, rt));
+            rd = L::select(hit | stay, d, rd);
+            reps = L::select(hit, eps(t), reps);
+            rk = L::select(hit, zero, L::select(stay, rk + one, rk));
+            rwho = L::select(hit | stay, who, rwho);
+            march = march & !hit;
             refine = hit | stay;
         }
-        let (rt, rd, steps) = (rt.to_array(), rd.to_array(), steps.to_array());
-        let found = found.to_bitmask();
-        (
-            std::array::from_fn(|k| (found & (1 << k) != 0).then_some((rt[k], rd[k], rwho[k]))),
-            steps.map(|s| s as u32),
-        )
+        let mine = pick.all();
+        rays.march = (rays.march & !mine) | pick.put_mask(march);
+        rays.refine = (rays.refine & !mine) | pick.put_mask(refine);
+        rays.found = (rays.found & !mine) | pick.put_mask(found);
+        pick.put(t, &mut rays.t);
+        pick.put(steps, &mut rays.steps);
+        pick.put(rt, &mut rays.rt);
+        pick.put(rd, &mut rays.rd);
+        pick.put(reps, &mut rays.reps);
+        pick.put(rk, &mut rays.rk);
+        pick.put(rwho, &mut rays.rwho);
     }
 
-    /// Forward-difference normals (as [`Marcher::normal`]) of the lanes that hit, three SIMD
-    /// evaluations for all four; lanes that missed get zero.
-    fn normals4(
+    /// Forward-difference normals (as [`Marcher::normal`]) of the rays that hit (at most `L::N`),
+    /// three SIMD evaluations for all of them, into `out`.
+    fn normals_lanes<L: Packet>(
         &mut self,
-        dirs: &[Vec3; 4],
-        found: &[Traced; 4],
+        rays: &Rays,
         list: &std::ops::Range<usize>,
-    ) -> [Vec3; 4] {
-        if found.iter().all(|f| f.is_none()) {
-            return [Vec3::ZERO; 4];
-        }
+        out: &mut [Vec3; MAX_LANES],
+    ) {
+        // Spare lanes probe along the last ray (ignored).
+        let pick = Pick::new(rays.found, L::N);
         let q = self.ctx.quality;
         let ps = self.ctx.view.pixel_size;
-        // Missed lanes probe at a hit lane's point (ignored).
-        let any = found.iter().flatten().next().map_or(0.0, |f| f.0);
-        let mut t = [any; 4];
-        let mut d0 = [0.0; 4];
-        for k in 0..4 {
-            if let Some((tk, dk, _)) = found[k] {
-                (t[k], d0[k]) = (tk, dk);
-            }
+        let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
+        let (t, d0) = (get(&rays.rt), get(&rays.rd));
+        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
+        let p = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2])) * t;
+        let gx = (self.sample_lanes(V3::new(p.x + h, p.y, p.z), list).0 - d0).lanes();
+        let gy = (self.sample_lanes(V3::new(p.x, p.y + h, p.z), list).0 - d0).lanes();
+        let gz = (self.sample_lanes(V3::new(p.x, p.y, p.z + h), list).0 - d0).lanes();
+        for (k, &i) in pick.idx[..pick.n].iter().enumerate() {
+            let g = Vec3::new(gx.as_ref()[k], gy.as_ref()[k], gz.as_ref()[k]);
+            let nrm = g.normalize_or_zero();
+            out[i] = if nrm == Vec3::ZERO || !nrm.is_finite() {
+                -rays.dir(i)
+            } else {
+                nrm
+            };
         }
-        let t4 = f32x4::from(t);
-        let h = Lane::max(t4 * (ps * q.normal_scale), f32x4::splat(q.eps_min));
-        let [px, py, pz] = dir_lanes(dirs).map(|l| l * t4);
-        let d0 = f32x4::from(d0);
-        let gx = f32x4::from(self.sample4([px + h, py, pz], list).0) - d0;
-        let gy = f32x4::from(self.sample4([px, py + h, pz], list).0) - d0;
-        let gz = f32x4::from(self.sample4([px, py, pz + h], list).0) - d0;
-        let (gx, gy, gz) = (gx.to_array(), gy.to_array(), gz.to_array());
-        let mut out = [Vec3::ZERO; 4];
-        for k in 0..4 {
-            if found[k].is_some() {
-                let n = Vec3::new(gx[k], gy[k], gz[k]).normalize_or_zero();
-                out[k] = if n == Vec3::ZERO || !n.is_finite() {
-                    -dirs[k]
-                } else {
-                    n
-                };
-            }
-        }
-        out
     }
 
     /// Mark every pixel of a quad as a miss.
@@ -730,13 +839,17 @@ impl Marcher<'_, '_> {
         for y in quad.y0..quad.y0 + quad.h {
             let i = g.index(quad.x0 - self.x0, y - self.y0);
             let row = i..i + quad.w as usize;
-            g.t[row.clone()].fill(f32::INFINITY);
             g.who[row.clone()].fill(NO_HIT);
             g.rgba[row.clone()].fill(sky);
-            g.object[row.clone()].fill(Frame::MISS);
             g.done[row.clone()].fill(true);
-            g.steps[row.clone()].fill(steps);
-            g.objects[row].fill(objects);
+            if self.ctx.aux {
+                g.t[row.clone()].fill(f32::INFINITY);
+                g.object[row.clone()].fill(Frame::MISS);
+            }
+            if self.ctx.counters {
+                g.steps[row.clone()].fill(steps);
+                g.objects[row].fill(objects);
+            }
         }
     }
 
@@ -792,6 +905,12 @@ impl Marcher<'_, '_> {
         if lerp && self.patch(&quad, &span) {
             return;
         }
+        if quad.w <= 4 && quad.h <= 4 {
+            // Up to sixteen pixels: one wide packet (its lanes step together, like the quads below
+            // would, but with one SIMD evaluation per step for all of them).
+            self.quad_pixels(&quad, &span);
+            return;
+        }
         let view = self.ctx.view;
         // Narrowing costs a cone test per object per child: worth it for quads, not for pixels,
         // which reuse their parent's list.
@@ -809,9 +928,9 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Trace the (at most four) pixels of a quad as one packet.
+    /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet.
     fn quad_pixels(&mut self, quad: &Quad, span: &Span) {
-        let mut px = [(0, 0); 4];
+        let mut px = [(0, 0); MAX_LANES];
         let mut n = 0;
         for y in quad.y0..quad.y0 + quad.h {
             for x in quad.x0..quad.x0 + quad.w {
@@ -819,14 +938,20 @@ impl Marcher<'_, '_> {
                 n += 1;
             }
         }
-        self.pixels(&px[..n], span);
+        self.trace_pixels(&px[..n], span);
     }
 
     /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
     fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
         let corners = quad.corners();
         // Traced pixels are cached, so when a test fails the children reuse these results.
-        let [Some(a), Some(b), Some(c), Some(d)] = self.pixels(&corners, span) else {
+        self.trace_pixels(&corners, span);
+        let hit = |k: usize| {
+            let (x, y) = corners[k];
+            self.cached(self.gb.index(x - self.x0, y - self.y0))
+                .flatten()
+        };
+        let (Some(a), Some(b), Some(c), Some(d)) = (hit(0), hit(1), hit(2), hit(3)) else {
             return false;
         };
         let hits = [a, b, c, d];
@@ -916,7 +1041,17 @@ impl Marcher<'_, '_> {
                     | ((c.z >> 16) as u32) << 16
                     | 0xff00_0000;
             }
-            for (k, t) in g.t[row.clone()].iter_mut().enumerate() {
+            g.done[row.clone()].fill(true);
+            if self.ctx.counters {
+                g.steps[row.clone()].fill(steps);
+                g.objects[row.clone()].fill(objects);
+                g.interpolated[row.clone()].fill(true);
+            }
+            if !self.ctx.aux {
+                continue;
+            }
+            g.object[row.clone()].fill(scene_id);
+            for (k, t) in g.t[row].iter_mut().enumerate() {
                 let k = k as f32;
                 let lerp_t = tl + (tr - tl) * (k / fw);
                 // Depth from the pixel ray against the patch's plane (exact for flat patches, also at
@@ -932,11 +1067,6 @@ impl Marcher<'_, '_> {
                     lerp_t
                 };
             }
-            g.object[row.clone()].fill(scene_id);
-            g.steps[row.clone()].fill(steps);
-            g.objects[row.clone()].fill(objects);
-            g.interpolated[row.clone()].fill(true);
-            g.done[row].fill(true);
         }
         for &(i, t, px, st) in &keep[..kept] {
             let g = &mut *self.gb;

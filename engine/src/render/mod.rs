@@ -14,6 +14,7 @@
 
 mod cull;
 mod march;
+mod packet;
 pub mod preset;
 mod shade;
 
@@ -322,6 +323,11 @@ pub fn render(
         view,
         quality: q,
         method: settings.method,
+        aux,
+        counters: matches!(
+            settings.debug,
+            DebugView::Steps | DebugView::Patches | DebugView::Objects
+        ),
     };
     // Each band's slice of the depth and object buffers (empty slices for an image-only frame).
     fn bands<T>(buf: &mut [T], band_px: usize, count: usize) -> Vec<&mut [T]> {
