@@ -65,7 +65,42 @@ pub struct GBuffer {
     pub interpolated: Vec<bool>,
     /// Objects still considered when the pixel was resolved.
     pub objects: Vec<u16>,
-    done: Vec<bool>,
+    done: Flags,
+}
+
+/// One flag per pixel of a tile, as bits (marking a patch's row resolved is one or two word writes).
+struct Flags(Vec<u64>);
+
+impl Flags {
+    fn new(n: usize) -> Flags {
+        Flags(vec![0; n.div_ceil(64)])
+    }
+
+    #[inline(always)]
+    fn get(&self, i: usize) -> bool {
+        self.0[i >> 6] >> (i & 63) & 1 != 0
+    }
+
+    #[inline(always)]
+    fn set(&mut self, i: usize) {
+        self.0[i >> 6] |= 1 << (i & 63);
+    }
+
+    /// Set the flags `i..i + n`.
+    #[inline]
+    fn set_run(&mut self, mut i: usize, mut n: usize) {
+        while n > 0 {
+            let (word, bit) = (i >> 6, i & 63);
+            let take = n.min(64 - bit);
+            let ones = if take == 64 { !0 } else { (1u64 << take) - 1 };
+            self.0[word] |= ones << bit;
+            (i, n) = (i + take, n - take);
+        }
+    }
+
+    fn clear(&mut self) {
+        self.0.fill(0);
+    }
 }
 
 impl GBuffer {
@@ -84,7 +119,7 @@ impl GBuffer {
             steps: vec![0; n],
             interpolated: vec![false; n],
             objects: vec![0; n],
-            done: vec![false; n],
+            done: Flags::new(n),
         }
     }
 
@@ -96,7 +131,7 @@ impl GBuffer {
     /// Every pixel unresolved. (The per-pixel results are not cleared: every pixel of a tile is
     /// written exactly once, by a trace, a miss fill or a patch, before the tile is written out.)
     fn reset(&mut self) {
-        self.done.fill(false);
+        self.done.clear();
         self.interpolated.fill(false);
     }
 }
@@ -399,7 +434,7 @@ impl FrameCtx<'_> {
             Method::Cone | Method::ConeLerp => m.quad(tile, span),
         }
         debug_assert!(
-            (0..h).all(|y| (0..w).all(|x| m.gb.done[m.gb.index(x, y)])),
+            (0..h).all(|y| (0..w).all(|x| m.gb.done.get(m.gb.index(x, y)))),
             "every pixel of a tile is resolved"
         );
         m.stats
@@ -583,7 +618,7 @@ impl Marcher<'_, '_> {
     #[inline]
     fn cached(&self, i: usize) -> Option<Option<Hit>> {
         let g = &*self.gb;
-        g.done[i].then(|| {
+        g.done.get(i).then(|| {
             (g.who[i] != NO_HIT).then(|| Hit {
                 t: g.t[i],
                 who: g.who[i],
@@ -596,7 +631,7 @@ impl Marcher<'_, '_> {
     /// Record pixel `i`'s trace: its hit (or miss), steps and objects considered.
     fn store(&mut self, i: usize, hit: Option<Hit>, steps: u32, objects: usize) {
         let g = &mut *self.gb;
-        g.done[i] = true;
+        g.done.set(i);
         if self.ctx.counters {
             g.steps[i] = steps.min(u16::MAX as u32) as u16;
             g.objects[i] = objects.min(u16::MAX as usize) as u16;
@@ -655,7 +690,7 @@ impl Marcher<'_, '_> {
         let mut n = 0;
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
-            if !self.gb.done[i] {
+            if !self.gb.done.get(i) {
                 todo[n] = (i, self.ctx.view.pixel_dir(x, y));
                 n += 1;
             }
@@ -664,7 +699,7 @@ impl Marcher<'_, '_> {
             let (x, y) = px
                 .iter()
                 .copied()
-                .find(|&(x, y)| !self.gb.done[self.gb.index(x - self.x0, y - self.y0)])
+                .find(|&(x, y)| !self.gb.done.get(self.gb.index(x - self.x0, y - self.y0)))
                 .expect("one pixel to trace");
             self.pixel(x, y, span);
         } else if n > 1 {
@@ -841,7 +876,7 @@ impl Marcher<'_, '_> {
             let row = i..i + quad.w as usize;
             g.who[row.clone()].fill(NO_HIT);
             g.rgba[row.clone()].fill(sky);
-            g.done[row.clone()].fill(true);
+            g.done.set_run(i, quad.w as usize);
             if self.ctx.aux {
                 g.t[row.clone()].fill(f32::INFINITY);
                 g.object[row.clone()].fill(Frame::MISS);
@@ -1015,33 +1050,27 @@ impl Marcher<'_, '_> {
         let dx = view.ray_dx();
         let (bn, q2) = (dx.dot(n), dx.length_squared());
         let w = quad.w as usize;
-        // Corner colours in 16.16 fixed point of 0..=255 per channel: interpolation stays in range
-        // (|Δ| · 64 rows < 2³¹) and packing is shifts, with no float-to-byte conversion per pixel.
-        let fixed =
-            hits.map(|h| (h.color.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0)).as_ivec3());
-        // The interpolation grid's steps (the quad's size less one, plus its apron).
-        let (gw, gh) = (fw as i32, fh as i32);
+        // Corner colours in 16.16 fixed point of 0..=255 per channel. Each row's left end and step
+        // are found in floating point (no integer division per row); along the row the colour is
+        // integer additions and packing is shifts, with no float-to-byte conversion per pixel.
+        let fixed = hits.map(|h| h.color.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
+        let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
         for y in quad.y0..quad.y0 + quad.h {
-            let v = (y - quad.y0) as f32 / fh;
-            let r = (y - quad.y0) as i32;
-            let cl = fixed[0] + (fixed[2] - fixed[0]) * r / gh;
-            let cr = fixed[1] + (fixed[3] - fixed[1]) * r / gh;
-            let dc = (cr - cl) / gw;
-            let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
-            let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
-            let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
-            let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
+            let v = (y - quad.y0) as f32 * inv_h;
+            let cl = fixed[0] + (fixed[2] - fixed[0]) * v;
+            let cr = fixed[1] + (fixed[3] - fixed[1]) * v;
+            let (c0, dc) = (cl.as_ivec3(), ((cr - cl) * inv_w).as_ivec3());
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
+            // A pure function of the column, so the loop vectorises.
             for (k, px) in g.rgba[row.clone()].iter_mut().enumerate() {
-                let c = cl + dc * k as i32;
-                *px = (c.x >> 16) as u32
-                    | ((c.y >> 16) as u32) << 8
-                    | ((c.z >> 16) as u32) << 16
-                    | 0xff00_0000;
+                let k = k as i32;
+                let (r, gr, b) = (c0.x + dc.x * k, c0.y + dc.y * k, c0.z + dc.z * k);
+                *px = (r >> 16) as u32 | ((gr >> 16) as u32) << 8 | ((b >> 16) as u32) << 16;
+                *px |= 0xff00_0000;
             }
-            g.done[row.clone()].fill(true);
+            g.done.set_run(i0, w);
             if self.ctx.counters {
                 g.steps[row.clone()].fill(steps);
                 g.objects[row.clone()].fill(objects);
@@ -1051,6 +1080,10 @@ impl Marcher<'_, '_> {
                 continue;
             }
             g.object[row.clone()].fill(scene_id);
+            let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
+            let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
+            let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
+            let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
             for (k, t) in g.t[row].iter_mut().enumerate() {
                 let k = k as f32;
                 let lerp_t = tl + (tr - tl) * (k / fw);
