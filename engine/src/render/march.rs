@@ -629,6 +629,7 @@ impl Marcher<'_, '_> {
     }
 
     /// Record pixel `i`'s trace: its hit (or miss), steps and objects considered.
+    #[inline(always)]
     fn store(&mut self, i: usize, hit: Option<Hit>, steps: u32, objects: usize) {
         let g = &mut *self.gb;
         g.done.set(i);

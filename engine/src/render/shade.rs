@@ -11,6 +11,7 @@ use super::DebugView;
 use crate::field::Field;
 use crate::scene::{Fog, Lighting, Scene};
 use glam::Vec3;
+use wide::f32x4;
 
 pub struct Shader<'a> {
     lighting: Lighting,
@@ -34,8 +35,12 @@ fn heat(x: f32) -> Vec3 {
 /// Clamp to `0..=1`, truncate to 8 bits and pack as opaque RGBA8 (little-endian `u32`).
 #[inline(always)]
 pub fn pack(c: Vec3) -> u32 {
-    let c = c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
-    u32::from_le_bytes([c.x as u8, c.y as u8, c.z as u8, 255])
+    // As lanes: one clamp, multiply and truncating conversion for all three channels (in range,
+    // so truncation is what `as u8` would give, without its per-channel saturation checks).
+    let c = f32x4::from([c.x, c.y, c.z, 0.0]);
+    let c = (c.fast_max(f32x4::ZERO).fast_min(f32x4::ONE) * f32x4::splat(255.0)).fast_trunc_int();
+    let [r, g, b, _] = c.to_array();
+    u32::from_le_bytes([r as u8, g as u8, b as u8, 255])
 }
 
 /// The colour of a packed RGBA8 pixel.
