@@ -4,7 +4,7 @@
 //! (planes, infinite cylinders) get infinite extents on the unbounded axes; all code here handles infinite
 //! bounds without producing NaN.
 
-use crate::primitive::Lane;
+use crate::primitive::{Lane, V3};
 use crate::shape::{Node, Shape};
 use glam::{DMat3, DVec3, Vec3};
 
@@ -144,35 +144,73 @@ impl Aabb32 {
         t0: f32,
         t1: f32,
     ) -> Option<(f32, f32)> {
-        let (mut a, mut b) = self.slab(dir, inv_dir, t1 * s + pad, t0, t1)?;
-        if b < t1 {
-            (a, b) = self.slab(dir, inv_dir, b * s + pad, a, b)?;
-        }
-        Some((a, b))
+        let v = |p: Vec3| V3::new(p.x, p.y, p.z);
+        let cone = CullCone {
+            dir,
+            inv_dir,
+            s,
+            pad,
+        };
+        let (a, b, ok) = cone.ranges(v(self.lo), v(self.hi), t0, t1);
+        ok.then_some((a, b))
+    }
+}
+
+/// A cone with its apex at the origin, unit axis `dir` (and its reciprocal) and radius `t * s + pad`
+/// at distance `t`, for [`Aabb32::cone_range`] and its lane form [`CullCone::ranges`].
+#[derive(Clone, Copy)]
+pub struct CullCone {
+    pub dir: Vec3,
+    pub inv_dir: Vec3,
+    pub s: f32,
+    pub pad: f32,
+}
+
+impl CullCone {
+    /// [`Aabb32::cone_range`] for one box per lane (lane `k` of `lo` and `hi`): each lane's range, and
+    /// the mask of the boxes the cone touches. Both passes run on every lane and the second is kept
+    /// where it applies, so every lane equals `cone_range` of its box bit for bit.
+    #[inline(always)]
+    pub fn ranges<L: Lane>(&self, lo: V3<L>, hi: V3<L>, t0: f32, t1: f32) -> (L, L, L::Mask)
+    where
+        L::Mask: std::ops::Not<Output = L::Mask>,
+    {
+        let k = L::splat;
+        let (a, b, ok) = self.slab(lo, hi, k(t1 * self.s + self.pad), k(t0), k(t1));
+        // Narrow again with the radius at the far end found, where that end moved in.
+        let again = ok & b.cmp_lt(k(t1));
+        let (a2, b2, ok2) = self.slab(lo, hi, b * k(self.s) + k(self.pad), a, b);
+        let a = L::select(again, a2, a);
+        let b = L::select(again, b2, b);
+        (a, b, (again & ok2) | (ok & !again))
     }
 
-    /// Ray from the origin against the box grown by `r`, clipped to `[t0, t1]`.
-    #[inline]
-    fn slab(&self, dir: Vec3, inv_dir: Vec3, r: f32, t0: f32, t1: f32) -> Option<(f32, f32)> {
-        let lo = self.lo - Vec3::splat(r);
-        let hi = self.hi + Vec3::splat(r);
-        let mut a = t0;
-        let mut b = t1;
+    /// Rays from the origin against the boxes grown by `r`, clipped to `[t0, t1]`.
+    #[inline(always)]
+    fn slab<L: Lane>(&self, lo: V3<L>, hi: V3<L>, r: L, t0: L, t1: L) -> (L, L, L::Mask) {
+        let (lo, hi) = (
+            [lo.x - r, lo.y - r, lo.z - r],
+            [hi.x + r, hi.y + r, hi.z + r],
+        );
+        let zero = L::splat(0.0);
+        let (mut a, mut b) = (t0, t1);
+        // Axes the cone runs parallel to: the box must straddle the axis there.
+        let mut ok: Option<L::Mask> = None;
         for i in 0..3 {
-            if dir[i].abs() < 1e-9 {
-                if lo[i] > 0.0 || hi[i] < 0.0 {
-                    return None;
-                }
+            if self.dir[i].abs() < 1e-9 {
+                let m = lo[i].cmp_le(zero) & hi[i].cmp_ge(zero);
+                ok = Some(ok.map_or(m, |o| o & m));
                 continue;
             }
-            let u = lo[i] * inv_dir[i];
-            let v = hi[i] * inv_dir[i];
+            let inv = L::splat(self.inv_dir[i]);
+            let (u, v) = (lo[i] * inv, hi[i] * inv);
             // u or v can be ±inf for infinite boxes, never NaN (lo/hi are not 0 * inf here), so the
             // plain compare-and-select min/max (one instruction each) are exact.
-            a = Lane::max(a, Lane::min(u, v));
-            b = Lane::min(b, Lane::max(u, v));
+            a = a.max(u.min(v));
+            b = b.min(u.max(v));
         }
-        (a <= b).then_some((a, b))
+        let hit = a.cmp_le(b);
+        (a, b, ok.map_or(hit, |o| o & hit))
     }
 }
 

@@ -33,6 +33,7 @@
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, Shader};
 use super::{Frame, Method, Quality, TileStats};
+use crate::bounds::{Aabb32, CullCone};
 use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, Lane, V3};
@@ -465,20 +466,43 @@ impl Lists {
         let start = self.arena.len();
         let mut sorted = std::mem::take(&mut self.sort);
         sorted.clear();
-        for k in parent.list.clone() {
-            let i = self.arena[k];
-            let Some(bounds) = &ctx.field.culling[i as usize] else {
-                sorted.push((f32::INFINITY, i));
-                near = near.min(t0);
-                far = t1;
-                continue;
+        let cone = CullCone {
+            dir,
+            inv_dir: inv,
+            s: s_hit,
+            pad: q.eps_min,
+        };
+        // Sixteen boxes per cone test, one per lane (spare lanes test an empty box at the origin).
+        for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
+            let mut lo = [[0.0; MAX_LANES]; 3];
+            let mut hi = [[0.0; MAX_LANES]; 3];
+            for (k, &i) in chunk.iter().enumerate() {
+                // Infinite objects are kept whatever the test says (below).
+                let b = ctx.field.culling[i as usize].unwrap_or(Aabb32 {
+                    lo: Vec3::NEG_INFINITY,
+                    hi: Vec3::INFINITY,
+                });
+                for c in 0..3 {
+                    (lo[c][k], hi[c][k]) = (b.lo[c], b.hi[c]);
+                }
+            }
+            let v = |a: &[[f32; MAX_LANES]; 3]| {
+                V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
             };
-            if let Some((a, b)) = bounds.cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
-                // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
-                let exit = Lane::min(b * stretch, t1);
-                sorted.push((exit, i));
-                near = Lane::min(near, a);
-                far = Lane::max(far, exit);
+            let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
+            let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
+            for (k, &i) in chunk.iter().enumerate() {
+                if ctx.field.culling[i as usize].is_none() {
+                    sorted.push((f32::INFINITY, i));
+                    near = near.min(t0);
+                    far = t1;
+                } else if hit & (1 << k) != 0 {
+                    // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
+                    let exit = Lane::min(b[k] * stretch, t1);
+                    sorted.push((exit, i));
+                    near = Lane::min(near, a[k]);
+                    far = Lane::max(far, exit);
+                }
             }
         }
         sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
