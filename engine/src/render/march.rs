@@ -151,6 +151,16 @@ pub struct FrameCtx<'a> {
     pub counters: bool,
 }
 
+/// `v` truncated toward zero per component, as one SIMD conversion (`v` is in `i32` range, so this
+/// is `as_ivec3` without its per-component saturation checks).
+#[inline(always)]
+fn trunc3(v: Vec3) -> glam::IVec3 {
+    let [x, y, z, _] = f32x4::from([v.x, v.y, v.z, 0.0])
+        .fast_trunc_int()
+        .to_array();
+    glam::IVec3::new(x, y, z)
+}
+
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
 /// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
 /// `pixel_size · eps_scale` (plus `eps_min`, added separately).
@@ -1084,7 +1094,7 @@ impl Marcher<'_, '_> {
             let v = (y - quad.y0) as f32 * inv_h;
             let cl = fixed[0] + (fixed[2] - fixed[0]) * v;
             let cr = fixed[1] + (fixed[3] - fixed[1]) * v;
-            let (c0, dc) = (cl.as_ivec3(), ((cr - cl) * inv_w).as_ivec3());
+            let (c0, dc) = (trunc3(cl), trunc3((cr - cl) * inv_w));
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
