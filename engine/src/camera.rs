@@ -4,6 +4,7 @@
 //! `(x + 0.5, y + 0.5)`, image `y` grows downward, and the horizontal field of view sets the pixel size:
 //! `pixel_size = 2 tan(hfov / 2) / width`. World +Z is up.
 
+use crate::primitive::{Lane, V3};
 use glam::{DVec3, Vec3};
 
 /// A camera in world space.
@@ -169,6 +170,21 @@ impl View {
     #[inline]
     pub fn pixel_dir(&self, x: u32, y: u32) -> Vec3 {
         self.dir(x as f32 + 0.5, y as f32 + 0.5)
+    }
+
+    /// [`View::dir`] at one image point per lane, with the same operations in the same order (so
+    /// each lane is bit for bit the scalar direction).
+    #[inline(always)]
+    pub fn dir_lanes<L: Lane>(&self, x: L, y: L) -> V3<L> {
+        let (a, b) = (
+            x - L::splat(self.origin_px.0),
+            y - L::splat(self.origin_px.1),
+        );
+        let axis = |i: usize| {
+            L::splat(self.forward[i]) + L::splat(self.right[i]) * a + L::splat(self.down[i]) * b
+        };
+        let r = V3::new(axis(0), axis(1), axis(2));
+        r * (L::splat(1.0) / r.length())
     }
 
     /// Unit view direction.

@@ -31,7 +31,7 @@
 //! corner per patch instead of four).
 
 use super::packet::{Packet, MAX_LANES};
-use super::shade::{pack, Shader};
+use super::shade::{pack, pack_lanes, Shader};
 use super::{Frame, Method, Quality, TileStats};
 use crate::bounds::{Aabb32, CullCone};
 use crate::camera::View;
@@ -188,12 +188,6 @@ struct Rays {
     reps: [f32; MAX_LANES],
     rk: [f32; MAX_LANES],
     rwho: [f32; MAX_LANES],
-}
-
-impl Rays {
-    fn dir(&self, k: usize) -> Vec3 {
-        Vec3::new(self.dir[0][k], self.dir[1][k], self.dir[2][k])
-    }
 }
 
 /// Which rays of a [`Rays`] the lanes of a packet carry: lane `k` carries ray `idx[k]` for the
@@ -664,7 +658,7 @@ impl Marcher<'_, '_> {
 
     /// Record pixel `i`'s trace: its hit (or miss), steps and objects considered.
     #[inline(always)]
-    fn store(&mut self, i: usize, hit: Option<Hit>, steps: u32, objects: usize) {
+    fn store(&mut self, i: usize, hit: Option<Hit>, rgba: u32, steps: u32, objects: usize) {
         let g = &mut *self.gb;
         g.done.set(i);
         if self.ctx.counters {
@@ -680,7 +674,7 @@ impl Marcher<'_, '_> {
                     g.normal[i] = h.normal;
                     g.color[i] = h.color;
                 }
-                g.rgba[i] = pack(h.color);
+                g.rgba[i] = rgba;
                 if self.ctx.aux {
                     g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
                 }
@@ -713,7 +707,8 @@ impl Marcher<'_, '_> {
                 color: self.ctx.shader.surface(who, normal, t),
             }
         });
-        self.store(i, hit, span.steps + steps, list.len());
+        let rgba = hit.map_or(self.sky, |h| pack(h.color));
+        self.store(i, hit, rgba, span.steps + steps, list.len());
         hit
     }
 
@@ -721,29 +716,29 @@ impl Marcher<'_, '_> {
     /// traced together as one packet (one SIMD evaluation per step for all of them), or alone if
     /// there is only one.
     fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span) {
-        let mut todo = [(0usize, Vec3::ZERO); MAX_LANES];
+        let mut todo = [(0usize, (0u32, 0u32)); MAX_LANES];
         let mut n = 0;
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
             if !self.gb.done.get(i) {
-                todo[n] = (i, self.ctx.view.pixel_dir(x, y));
+                todo[n] = (i, (x, y));
                 n += 1;
             }
         }
-        if n == 1 {
-            let (x, y) = px
-                .iter()
-                .copied()
-                .find(|&(x, y)| !self.gb.done.get(self.gb.index(x - self.x0, y - self.y0)))
-                .expect("one pixel to trace");
-            self.pixel(x, y, span);
-        } else if n > 1 {
-            self.packet(&todo[..n], span);
+        match n {
+            0 => {}
+            1 => {
+                let (x, y) = todo[0].1;
+                self.pixel(x, y, span);
+            }
+            2..=4 => self.packet::<f32x4>(&todo[..n], span),
+            _ => self.packet::<f32x16>(&todo[..n], span),
         }
     }
 
-    /// Trace the rays `todo` (tile index, direction) as one packet and store their pixels.
-    fn packet(&mut self, todo: &[(usize, Vec3)], span: &Span) {
+    /// Trace the pixels `todo` (tile index, pixel; at most `L::N`) as one packet, then light and
+    /// store them: directions, normals and colours are computed on the lanes of `L`.
+    fn packet<L: Packet>(&mut self, todo: &[(usize, (u32, u32))], span: &Span) {
         let n = todo.len();
         let mut rays = Rays {
             t: [span.t; MAX_LANES],
@@ -751,8 +746,17 @@ impl Marcher<'_, '_> {
             march: (1u32 << n) - 1,
             ..Rays::default()
         };
-        for (k, &(_, dir)) in todo.iter().enumerate() {
-            (rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) = (dir.x, dir.y, dir.z);
+        // Pixel centres (spare lanes repeat the last pixel).
+        let centre = |c: fn(&(u32, u32)) -> u32| {
+            let mut v = [0.0; MAX_LANES];
+            for (k, v) in v.iter_mut().enumerate() {
+                *v = c(&todo[k.min(n - 1)].1) as f32 + 0.5;
+            }
+            L::load(&v)
+        };
+        let dir = self.ctx.view.dir_lanes(centre(|p| p.0), centre(|p| p.1));
+        for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
+            rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
         // Sixteen lanes while more than four rays are active, then four: every lane counts.
         if n > 4 {
@@ -760,23 +764,45 @@ impl Marcher<'_, '_> {
         }
         self.trace_lanes::<f32x4>(&mut rays, span, 0);
         // Normals of the rays that hit, in as few lanes as hold them.
-        let mut normals = [Vec3::ZERO; MAX_LANES];
+        let mut normal = [[0.0; MAX_LANES]; 3];
         if rays.found.count_ones() > 4 {
-            self.normals_lanes::<f32x16>(&rays, &span.list, &mut normals);
+            self.normals_lanes::<f32x16>(&rays, &span.list, &mut normal);
         } else if rays.found != 0 {
-            self.normals_lanes::<f32x4>(&rays, &span.list, &mut normals);
+            self.normals_lanes::<f32x4>(&rays, &span.list, &mut normal);
         }
+        // Light every lane (misses are ignored), with each lane's material.
+        let objects = &self.ctx.field.objects;
+        let mut color = [[0.0; MAX_LANES]; 3];
+        let mut emissive = [0.0; MAX_LANES];
+        for k in 0..n {
+            if rays.found & (1 << k) != 0 {
+                let m = &objects[rays.rwho[k] as usize].material;
+                (color[0][k], color[1][k], color[2][k]) = (m.color.x, m.color.y, m.color.z);
+                emissive[k] = m.emissive;
+            }
+        }
+        let v3 =
+            |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
+        let lit = self.ctx.shader.surface_lanes(
+            v3(&color),
+            L::load(&emissive),
+            v3(&normal),
+            L::load(&rays.rt),
+        );
+        let rgba = pack_lanes(lit);
+        let (lr, lg, lb) = (lit.x.lanes(), lit.y.lanes(), lit.z.lanes());
+        let lit = |k: usize| Vec3::new(lr.as_ref()[k], lg.as_ref()[k], lb.as_ref()[k]);
         for (k, &(i, _)) in todo.iter().enumerate() {
-            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
             let hit = (rays.found & (1 << k) != 0).then(|| Hit {
-                t,
-                who,
-                normal: normals[k],
-                color: self.ctx.shader.surface(who, normals[k], t),
+                t: rays.rt[k],
+                who: rays.rwho[k] as Local,
+                normal: Vec3::new(normal[0][k], normal[1][k], normal[2][k]),
+                color: lit(k),
             });
             let steps = rays.steps[k] as u32;
             self.stats.steps += steps as u64;
-            self.store(i, hit, span.steps + steps, span.list.len());
+            let px = if hit.is_some() { rgba[k] } else { self.sky };
+            self.store(i, hit, px, span.steps + steps, span.list.len());
         }
     }
 
@@ -870,13 +896,13 @@ impl Marcher<'_, '_> {
         pick.put(rwho, &mut rays.rwho);
     }
 
-    /// Forward-difference normals (as [`Marcher::normal`]) of the rays that hit (at most `L::N`),
-    /// three SIMD evaluations for all of them, into `out`.
+    /// Forward-difference normals (as [`Marcher::normal`], bit for bit) of the rays that hit (at
+    /// most `L::N`), three SIMD evaluations for all of them, into `out` (per axis, per ray).
     fn normals_lanes<L: Packet>(
         &mut self,
         rays: &Rays,
         list: &std::ops::Range<usize>,
-        out: &mut [Vec3; MAX_LANES],
+        out: &mut [[f32; MAX_LANES]; 3],
     ) {
         // Spare lanes probe along the last ray (ignored).
         let pick = Pick::new(rays.found, L::N);
@@ -885,18 +911,26 @@ impl Marcher<'_, '_> {
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
         let (t, d0) = (get(&rays.rt), get(&rays.rd));
         let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
-        let p = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2])) * t;
-        let gx = (self.sample_lanes(V3::new(p.x + h, p.y, p.z), list).0 - d0).lanes();
-        let gy = (self.sample_lanes(V3::new(p.x, p.y + h, p.z), list).0 - d0).lanes();
-        let gz = (self.sample_lanes(V3::new(p.x, p.y, p.z + h), list).0 - d0).lanes();
-        for (k, &i) in pick.idx[..pick.n].iter().enumerate() {
-            let g = Vec3::new(gx.as_ref()[k], gy.as_ref()[k], gz.as_ref()[k]);
-            let nrm = g.normalize_or_zero();
-            out[i] = if nrm == Vec3::ZERO || !nrm.is_finite() {
-                -rays.dir(i)
-            } else {
-                nrm
-            };
+        let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
+        let p = dir * t;
+        let g = V3::new(
+            self.sample_lanes(V3::new(p.x + h, p.y, p.z), list).0 - d0,
+            self.sample_lanes(V3::new(p.x, p.y + h, p.z), list).0 - d0,
+            self.sample_lanes(V3::new(p.x, p.y, p.z + h), list).0 - d0,
+        );
+        // glam's `normalize_or_zero`, then the fallback of `normal` for a zero or broken gradient.
+        let (zero, inf) = (L::splat(0.0), L::splat(f32::INFINITY));
+        let rcp = L::splat(1.0) / g.length();
+        let finite = |v: L| v.abs().cmp_lt(inf);
+        let n = g * rcp;
+        let ok = finite(rcp) & rcp.cmp_gt(zero) & finite(n.x) & finite(n.y) & finite(n.z);
+        let n = [
+            L::select(ok, n.x, -dir.x),
+            L::select(ok, n.y, -dir.y),
+            L::select(ok, n.z, -dir.z),
+        ];
+        for (c, v) in n.into_iter().enumerate() {
+            pick.put(v, &mut out[c]);
         }
     }
 

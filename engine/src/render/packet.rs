@@ -29,6 +29,10 @@ pub trait Packet:
     fn lanes(self) -> Self::Lanes;
     /// Bit `k` is set where lane `k` of the mask holds.
     fn bitmask(self) -> u32;
+    /// The lanes as integers, truncated toward zero (each lane must be in `i32` range).
+    fn trunc_lanes(self) -> Self::Ints;
+    /// Integer lanes.
+    type Ints: AsRef<[i32]>;
     /// The least lane, by [`Lane::min`].
     fn min_lane(self) -> f32;
     /// `self == o` per lane.
@@ -52,6 +56,11 @@ macro_rules! packet {
             #[inline(always)]
             fn bitmask(self) -> u32 {
                 self.to_bitmask() as u32
+            }
+            type Ints = [i32; $n];
+            #[inline(always)]
+            fn trunc_lanes(self) -> [i32; $n] {
+                self.fast_trunc_int().to_array()
             }
             #[inline(always)]
             fn min_lane(self) -> f32 {

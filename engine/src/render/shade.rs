@@ -7,8 +7,10 @@
 //! colours into RGBA8, writes depth and object ids, and draws the counter-based debug views.
 
 use super::march::GBuffer;
+use super::packet::{Packet, MAX_LANES};
 use super::DebugView;
 use crate::field::Field;
+use crate::primitive::{Lane, V3};
 use crate::scene::{Fog, Lighting, Scene};
 use glam::Vec3;
 use wide::f32x4;
@@ -41,6 +43,22 @@ pub fn pack(c: Vec3) -> u32 {
     let c = (c.fast_max(f32x4::ZERO).fast_min(f32x4::ONE) * f32x4::splat(255.0)).fast_trunc_int();
     let [r, g, b, _] = c.to_array();
     u32::from_le_bytes([r as u8, g as u8, b as u8, 255])
+}
+
+/// [`pack`] for one colour per lane.
+#[inline(always)]
+pub fn pack_lanes<L: Packet>(c: V3<L>) -> [u32; MAX_LANES] {
+    // As `pack`: `max` with 0 first, then `min` with 1.
+    let byte = |v: L| (v.max(L::splat(0.0)).min(L::splat(1.0)) * L::splat(255.0)).trunc_lanes();
+    let (r, g, b) = (byte(c.x), byte(c.y), byte(c.z));
+    let (r, g, b) = (r.as_ref(), g.as_ref(), b.as_ref());
+    std::array::from_fn(|k| {
+        if k < L::N {
+            r[k] as u32 | (g[k] as u32) << 8 | (b[k] as u32) << 16 | 0xff00_0000
+        } else {
+            0
+        }
+    })
 }
 
 /// The colour of a packed RGBA8 pixel.
@@ -80,15 +98,40 @@ impl<'a> Shader<'a> {
     /// normal as a colour, in the normals debug view).
     #[inline]
     pub fn surface(&self, who: crate::field::Local, n: Vec3, t: f32) -> Vec3 {
-        if self.debug == DebugView::Normals {
-            return n * 0.5 + 0.5;
-        }
         let m = &self.field.objects[who as usize].material;
+        let v = |p: Vec3| V3::new(p.x, p.y, p.z);
+        let c = self.surface_lanes(v(m.color), m.emissive, v(n), t);
+        Vec3::new(c.x, c.y, c.z)
+    }
+
+    /// [`Shader::surface`] for one point per lane, given each lane's material colour and emission:
+    /// the same operations in the same order, so every lane equals the scalar colour bit for bit.
+    #[inline(always)]
+    pub fn surface_lanes<L: Lane>(&self, color: V3<L>, emissive: L, n: V3<L>, t: L) -> V3<L> {
+        let k = L::splat;
+        if self.debug == DebugView::Normals {
+            return V3::new(
+                n.x * k(0.5) + k(0.5),
+                n.y * k(0.5) + k(0.5),
+                n.z * k(0.5) + k(0.5),
+            );
+        }
         let l = &self.lighting;
-        let b = (l.ambient + l.diffuse * n.dot(l.sun).max(0.0)).min(1.0);
-        let c = m.color * (b + m.emissive);
+        let sun = V3::new(k(l.sun.x), k(l.sun.y), k(l.sun.z));
+        let b = (k(l.ambient) + k(l.diffuse) * n.dot(sun).max(k(0.0))).min(k(1.0));
+        let c = color * (b + emissive);
         match self.fog {
-            Some(f) => c.lerp(f.color, 1.0 - (-f.density * t).exp()),
+            Some(f) => {
+                // `c.lerp(fog, s)` as glam spells it: c·(1 − s) + fog·s.
+                let e = L::per_lane(t, t, t, |t, _, _| (-f.density * t).exp());
+                let s = k(1.0) - e;
+                let (w, fc) = (k(1.0) - s, f.color);
+                V3::new(
+                    c.x * w + k(fc.x) * s,
+                    c.y * w + k(fc.y) * s,
+                    c.z * w + k(fc.z) * s,
+                )
+            }
             None => c,
         }
     }
