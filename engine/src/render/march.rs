@@ -177,6 +177,8 @@ type Traced = Option<(f32, f32, Local)>;
 /// refined (distance, field value, epsilon where first found, refinement steps, object as a float).
 #[derive(Clone, Copy, Default)]
 struct Rays {
+    /// Rays in the packet (entries beyond are unused).
+    count: usize,
     dir: [[f32; MAX_LANES]; 3],
     t: [f32; MAX_LANES],
     steps: [f32; MAX_LANES],
@@ -197,11 +199,13 @@ struct Pick {
     idx: [usize; MAX_LANES],
     n: usize,
     in_order: bool,
+    /// In order and no ray after the carried ones: lanes go back as whole vectors.
+    whole: bool,
 }
 
 impl Pick {
-    /// The rays in the bit set `set`, at most `lanes` of them.
-    fn new(set: u32, lanes: usize) -> Pick {
+    /// The rays in the bit set `set` of a packet of `count` rays, at most `lanes` of them.
+    fn new(set: u32, count: usize, lanes: usize) -> Pick {
         let mut idx = [0; MAX_LANES];
         let mut n = 0;
         let mut bits = set;
@@ -213,7 +217,12 @@ impl Pick {
         let last = idx[n.max(1) - 1];
         idx[n..].fill(last);
         let in_order = n == 0 || idx[n - 1] == n - 1;
-        Pick { idx, n, in_order }
+        Pick {
+            idx,
+            n,
+            in_order,
+            whole: in_order && n == count,
+        }
     }
 
     /// Lane `k` from `a[idx[k]]`.
@@ -229,8 +238,8 @@ impl Pick {
     #[inline(always)]
     fn put<L: Packet>(&self, v: L, a: &mut [f32; MAX_LANES]) {
         let v = v.lanes();
-        if self.in_order {
-            a[..self.n].copy_from_slice(&v.as_ref()[..self.n]);
+        if self.whole {
+            a[..L::N].copy_from_slice(v.as_ref());
             return;
         }
         for (k, &i) in self.idx[..self.n].iter().enumerate() {
@@ -741,6 +750,7 @@ impl Marcher<'_, '_> {
     fn packet<L: Packet>(&mut self, todo: &[(usize, (u32, u32))], span: &Span) {
         let n = todo.len();
         let mut rays = Rays {
+            count: n,
             t: [span.t; MAX_LANES],
             rwho: [NO_HIT as f32; MAX_LANES],
             march: (1u32 << n) - 1,
@@ -821,7 +831,7 @@ impl Marcher<'_, '_> {
         if (rays.march | rays.refine).count_ones() <= until {
             return;
         }
-        let pick = Pick::new(rays.march | rays.refine, L::N);
+        let pick = Pick::new(rays.march | rays.refine, rays.count, L::N);
         let n = pick.n;
         let q = self.ctx.quality;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
@@ -905,7 +915,7 @@ impl Marcher<'_, '_> {
         out: &mut [[f32; MAX_LANES]; 3],
     ) {
         // Spare lanes probe along the last ray (ignored).
-        let pick = Pick::new(rays.found, L::N);
+        let pick = Pick::new(rays.found, rays.count, L::N);
         let q = self.ctx.quality;
         let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
