@@ -310,16 +310,22 @@ impl Quad {
         }
     }
 
-    /// The up to four halves of this quad.
-    fn children(&self, view: &View) -> impl Iterator<Item = Quad> + '_ {
+    /// The up to four halves of this quad (the first `n` of the array), in reading order.
+    fn children(&self, view: &View) -> ([Quad; 4], usize) {
         let (wa, ha) = (self.w.div_ceil(2), self.h.div_ceil(2));
         let xs = [(self.x0, wa), (self.x0 + wa, self.w - wa)];
         let ys = [(self.y0, ha), (self.y0 + ha, self.h - ha)];
-        let view = *view;
-        ys.into_iter()
-            .flat_map(move |y| xs.into_iter().map(move |x| (x, y)))
-            .filter(|((_, w), (_, h))| *w > 0 && *h > 0)
-            .map(move |((x, w), (y, h))| Quad::new(&view, x, y, w, h, self.apron))
+        let mut out = [*self; 4];
+        let mut n = 0;
+        for (y, h) in ys {
+            for (x, w) in xs {
+                if w > 0 && h > 0 {
+                    out[n] = Quad::new(view, x, y, w, h, self.apron);
+                    n += 1;
+                }
+            }
+        }
+        (out, n)
     }
 
     /// The corner pixels of the quad grown by its apron.
@@ -649,6 +655,19 @@ impl Marcher<'_, '_> {
         } else {
             n
         }
+    }
+
+    /// The hit of traced pixel `i` (tile index), `None` for a miss.
+    #[inline(always)]
+    fn traced(&self, i: usize) -> Option<Hit> {
+        let g = &*self.gb;
+        debug_assert!(g.done.get(i), "pixel {i} was traced");
+        (g.who[i] != NO_HIT).then(|| Hit {
+            t: g.t[i],
+            who: g.who[i],
+            normal: g.normal[i],
+            color: g.color[i],
+        })
     }
 
     /// The cached result of pixel `i` (tile index), if it was resolved.
@@ -1029,7 +1048,8 @@ impl Marcher<'_, '_> {
         // Narrowing costs a cone test per object per child: worth it for quads, not for pixels,
         // which reuse their parent's list.
         let narrow = quad.w * quad.h > NARROW_MIN_PIXELS;
-        for child in quad.children(&view) {
+        let (children, n) = quad.children(&view);
+        for &child in &children[..n] {
             if !narrow {
                 self.quad(child, span.clone());
                 continue;
@@ -1062,8 +1082,7 @@ impl Marcher<'_, '_> {
         self.trace_pixels(&corners, span);
         let hit = |k: usize| {
             let (x, y) = corners[k];
-            self.cached(self.gb.index(x - self.x0, y - self.y0))
-                .flatten()
+            self.traced(self.gb.index(x - self.x0, y - self.y0))
         };
         let (Some(a), Some(b), Some(c), Some(d)) = (hit(0), hit(1), hit(2), hit(3)) else {
             return false;
