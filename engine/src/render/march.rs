@@ -37,6 +37,7 @@ use crate::bounds::{Aabb32, CullCone};
 use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, Lane, V3};
+use crate::shape::Material;
 use glam::Vec3;
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
@@ -776,14 +777,12 @@ impl Marcher<'_, '_> {
             ..Rays::default()
         };
         // Pixel centres (spare lanes repeat the last pixel).
-        let centre = |c: fn(&(u32, u32)) -> u32| {
-            let mut v = [0.0; MAX_LANES];
-            for (k, v) in v.iter_mut().enumerate() {
-                *v = c(&todo[k.min(n - 1)].1) as f32 + 0.5;
-            }
-            L::load(&v)
-        };
-        let dir = self.ctx.view.dir_lanes(centre(|p| p.0), centre(|p| p.1));
+        let (mut xs, mut ys) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+        for k in 0..L::N {
+            let (x, y) = todo[k.min(n - 1)].1;
+            (xs[k], ys[k]) = (x as f32 + 0.5, y as f32 + 0.5);
+        }
+        let dir = self.ctx.view.dir_lanes(L::load(&xs), L::load(&ys));
         for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
             rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
@@ -803,9 +802,14 @@ impl Marcher<'_, '_> {
         let objects = &self.ctx.field.objects;
         let mut color = [[0.0; MAX_LANES]; 3];
         let mut emissive = [0.0; MAX_LANES];
+        let mut last = (NO_HIT, Material::default());
         for k in 0..n {
             if rays.found & (1 << k) != 0 {
-                let m = &objects[rays.rwho[k] as usize].material;
+                let who = rays.rwho[k] as Local;
+                if who != last.0 {
+                    last = (who, objects[who as usize].material);
+                }
+                let m = &last.1;
                 (color[0][k], color[1][k], color[2][k]) = (m.color.x, m.color.y, m.color.z);
                 emissive[k] = m.emissive;
             }
