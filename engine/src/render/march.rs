@@ -41,7 +41,7 @@ use crate::shape::Material;
 use glam::Vec3;
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
-const REFINE_STEPS: u32 = 2;
+const REFINE_STEPS: u32 = 1;
 const REFINE_TOLERANCE: f32 = 0.1;
 
 /// Quads of at most this many pixels pass their object list to their children unchanged.
