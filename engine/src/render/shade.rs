@@ -146,14 +146,18 @@ impl<'a> Shader<'a> {
                 out.depth[o..o + tw].copy_from_slice(&gb.t[g..g + tw]);
                 out.object[o..o + tw].copy_from_slice(&gb.object[g..g + tw]);
             }
-            let px = out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
             let row = &gb.rgba[g..g + tw];
             if matches!(self.debug, DebugView::Shaded | DebugView::Normals) {
-                for (px, c) in px.zip(row) {
+                // Packed little-endian RGBA8 is the frame's byte order on little-endian targets.
+                #[cfg(target_endian = "little")]
+                out.rgba[o * 4..(o + tw) * 4].copy_from_slice(bytemuck::cast_slice(row));
+                #[cfg(not(target_endian = "little"))]
+                for (px, c) in out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4).zip(row) {
                     px.copy_from_slice(&c.to_le_bytes());
                 }
                 continue;
             }
+            let px = out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4);
             for (k, (px, &c)) in px.zip(row).enumerate() {
                 let i = g + k;
                 let c = match self.debug {
