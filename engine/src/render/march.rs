@@ -492,27 +492,43 @@ impl Lists {
             s: s_hit,
             pad: q.eps_min,
         };
-        // Sixteen boxes per cone test, one per lane (spare lanes test an empty box at the origin).
+        let field = ctx.field;
+        // Infinite objects are kept whatever the test says (below).
+        let bounds = |i: Local| {
+            field.culling[i as usize].unwrap_or(Aabb32 {
+                lo: Vec3::NEG_INFINITY,
+                hi: Vec3::INFINITY,
+            })
+        };
         for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
-            let mut lo = [[0.0; MAX_LANES]; 3];
-            let mut hi = [[0.0; MAX_LANES]; 3];
-            for (k, &i) in chunk.iter().enumerate() {
-                // Infinite objects are kept whatever the test says (below).
-                let b = ctx.field.culling[i as usize].unwrap_or(Aabb32 {
-                    lo: Vec3::NEG_INFINITY,
-                    hi: Vec3::INFINITY,
-                });
-                for c in 0..3 {
-                    (lo[c][k], hi[c][k]) = (b.lo[c], b.hi[c]);
+            // Per chunk: each object's range along the axis and whether the cone meets its box.
+            let (mut a, mut b, mut hit) = ([0.0; MAX_LANES], [0.0; MAX_LANES], 0u32);
+            if chunk.len() == 1 {
+                // One box: the same lane code, on `f32`.
+                for (k, &i) in chunk.iter().enumerate() {
+                    let bx = bounds(i);
+                    let v = |p: Vec3| V3::new(p.x, p.y, p.z);
+                    let (ak, bk, ok) = cone.ranges(v(bx.lo), v(bx.hi), t0, t1);
+                    (a[k], b[k], hit) = (ak, bk, hit | (ok as u32) << k);
                 }
+            } else {
+                // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
+                let mut lo = [[0.0; MAX_LANES]; 3];
+                let mut hi = [[0.0; MAX_LANES]; 3];
+                for (k, &i) in chunk.iter().enumerate() {
+                    let bx = bounds(i);
+                    for c in 0..3 {
+                        (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
+                    }
+                }
+                let v = |a: &[[f32; MAX_LANES]; 3]| {
+                    V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
+                };
+                let (al, bl, ok) = cone.ranges(v(&lo), v(&hi), t0, t1);
+                (a, b, hit) = (al.to_array(), bl.to_array(), ok.to_bitmask());
             }
-            let v = |a: &[[f32; MAX_LANES]; 3]| {
-                V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
-            };
-            let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
-            let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
             for (k, &i) in chunk.iter().enumerate() {
-                if ctx.field.culling[i as usize].is_none() {
+                if field.culling[i as usize].is_none() {
                     sorted.push((f32::INFINITY, i));
                     near = near.min(t0);
                     far = t1;
