@@ -7,10 +7,10 @@
 //!
 //! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
 //! |---|---|---|
-//! | low (cone-lerp, 0.5x, eps 1) | 29.1 dB, 1.13 %, 0.39 | 25.1 dB, 0.49 %, 1.00 |
-//! | medium (cone-lerp, 0.75x, eps 1) | 30.9 dB, 0.79 %, 0.69 | 26.8 dB, 0.30 %, 2.14 |
-//! | high (cone-lerp, 1x, eps 0.5) | 39.6 dB, 0.14 %, 1.09 | 32.1 dB, 0.08 %, 3.42 |
-//! | ultra (cone, 1x, eps 0.5) | 39.5 dB, 0.15 %, 2.64 | 32.7 dB, 0.05 %, 9.35 |
+//! | low (cone-lerp, 0.5x, eps 1) | 29.1 dB, 1.16 %, 0.42 | 24.6 dB, 0.50 %, 1.05 |
+//! | medium (cone-lerp, 0.75x, eps 1) | 31.0 dB, 0.79 %, 0.72 | 26.3 dB, 0.31 %, 2.14 |
+//! | high (cone-lerp, 1x, eps 0.5) | 39.8 dB, 0.14 %, 1.15 | 32.1 dB, 0.08 %, 3.65 |
+//! | ultra (cone, 1x, eps 0.5) | 39.8 dB, 0.15 %, 2.75 | 32.6 dB, 0.06 %, 10.19 |
 //!
 //! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no time saving, so `low` drops resolution instead;
 //! `eps_scale` 0.5 is the largest single gain (+6.7 dB seed, +3.8 dB proc for 7–9 % more evaluations)
