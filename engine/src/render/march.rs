@@ -1069,6 +1069,9 @@ impl Marcher<'_, '_> {
         // which reuse their parent's list.
         let narrow = quad.w * quad.h > NARROW_MIN_PIXELS;
         let (children, n) = quad.children(&view);
+        if self.ctx.method == Method::ConeLerp && span.list.len() > 1 {
+            self.trace_child_corners(&children[..n], &span);
+        }
         for &child in &children[..n] {
             if !narrow {
                 self.quad(child, span.clone());
@@ -1080,6 +1083,32 @@ impl Marcher<'_, '_> {
             self.lists.arena.truncate(start);
             self.lists.exits.truncate(start);
         }
+    }
+
+    /// When the children of a quad will try to be patches, trace all their corners and centres now,
+    /// as one packet from the parent's span (their rays are inside its cone, and its list holds
+    /// theirs): one wide packet instead of a scalar trace or two per child, and the children find
+    /// them cached. Used where each evaluation scans several objects: there the packet's shared
+    /// scan is what pays (`proc:1` 14 % faster); with one object the scalar traces are as fast and
+    /// count fewer lanes.
+    fn trace_child_corners(&mut self, children: &[Quad], span: &Span) {
+        let q = &self.ctx.quality;
+        let patch = |c: &Quad| c.w.min(c.h) >= 2 && c.w.max(c.h) <= q.patch_max;
+        if children.len() != 4 || !children.iter().all(patch) {
+            return;
+        }
+        let mut px = [(0, 0); MAX_LANES];
+        let mut n = 0;
+        for c in children {
+            let centre = (c.w >= 4 && c.h >= 4).then(|| (c.x0 + c.w / 2, c.y0 + c.h / 2));
+            for p in c.corners().into_iter().chain(centre) {
+                if !px[..n].contains(&p) {
+                    px[n] = p;
+                    n += 1;
+                }
+            }
+        }
+        self.trace_pixels(&px[..n], span);
     }
 
     /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet.
