@@ -52,6 +52,10 @@ pub trait Lane:
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// Does `m` hold in every lane?
     fn all(m: Self::Mask) -> bool;
+    /// Does `m` hold in some lane?
+    fn any(m: Self::Mask) -> bool;
+    /// The largest integer not above `self`, per lane (exact).
+    fn floor(self) -> Self;
     /// `f` applied to each lane's point: for code that stays scalar (branches per point).
     fn per_lane(x: Self, y: Self, z: Self, f: impl Fn(f32, f32, f32) -> f32) -> Self;
 
@@ -122,6 +126,14 @@ impl Lane for f32 {
         m
     }
     #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn floor(self) -> f32 {
+        f32::floor(self)
+    }
+    #[inline(always)]
     fn per_lane(x: f32, y: f32, z: f32, f: impl Fn(f32, f32, f32) -> f32) -> f32 {
         f(x, y, z)
     }
@@ -183,6 +195,14 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn all(m: $t) -> bool {
                 m.all()
+            }
+            #[inline(always)]
+            fn any(m: $t) -> bool {
+                m.any()
+            }
+            #[inline(always)]
+            fn floor(self) -> $t {
+                $t::floor(self)
             }
             #[inline(always)]
             fn per_lane(x: $t, y: $t, z: $t, f: impl Fn(f32, f32, f32) -> f32) -> $t {

@@ -12,8 +12,8 @@
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
 //! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes and [`Tape::eval16`] for sixteen in
 //! [`f32x16`] lanes (the marcher's pixel packets and normal probes). Every lane equals `eval` at that
-//! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]). Finite
-//! repetition alone runs its per-cell branches lane by lane with the scalar code.
+//! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]), finite
+//! repetition too: each lane finds its own cell with lane operations.
 
 use crate::bounds::{shape_bounds, Aabb32};
 use crate::primitive::{self as prim, f32x16, f32x4, Lane, M3, V3};
@@ -120,9 +120,11 @@ struct Repeat {
     count: [i32; 3],
     /// Centre of copy `k` along axis `i` is `(k - mid[i]) * spacing[i]`.
     mid: Vec3,
-    child: Sdf<f32>,
-    /// The child's (finite) box in its own frame.
+    child: Tape,
+    /// The child's (finite) box in its own frame, and as centre and half-extent.
     child_box: Aabb32,
+    box_centre: Vec3,
+    box_half: Vec3,
     /// Per axis, how many cells beyond its own a copy's box reaches (0 when copies fit their cells).
     reach: [i32; 3],
 }
@@ -195,10 +197,7 @@ formulas! {
         let m = |on: bool, v: L| if on { v.abs() } else { v };
         L::eval_tape(child, m(axes[0], q.x), m(axes[1], q.y), m(axes[2], q.z))
     };
-    // Branches per cell: lane by lane, with the scalar code.
-    Repeated(rep: Arc<Repeat>) => |q| {
-        L::per_lane(q.x, q.y, q.z, |x, y, z| rep.eval(Vec3::new(x, y, z)))
-    };
+    Repeated(rep: Arc<Repeat>) => |q| rep.eval(q);
 }
 
 /// Wrap a leaf formula with its transform and distance scale, specialised per case, for one lane type.
@@ -498,12 +497,15 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                     "repeat spacing {spacing} is too small for the shape: copies would overlap more than {MAX_REPEAT_OVERLAP} neighbours"
                 )));
             }
+            let child_box = cb.relative_to(DVec3::ZERO);
             let rep = Repeat {
                 spacing: *spacing,
                 count: count.map(|n| n as i32),
                 mid: Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5)),
-                child: node(child, Pending::IDENTITY, d)?.f,
-                child_box: cb.relative_to(DVec3::ZERO),
+                child: node(child, Pending::IDENTITY, d)?,
+                child_box,
+                box_centre: (child_box.lo + child_box.hi) * 0.5,
+                box_half: (child_box.hi - child_box.lo) * 0.5,
                 reach,
             };
             leaf(Repeated { rep: Arc::new(rep) }, &p)
@@ -513,82 +515,87 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
 }
 
 impl Repeat {
-    fn centre(&self, i: usize, k: i32) -> f32 {
-        (k as f32 - self.mid[i]) * self.spacing[i]
-    }
-
-    /// Distance along axis `i` from `x` to the child box of copy `k` (infinite if there is no such copy).
-    fn gap(&self, i: usize, k: i32, x: f32) -> f32 {
-        if k < 0 || k >= self.count[i] {
-            return f32::INFINITY;
-        }
-        let x = x - self.centre(i, k);
-        (self.child_box.lo[i] - x)
-            .max(x - self.child_box.hi[i])
-            .max(0.0)
-    }
-
     /// A bound for the union of all copies: the own cell's copy exactly (`max(child, signed box
     /// distance)`), and so is every other copy whose box contains the point (overlapping copies);
     /// the remaining copies within reach are bounded by the distance to their boxes, and copies beyond
     /// by the distance to their slabs. That is never more than the true distance, is exact wherever the
     /// nearest copy's box contains the point (where rays hit), and costs one child evaluation when the
     /// copies fit their cells.
-    fn eval(&self, p: Vec3) -> f32 {
-        let own: [i32; 3] = std::array::from_fn(|i| {
-            ((p[i] / self.spacing[i] + self.mid[i]).round() as i32).clamp(0, self.count[i] - 1)
+    ///
+    /// Written once over the lane type: each lane has its own cell, the child is evaluated on all
+    /// lanes at once, and a neighbour that must be evaluated exactly in some lane is evaluated for
+    /// all of them and kept where it applies (so every lane equals the `f32` result bit for bit).
+    fn eval<L: TapeLane>(&self, p: V3<L>) -> L {
+        let k = L::splat;
+        let pa = [p.x, p.y, p.z];
+        let inf = k(f32::INFINITY);
+        // The own cell per axis, as a float index in 0..count (the nearest copy's centre).
+        let own: [L; 3] = std::array::from_fn(|i| {
+            let c = (pa[i] / k(self.spacing[i]) + k(self.mid[i]) + k(0.5)).floor();
+            c.clamp(0.0, (self.count[i] - 1) as f32)
         });
+        // Point relative to the copy at `own + o` along axis `i`.
+        let rel =
+            |i: usize, o: i32| pa[i] - (own[i] + k(o as f32) - k(self.mid[i])) * k(self.spacing[i]);
         let value = |o: [i32; 3]| {
-            let q = Vec3::new(
-                p.x - self.centre(0, own[0] + o[0]),
-                p.y - self.centre(1, own[1] + o[1]),
-                p.z - self.centre(2, own[2] + o[2]),
-            );
-            (self.child)(q.x, q.y, q.z).max(self.child_box.signed_distance(q))
+            let q = V3::new(rel(0, o[0]), rel(1, o[1]), rel(2, o[2]));
+            let c = L::eval_tape(&self.child, q.x, q.y, q.z);
+            c.max(prim::cuboid(q - V3::splat(self.box_centre), self.box_half))
+        };
+        // Distance along axis `i` to the box of the copy at `own + o`, infinite if there is none.
+        let gap = |i: usize, o: i32| {
+            let x = rel(i, o);
+            let cell = own[i] + k(o as f32);
+            let real = cell.cmp_ge(k(0.0)) & cell.cmp_le(k((self.count[i] - 1) as f32));
+            let g = (k(self.child_box.lo[i]) - x)
+                .max(x - k(self.child_box.hi[i]))
+                .max(k(0.0));
+            L::select(real, g, inf)
         };
         let mut best = value([0, 0, 0]);
         // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1).
         const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
-        let mut g2 = [[f32::INFINITY; 2 * MAX_W + 1]; 3];
+        let mut g2 = [[inf; 2 * MAX_W + 1]; 3];
         let w: [i32; 3] = std::array::from_fn(|i| self.reach[i] + 1);
+        let idx = |o: i32| (o + MAX_W as i32) as usize;
         for i in 0..3 {
             for o in -w[i]..=w[i] {
-                let g = self.gap(i, own[i] + o, p[i]);
-                g2[i][(o + MAX_W as i32) as usize] = g * g;
+                let g = gap(i, o);
+                g2[i][idx(o)] = g * g;
             }
         }
-        let idx = |o: i32| (o + MAX_W as i32) as usize;
+        let finite = |v: L| v.cmp_lt(inf);
         for ox in -w[0]..=w[0] {
             let gx = g2[0][idx(ox)];
-            if !gx.is_finite() {
+            if !L::any(finite(gx)) {
                 continue;
             }
             for oy in -w[1]..=w[1] {
                 let gxy = gx + g2[1][idx(oy)];
-                if !gxy.is_finite() {
+                if !L::any(finite(gxy)) {
                     continue;
                 }
                 for oz in -w[2]..=w[2] {
-                    let d2 = gxy + g2[2][idx(oz)];
-                    if !d2.is_finite() || (ox == 0 && oy == 0 && oz == 0) {
+                    if ox == 0 && oy == 0 && oz == 0 {
                         continue;
                     }
-                    if d2 == 0.0 {
-                        // This copy's box contains the point: only its exact value will do.
-                        best = best.min(value([ox, oy, oz]));
-                    } else if d2 < best * best && best > 0.0 {
-                        best = best.min(d2.sqrt());
+                    let d2 = gxy + g2[2][idx(oz)];
+                    let fin = finite(d2);
+                    // Where this copy's box contains the point, only its exact value will do.
+                    let inside = fin & d2.cmp_le(k(0.0));
+                    if L::any(inside) {
+                        best = L::select(inside, best.min(value([ox, oy, oz])), best);
                     }
+                    let near =
+                        fin & d2.cmp_gt(k(0.0)) & d2.cmp_lt(best * best) & best.cmp_gt(k(0.0));
+                    best = L::select(near, best.min(d2.sqrt()), best);
                 }
             }
         }
         // Copies beyond the window along some axis: their boxes do not reach the point.
-        for i in 0..3 {
-            for o in [-w[i] - 1, w[i] + 1] {
-                let g = self.gap(i, own[i] + o, p[i]);
-                if g < best {
-                    best = best.min(g);
-                }
+        for (i, &wi) in w.iter().enumerate() {
+            for o in [-wi - 1, wi + 1] {
+                best = best.min(gap(i, o));
             }
         }
         best
