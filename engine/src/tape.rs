@@ -553,10 +553,12 @@ impl Repeat {
             L::select(real, g, inf)
         };
         let mut best = value([0, 0, 0]);
-        // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1).
+        // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1, or 0 along an axis
+        // with a single copy, which has no neighbours).
         const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
         let mut g2 = [[inf; 2 * MAX_W + 1]; 3];
-        let w: [i32; 3] = std::array::from_fn(|i| self.reach[i] + 1);
+        let w: [i32; 3] =
+            std::array::from_fn(|i| if self.count[i] > 1 { self.reach[i] + 1 } else { 0 });
         let idx = |o: i32| (o + MAX_W as i32) as usize;
         for i in 0..3 {
             for o in -w[i]..=w[i] {
