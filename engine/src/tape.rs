@@ -557,8 +557,13 @@ impl Repeat {
         // with a single copy, which has no neighbours).
         const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
         let mut g2 = [[inf; 2 * MAX_W + 1]; 3];
-        let w: [i32; 3] =
-            std::array::from_fn(|i| if self.count[i] > 1 { self.reach[i] + 1 } else { 0 });
+        let w: [i32; 3] = std::array::from_fn(|i| {
+            if self.count[i] > 1 {
+                self.reach[i] + 1
+            } else {
+                0
+            }
+        });
         let idx = |o: i32| (o + MAX_W as i32) as usize;
         for i in 0..3 {
             for o in -w[i]..=w[i] {
