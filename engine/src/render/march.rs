@@ -28,7 +28,8 @@
 //! cached per pixel so the children reuse them. The corners are the quad's own top-left pixel and the
 //! top-left pixels of its right, lower and diagonal neighbours: every quad's cone also holds that
 //! one-pixel *apron*, so those traces are valid, and neighbouring patches share them (about one new
-//! corner per patch instead of four).
+//! corner per patch instead of four). Where a quad's list holds several objects, the corners and
+//! centres of its patch-sized children are traced together as one packet before the children run.
 
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
@@ -194,8 +195,10 @@ struct Rays {
 }
 
 /// Which rays of a [`Rays`] the lanes of a packet carry: lane `k` carries ray `idx[k]` for the
-/// first `n` lanes (spare lanes repeat the last ray). When the rays are `0..n` in order (the usual
-/// case), moving them in and out of lanes is plain loads and stores.
+/// first `n` lanes. When the rays are `0..n` in order (the usual case), moving them in and out of
+/// lanes is plain loads and stores and the spare lanes carry the entries after them (finished rays,
+/// or unused entries, whose directions repeat the last pixel's); otherwise spare lanes repeat the
+/// last ray. Spare lanes are masked out of every decision.
 struct Pick {
     idx: [usize; MAX_LANES],
     n: usize,
