@@ -43,8 +43,9 @@ pub struct Field {
     /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
     /// (infinite objects have an infinite half-extent, so their box never prunes them).
     boxes: Vec<[Vec3; 2]>,
-    /// Per object, its box (`None` for infinite objects), packed for the per-quad cone tests.
-    pub culling: Vec<Option<Aabb32>>,
+    /// Per object, its box for the per-quad cone tests: the box itself, or all of space for an
+    /// infinite object (see `bounded`), packed.
+    pub culling: Vec<Aabb32>,
 }
 
 /// Index of an object within a [`Field`].
@@ -95,7 +96,16 @@ impl Field {
             boxes,
             culling: objects
                 .iter()
-                .map(|o| o.bounded.then_some(o.bounds))
+                .map(|o| {
+                    if o.bounded {
+                        o.bounds
+                    } else {
+                        Aabb32 {
+                            lo: Vec3::NEG_INFINITY,
+                            hi: Vec3::INFINITY,
+                        }
+                    }
+                })
                 .collect(),
             objects,
         }

@@ -34,7 +34,7 @@
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
 use super::{Frame, Method, Quality, TileStats};
-use crate::bounds::{Aabb32, CullCone};
+use crate::bounds::CullCone;
 use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, Lane, V3};
@@ -496,13 +496,8 @@ impl Lists {
             pad: q.eps_min,
         };
         let field = ctx.field;
-        // Infinite objects are kept whatever the test says (below).
-        let bounds = |i: Local| {
-            field.culling[i as usize].unwrap_or(Aabb32 {
-                lo: Vec3::NEG_INFINITY,
-                hi: Vec3::INFINITY,
-            })
-        };
+        // Infinite objects test all of space, and are kept whatever the test says (below).
+        let bounds = |i: Local| field.culling[i as usize];
         for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
             // Per chunk: each object's range along the axis and whether the cone meets its box.
             let (mut a, mut b, mut hit) = ([0.0; MAX_LANES], [0.0; MAX_LANES], 0u32);
@@ -531,7 +526,7 @@ impl Lists {
                 (a, b, hit) = (al.to_array(), bl.to_array(), ok.to_bitmask());
             }
             for (k, &i) in chunk.iter().enumerate() {
-                if field.culling[i as usize].is_none() {
+                if !field.objects[i as usize].bounded {
                     sorted.push((f32::INFINITY, i));
                     near = near.min(t0);
                     far = t1;
@@ -545,10 +540,8 @@ impl Lists {
             }
         }
         sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
-        for &(exit, i) in &sorted {
-            self.arena.push(i);
-            self.exits.push(exit);
-        }
+        self.arena.extend(sorted.iter().map(|&(_, i)| i));
+        self.exits.extend(sorted.iter().map(|&(exit, _)| exit));
         self.sort = sorted;
         let list = start..self.arena.len();
         Span {
