@@ -2,9 +2,10 @@
 //!
 //! Lighting is `colour × min(1, ambient + diffuse · max(0, n · sun)) + emissive · colour`, then exponential
 //! fog by distance, clamped and truncated to 8 bits (no gamma), as in the seed demo. The marcher lights
-//! each pixel it traces with [`Shader::surface`] (so a patch's corners are lit once and the patch
-//! interpolates their colours, as the seed demo does); [`Shader::resolve_tile`] then turns a tile's
-//! colours into RGBA8, writes depth and object ids, and draws the counter-based debug views.
+//! each pixel it traces with [`Shader::surface`], or a packet's pixels with [`Shader::surface_lanes`]
+//! and [`pack_lanes`] (the same lane code), so a patch's corners are lit once and the patch
+//! interpolates their colours, as the seed demo does; [`Shader::resolve_tile`] then copies a tile's
+//! RGBA8 rows, depth and object ids into the frame, or draws a counter-based debug view.
 
 use super::march::GBuffer;
 use super::packet::{Packet, MAX_LANES};
