@@ -332,6 +332,11 @@ impl Quad {
         (out, n)
     }
 
+    /// The centre pixel a patch of this size also traces (it has interior pixels from 4x4 up).
+    fn centre(&self) -> Option<(u32, u32)> {
+        (self.w >= 4 && self.h >= 4).then(|| (self.x0 + self.w / 2, self.y0 + self.h / 2))
+    }
+
     /// The corner pixels of the quad grown by its apron.
     fn corners(&self) -> [(u32, u32); 4] {
         let (x1, y1) = (
@@ -390,6 +395,14 @@ impl FrameCtx<'_> {
     /// (so neighbouring patches share their corner traces), none otherwise.
     fn apron(&self) -> u32 {
         (self.method == Method::ConeLerp && self.quality.patch_max >= 2) as u32
+    }
+
+    /// Does `quad` try to be an interpolated patch (`cone-lerp`, at least 2 and at most `patch_max`
+    /// pixels a side)?
+    fn patch_sized(&self, quad: &Quad) -> bool {
+        self.method == Method::ConeLerp
+            && quad.w.min(quad.h) >= 2
+            && quad.w.max(quad.h) <= self.quality.patch_max
     }
 
     /// The objects the pixels `x0..x0+w, y0..y0+h` can see.
@@ -499,32 +512,20 @@ impl Lists {
         // Infinite objects test all of space, and are kept whatever the test says (below).
         let bounds = |i: Local| field.culling[i as usize];
         for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
-            // Per chunk: each object's range along the axis and whether the cone meets its box.
-            let (mut a, mut b, mut hit) = ([0.0; MAX_LANES], [0.0; MAX_LANES], 0u32);
-            if chunk.len() == 1 {
-                // One box: the same lane code, on `f32`.
-                for (k, &i) in chunk.iter().enumerate() {
-                    let bx = bounds(i);
-                    let v = |p: Vec3| V3::new(p.x, p.y, p.z);
-                    let (ak, bk, ok) = cone.ranges(v(bx.lo), v(bx.hi), t0, t1);
-                    (a[k], b[k], hit) = (ak, bk, hit | (ok as u32) << k);
+            // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
+            let mut lo = [[0.0; MAX_LANES]; 3];
+            let mut hi = [[0.0; MAX_LANES]; 3];
+            for (k, &i) in chunk.iter().enumerate() {
+                let bx = bounds(i);
+                for c in 0..3 {
+                    (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
                 }
-            } else {
-                // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
-                let mut lo = [[0.0; MAX_LANES]; 3];
-                let mut hi = [[0.0; MAX_LANES]; 3];
-                for (k, &i) in chunk.iter().enumerate() {
-                    let bx = bounds(i);
-                    for c in 0..3 {
-                        (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
-                    }
-                }
-                let v = |a: &[[f32; MAX_LANES]; 3]| {
-                    V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
-                };
-                let (al, bl, ok) = cone.ranges(v(&lo), v(&hi), t0, t1);
-                (a, b, hit) = (al.to_array(), bl.to_array(), ok.to_bitmask());
             }
+            let v = |a: &[[f32; MAX_LANES]; 3]| {
+                V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
+            };
+            let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
+            let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
             for (k, &i) in chunk.iter().enumerate() {
                 if !field.objects[i as usize].bounded {
                     sorted.push((f32::INFINITY, i));
@@ -686,18 +687,10 @@ impl Marcher<'_, '_> {
     /// The cached result of pixel `i` (tile index), if it was resolved.
     #[inline]
     fn cached(&self, i: usize) -> Option<Option<Hit>> {
-        let g = &*self.gb;
-        g.done.get(i).then(|| {
-            (g.who[i] != NO_HIT).then(|| Hit {
-                t: g.t[i],
-                who: g.who[i],
-                normal: g.normal[i],
-                color: g.color[i],
-            })
-        })
+        self.gb.done.get(i).then(|| self.traced(i))
     }
 
-    /// Record pixel `i`'s trace: its hit (or miss), steps and objects considered.
+    /// Record pixel `i`'s trace: its hit (or miss), final colour, steps and objects considered.
     #[inline(always)]
     fn store(&mut self, i: usize, hit: Option<Hit>, rgba: u32, steps: u32, objects: usize) {
         let g = &mut *self.gb;
@@ -715,7 +708,6 @@ impl Marcher<'_, '_> {
                     g.normal[i] = h.normal;
                     g.color[i] = h.color;
                 }
-                g.rgba[i] = rgba;
                 if self.ctx.aux {
                     g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
                 }
@@ -723,10 +715,12 @@ impl Marcher<'_, '_> {
             None => {
                 g.t[i] = f32::INFINITY;
                 g.who[i] = NO_HIT;
-                g.rgba[i] = self.sky;
-                g.object[i] = Frame::MISS;
+                if self.ctx.aux {
+                    g.object[i] = Frame::MISS;
+                }
             }
         }
+        g.rgba[i] = rgba;
     }
 
     /// Trace pixel `(x, y)` from its span (or return its cached result) and store it.
@@ -1038,9 +1032,7 @@ impl Marcher<'_, '_> {
         }
         self.stats.steps += steps as u64;
         span.steps += steps;
-        let lerp = self.ctx.method == Method::ConeLerp
-            && quad.w.min(quad.h) >= 2
-            && quad.w.max(quad.h) <= q.patch_max;
+        let lerp = self.ctx.patch_sized(&quad);
         // Occlusion: probe just past where the quad stopped. If the field there is below minus the
         // cone radius, every ray of the quad passes through solid by then, so nothing farther can be
         // hit and the children drop the objects beyond.
@@ -1088,16 +1080,13 @@ impl Marcher<'_, '_> {
     /// scan is what pays (`proc:1` 14 % faster); with one object the scalar traces are as fast and
     /// count fewer lanes.
     fn trace_child_corners(&mut self, children: &[Quad], span: &Span) {
-        let q = &self.ctx.quality;
-        let patch = |c: &Quad| c.w.min(c.h) >= 2 && c.w.max(c.h) <= q.patch_max;
-        if children.len() != 4 || !children.iter().all(patch) {
+        if children.len() != 4 || !children.iter().all(|c| self.ctx.patch_sized(c)) {
             return;
         }
         let mut px = [(0, 0); MAX_LANES];
         let mut n = 0;
         for c in children {
-            let centre = (c.w >= 4 && c.h >= 4).then(|| (c.x0 + c.w / 2, c.y0 + c.h / 2));
-            for p in c.corners().into_iter().chain(centre) {
+            for p in c.corners().into_iter().chain(c.centre()) {
                 if !px[..n].contains(&p) {
                     px[n] = p;
                     n += 1;
@@ -1154,8 +1143,7 @@ impl Marcher<'_, '_> {
         }
         // Patches with interior pixels also trace their centre pixel: it must hit the same object on
         // the same plane (this catches a thin object or a hole in the middle).
-        let centre =
-            (quad.w >= 4 && quad.h >= 4).then(|| (quad.x0 + quad.w / 2, quad.y0 + quad.h / 2));
+        let centre = quad.centre();
         if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
                 Some(c) if c.who == hits[0].who => {
