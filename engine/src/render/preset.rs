@@ -7,9 +7,9 @@
 //!
 //! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
 //! |---|---|---|
-//! | low (cone-lerp, 0.5x, eps 1) | 29.1 dB, 1.16 %, 0.42 | 24.6 dB, 0.50 %, 1.05 |
-//! | medium (cone-lerp, 0.75x, eps 1) | 31.0 dB, 0.79 %, 0.72 | 26.3 dB, 0.31 %, 2.14 |
-//! | high (cone-lerp, 1x, eps 0.5) | 39.8 dB, 0.14 %, 1.15 | 32.1 dB, 0.08 %, 3.65 |
+//! | low (cone-lerp, 0.5x, eps 1) | 29.1 dB, 1.16 %, 0.42 | 24.6 dB, 0.50 %, 1.34 |
+//! | medium (cone-lerp, 0.75x, eps 1) | 31.0 dB, 0.79 %, 0.72 | 26.3 dB, 0.31 %, 2.67 |
+//! | high (cone-lerp, 1x, eps 0.5) | 39.8 dB, 0.14 %, 1.15 | 32.1 dB, 0.08 %, 4.59 |
 //! | ultra (cone, 1x, eps 0.5) | 39.8 dB, 0.15 %, 2.75 | 32.6 dB, 0.06 %, 10.19 |
 //!
 //! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no time saving, so `low` drops resolution instead;
