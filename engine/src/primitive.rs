@@ -11,6 +11,7 @@
 //! bits it gives on that lane's point as `f32`. Points are a [`V3`] of lanes; the formulas also accept a
 //! glam [`Vec3`] (see [`Point`]), evaluated with the same `f32` code.
 
+pub use crate::wide16::f32x8x2;
 use glam::{Mat3, Vec3};
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
 pub use wide::{f32x16, f32x4};
@@ -215,6 +216,7 @@ macro_rules! simd_lane {
 
 simd_lane!(f32x4);
 simd_lane!(f32x16);
+simd_lane!(f32x8x2);
 
 /// A 3-vector of lanes: one point (`V3<f32>`) or four (`V3<f32x4>`, lane `i` of each coordinate).
 #[derive(Clone, Copy, Debug, PartialEq)]

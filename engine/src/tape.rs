@@ -11,12 +11,13 @@
 //! One traversal builds three closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
 //! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes and [`Tape::eval16`] for sixteen in
-//! [`f32x16`] lanes (the marcher's pixel packets and normal probes). Every lane equals `eval` at that
+//! [`f32x16`] lanes (the marcher's pixel packets and normal probes; inside the tree those sixteen
+//! lanes travel as two halves, [`f32x8x2`], see [`crate::wide16`]). Every lane equals `eval` at that
 //! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]), finite
 //! repetition too: each lane finds its own cell with lane operations.
 
 use crate::bounds::{shape_bounds, Aabb32};
-use crate::primitive::{self as prim, f32x16, f32x4, Lane, M3, V3};
+use crate::primitive::{self as prim, f32x16, f32x4, f32x8x2, Lane, M3, V3};
 use crate::shape::{Node, Shape, ShapeError};
 use glam::{DMat3, DVec3, Vec3};
 use std::sync::Arc;
@@ -32,7 +33,7 @@ type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 pub struct Tape {
     f: Sdf<f32>,
     f4: Sdf<f32x4>,
-    f16: Sdf<f32x16>,
+    f16: Sdf<f32x8x2>,
 }
 
 impl Default for Tape {
@@ -41,7 +42,7 @@ impl Default for Tape {
         Tape {
             f: Arc::new(|_, _, _| f32::INFINITY),
             f4: Arc::new(|_, _, _| f32x4::splat(f32::INFINITY)),
-            f16: Arc::new(|_, _, _| f32x16::splat(f32::INFINITY)),
+            f16: Arc::new(|_, _, _| f32x8x2::splat(f32::INFINITY)),
         }
     }
 }
@@ -69,7 +70,7 @@ impl Tape {
     /// Distance bounds at sixteen points, as [`Tape::eval4`].
     #[inline]
     pub fn eval16(&self, x: f32x16, y: f32x16, z: f32x16) -> f32x16 {
-        (self.f16)(x, y, z)
+        (self.f16)(x.into(), y.into(), z.into()).into()
     }
 
     /// [`Tape::eval`] or [`Tape::eval4`], by lane type (for code written once over both).
@@ -84,9 +85,11 @@ mod sealed {
     impl Sealed for f32 {}
     impl Sealed for super::f32x4 {}
     impl Sealed for super::f32x16 {}
+    impl Sealed for super::f32x8x2 {}
 }
 
-/// The lane types a [`Tape`] is compiled for: `f32`, [`f32x4`] and [`f32x16`].
+/// The lane types a [`Tape`] runs on: `f32`, [`f32x4`], and [`f32x16`] (through its tree of
+/// [`f32x8x2`] halves).
 pub trait TapeLane: Lane + sealed::Sealed {
     /// Run the tape's closure tree for this lane type.
     fn eval_tape(t: &Tape, x: Self, y: Self, z: Self) -> Self;
@@ -106,9 +109,17 @@ impl TapeLane for f32x4 {
     }
 }
 
+/// Sixteen lanes cross the closure tree as two halves (see [`crate::wide16`] for why).
 impl TapeLane for f32x16 {
     #[inline(always)]
     fn eval_tape(t: &Tape, x: f32x16, y: f32x16, z: f32x16) -> f32x16 {
+        (t.f16)(x.into(), y.into(), z.into()).into()
+    }
+}
+
+impl TapeLane for f32x8x2 {
+    #[inline(always)]
+    fn eval_tape(t: &Tape, x: f32x8x2, y: f32x8x2, z: f32x8x2) -> f32x8x2 {
         (t.f16)(x, y, z)
     }
 }

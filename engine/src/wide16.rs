@@ -1,0 +1,263 @@
+//! [`f32x8x2`]: sixteen `f32` lanes held as two eight-lane halves ([`wide::f32x8`]), the lane type
+//! the tape's sixteen-lane closure tree runs on.
+//!
+//! Why not [`wide::f32x8x2`] there too? With AVX-512 that type is one 64-byte register, and the tape
+//! passes lanes by value through its closures. LLVM copies such 64-byte values as two 32-byte moves
+//! on this CPU (it prefers 256-bit vectors), and a 64-byte load of a value stored as two halves
+//! cannot be forwarded from the store buffer, so closure arguments stalled. Halves keep every store
+//! and load the same size: `cargo bench -p engine --bench eval` went from 18.6 µs to 7.9 µs for its
+//! 256 sixteen-lane evaluations (the four-lane case, a control, stayed at 16.9 µs). Code that stays inlined (the marcher, the
+//! box tests of [`crate::field::Field::scan`]) keeps the single register, which is faster there,
+//! and converts at the tape's door. Each operation is the `f32x8` operation on both halves, so the
+//! lane-by-lane IEEE rules of [`crate::primitive`] hold unchanged.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use wide::{f32x16, f32x8, i32x8};
+
+/// Sixteen `f32` lanes (lanes 0–7 in `lo`, 8–15 in `hi`); masks are lanes of all-one or all-zero bits.
+#[allow(non_camel_case_types)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct f32x8x2 {
+    lo: f32x8,
+    hi: f32x8,
+}
+
+/// Sixteen `i32` lanes (what [`f32x8x2::fast_trunc_int`] gives).
+#[allow(non_camel_case_types)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct i32x8x2 {
+    lo: i32x8,
+    hi: i32x8,
+}
+
+impl i32x8x2 {
+    pub fn to_array(self) -> [i32; 16] {
+        let (a, b) = (self.lo.to_array(), self.hi.to_array());
+        std::array::from_fn(|i| if i < 8 { a[i] } else { b[i - 8] })
+    }
+}
+
+/// Both halves through `f32x8::$f`.
+macro_rules! halves {
+    ($($f:ident),*) => {$(
+        #[inline(always)]
+        pub fn $f(self) -> f32x8x2 {
+            f32x8x2 { lo: self.lo.$f(), hi: self.hi.$f() }
+        }
+    )*};
+}
+
+/// Both halves through `f32x8::$f` with a second operand.
+macro_rules! halves2 {
+    ($($f:ident),*) => {$(
+        #[inline(always)]
+        pub fn $f(self, o: f32x8x2) -> f32x8x2 {
+            f32x8x2 { lo: self.lo.$f(o.lo), hi: self.hi.$f(o.hi) }
+        }
+    )*};
+}
+
+impl From<f32x16> for f32x8x2 {
+    #[inline(always)]
+    fn from(v: f32x16) -> f32x8x2 {
+        let [lo, hi]: [f32x8; 2] = bytemuck::cast(v);
+        f32x8x2 { lo, hi }
+    }
+}
+
+impl From<f32x8x2> for f32x16 {
+    #[inline(always)]
+    fn from(v: f32x8x2) -> f32x16 {
+        bytemuck::cast([v.lo, v.hi])
+    }
+}
+
+impl f32x8x2 {
+    #[inline(always)]
+    pub fn splat(v: f32) -> f32x8x2 {
+        let h = f32x8::splat(v);
+        f32x8x2 { lo: h, hi: h }
+    }
+
+    #[inline(always)]
+    pub fn new(a: [f32; 16]) -> f32x8x2 {
+        let lo: [f32; 8] = a[..8].try_into().expect("8 lanes");
+        let hi: [f32; 8] = a[8..].try_into().expect("8 lanes");
+        f32x8x2 {
+            lo: f32x8::new(lo),
+            hi: f32x8::new(hi),
+        }
+    }
+
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; 16] {
+        let (a, b) = (self.lo.to_array(), self.hi.to_array());
+        std::array::from_fn(|i| if i < 8 { a[i] } else { b[i - 8] })
+    }
+
+    halves!(abs, sqrt, floor);
+    halves2!(fast_min, fast_max);
+
+    #[inline(always)]
+    pub fn simd_lt(self, o: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.simd_lt(o.lo),
+            hi: self.hi.simd_lt(o.hi),
+        }
+    }
+
+    #[inline(always)]
+    pub fn simd_gt(self, o: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.simd_gt(o.lo),
+            hi: self.hi.simd_gt(o.hi),
+        }
+    }
+
+    #[inline(always)]
+    pub fn simd_le(self, o: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.simd_le(o.lo),
+            hi: self.hi.simd_le(o.hi),
+        }
+    }
+
+    #[inline(always)]
+    pub fn simd_ge(self, o: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.simd_ge(o.lo),
+            hi: self.hi.simd_ge(o.hi),
+        }
+    }
+
+    #[inline(always)]
+    pub fn simd_eq(self, o: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.simd_eq(o.lo),
+            hi: self.hi.simd_eq(o.hi),
+        }
+    }
+
+    /// Per lane, `t` where this mask holds, else `f`.
+    #[inline(always)]
+    pub fn select(self, t: f32x8x2, f: f32x8x2) -> f32x8x2 {
+        f32x8x2 {
+            lo: self.lo.select(t.lo, f.lo),
+            hi: self.hi.select(t.hi, f.hi),
+        }
+    }
+
+    /// Bit `k` set where lane `k`'s sign bit is (a mask lane that holds).
+    #[inline(always)]
+    pub fn to_bitmask(self) -> u32 {
+        self.lo.to_bitmask() | self.hi.to_bitmask() << 8
+    }
+
+    #[inline(always)]
+    pub fn all(self) -> bool {
+        self.to_bitmask() == 0xffff
+    }
+
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.to_bitmask() != 0
+    }
+
+    /// Lanes truncated toward zero (each must be in `i32` range).
+    #[inline(always)]
+    pub fn fast_trunc_int(self) -> i32x8x2 {
+        i32x8x2 {
+            lo: self.lo.fast_trunc_int(),
+            hi: self.hi.fast_trunc_int(),
+        }
+    }
+
+    /// Sum of the lanes.
+    pub fn reduce_add(self) -> f32 {
+        (self.lo + self.hi).reduce_add()
+    }
+}
+
+/// Operator `$tr::$f` on both halves.
+macro_rules! binop {
+    ($($tr:ident::$f:ident),*) => {$(
+        impl $tr for f32x8x2 {
+            type Output = f32x8x2;
+            #[inline(always)]
+            fn $f(self, o: f32x8x2) -> f32x8x2 {
+                f32x8x2 { lo: self.lo.$f(o.lo), hi: self.hi.$f(o.hi) }
+            }
+        }
+    )*};
+}
+
+binop!(
+    Add::add,
+    Sub::sub,
+    Mul::mul,
+    Div::div,
+    BitAnd::bitand,
+    BitOr::bitor
+);
+
+impl Neg for f32x8x2 {
+    type Output = f32x8x2;
+    #[inline(always)]
+    fn neg(self) -> f32x8x2 {
+        f32x8x2 {
+            lo: -self.lo,
+            hi: -self.hi,
+        }
+    }
+}
+
+impl Not for f32x8x2 {
+    type Output = f32x8x2;
+    #[inline(always)]
+    fn not(self) -> f32x8x2 {
+        f32x8x2 {
+            lo: !self.lo,
+            hi: !self.hi,
+        }
+    }
+}
+
+impl AddAssign for f32x8x2 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: f32x8x2) {
+        *self = *self + o;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_keep_their_order_through_every_operation() {
+        let a = f32x8x2::new(std::array::from_fn(|i| i as f32 - 7.5));
+        let b = f32x8x2::new(std::array::from_fn(|i| (15 - i) as f32 * 0.5));
+        let (av, bv) = (a.to_array(), b.to_array());
+        let sum = (a + b).to_array();
+        let lt = a.simd_lt(b);
+        let pick = lt.select(a, b).to_array();
+        let ints = a.fast_trunc_int().to_array();
+        for i in 0..16 {
+            assert_eq!(sum[i], av[i] + bv[i], "lane {i}");
+            assert_eq!(
+                pick[i],
+                if av[i] < bv[i] { av[i] } else { bv[i] },
+                "lane {i}"
+            );
+            assert_eq!(ints[i], av[i] as i32, "lane {i}");
+            assert_eq!(lt.to_bitmask() >> i & 1 == 1, av[i] < bv[i], "lane {i}");
+        }
+        assert_eq!(a.abs().to_array()[0], 7.5);
+        assert!(a.simd_ge(a).all() && !a.simd_gt(a).any());
+        assert_eq!(a.reduce_add(), av.iter().sum::<f32>());
+        let wide: f32x16 = a.into();
+        assert_eq!(wide.to_array(), av);
+        assert_eq!(f32x8x2::from(wide), a);
+    }
+}
