@@ -1032,7 +1032,9 @@ impl Marcher<'_, '_> {
         }
         self.stats.steps += steps as u64;
         span.steps += steps;
-        let lerp = self.ctx.patch_sized(&quad);
+        // A patch whose corners and centre were all traced (by the parent's packet) was already
+        // tested before this march, by the parent: the result would be the same.
+        let lerp = self.ctx.patch_sized(&quad) && !self.patch_traced(&quad);
         // Occlusion: probe just past where the quad stopped. If the field there is below minus the
         // cone radius, every ray of the quad passes through solid by then, so nothing farther can be
         // hit and the children drop the objects beyond.
@@ -1057,10 +1059,18 @@ impl Marcher<'_, '_> {
         // which reuse their parent's list.
         let narrow = quad.w * quad.h > NARROW_MIN_PIXELS;
         let (children, n) = quad.children(&view);
-        if self.ctx.method == Method::ConeLerp && span.list.len() > 1 {
+        if self.ctx.method == Method::ConeLerp {
             self.trace_child_corners(&children[..n], &span);
         }
         for &child in &children[..n] {
+            // A child patch with all its corners traced needs neither a list nor a march of its own
+            // to be tested.
+            if self.ctx.patch_sized(&child)
+                && self.patch_traced(&child)
+                && self.patch(&child, &span)
+            {
+                continue;
+            }
             if !narrow {
                 self.quad(child, span.clone());
                 continue;
@@ -1094,6 +1104,12 @@ impl Marcher<'_, '_> {
             }
         }
         self.trace_pixels(&px[..n], span);
+    }
+
+    /// Are the corners (and centre) a patch of this quad tests all traced already?
+    fn patch_traced(&self, quad: &Quad) -> bool {
+        let done = |(x, y): (u32, u32)| self.gb.done.get(self.gb.index(x - self.x0, y - self.y0));
+        quad.corners().into_iter().chain(quad.centre()).all(done)
     }
 
     /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet.
