@@ -28,8 +28,9 @@
 //! cached per pixel so the children reuse them. The corners are the quad's own top-left pixel and the
 //! top-left pixels of its right, lower and diagonal neighbours: every quad's cone also holds that
 //! one-pixel *apron*, so those traces are valid, and neighbouring patches share them (about one new
-//! corner per patch instead of four). Where a quad's list holds several objects, the corners and
-//! centres of its patch-sized children are traced together as one packet before the children run.
+//! corner per patch instead of four). The corners and centres of a quad's patch-sized children are
+//! traced together as one packet before the children run, and a child whose tests then pass is
+//! interpolated without a list or a march of its own.
 
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
@@ -1085,10 +1086,10 @@ impl Marcher<'_, '_> {
 
     /// When the children of a quad will try to be patches, trace all their corners and centres now,
     /// as one packet from the parent's span (their rays are inside its cone, and its list holds
-    /// theirs): one wide packet instead of a scalar trace or two per child, and the children find
-    /// them cached. Used where each evaluation scans several objects: there the packet's shared
-    /// scan is what pays (`proc:1` 14 % faster); with one object the scalar traces are as fast and
-    /// count fewer lanes.
+    /// theirs): one wide packet instead of a scalar trace or two per child, and each child can be
+    /// tested before it narrows its list or marches (most pass, and then need neither). It counts
+    /// more lanes than scalar traces would (seed demo 0.60 → 0.75 evaluations per pixel) and is
+    /// faster (0.87x frame time there, 0.79x on `proc:1`).
     fn trace_child_corners(&mut self, children: &[Quad], span: &Span) {
         if children.len() != 4 || !children.iter().all(|c| self.ctx.patch_sized(c)) {
             return;
