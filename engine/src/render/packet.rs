@@ -6,6 +6,7 @@
 //! up to sixteen (a 4x4 quad). Every lane counts as an evaluation, so the marcher picks the
 //! narrowest type that holds a packet.
 
+use super::shade::ShadeLane;
 use crate::field::FieldLane;
 use crate::primitive::{f32x16, f32x4, Lane};
 
@@ -16,6 +17,7 @@ pub const MAX_LANES: usize = 16;
 pub trait Packet:
     FieldLane<Who = Self>
     + Lane<Mask = Self>
+    + ShadeLane
     + std::ops::Not<Output = Self>
     + std::ops::BitAnd<Output = Self>
     + std::ops::BitOr<Output = Self>

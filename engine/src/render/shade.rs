@@ -14,7 +14,53 @@ use crate::field::Field;
 use crate::primitive::{Lane, V3};
 use crate::scene::{Fog, Lighting, Scene};
 use glam::Vec3;
-use wide::f32x4;
+use wide::{f32x16, f32x4, i32x16, i32x4};
+
+/// The lane types lighting runs on (`f32` for single pixels, the packet types): [`Lane`] plus
+/// building `2^n` from exponent bits, which [`exp`] needs.
+pub trait ShadeLane: Lane {
+    /// `2^self` for an integral `self` in `[-126, 127]`.
+    fn pow2i(self) -> Self;
+}
+
+impl ShadeLane for f32 {
+    #[inline(always)]
+    fn pow2i(self) -> f32 {
+        f32::from_bits(((self as i32 + 127) as u32) << 23)
+    }
+}
+
+macro_rules! shade_lane {
+    ($t:ident, $i:ident) => {
+        impl ShadeLane for $t {
+            #[inline(always)]
+            fn pow2i(self) -> $t {
+                bytemuck::cast((self.round_int() + $i::splat(127)) << 23u32)
+            }
+        }
+    };
+}
+
+shade_lane!(f32x4, i32x4);
+shade_lane!(f32x16, i32x16);
+
+/// `e^x`, within 3e-7 relative of `f32::exp` for `x` in `[-87, 88]` (clamped there): `2^n · e^r` with
+/// `n` the nearest integer to `x / ln 2` and a degree-6 Taylor polynomial for `e^r`, `|r| ≤ ln 2 / 2`.
+/// The same operations on every lane type, so fog is vectorised and lanes still equal the `f32`
+/// colour bit for bit (the library `expf` ran once per lane: 4.5 % of a `proc:1` frame).
+#[inline(always)]
+pub fn exp<L: ShadeLane>(x: L) -> L {
+    let k = L::splat;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * k(std::f32::consts::LOG2_E) + k(0.5)).floor();
+    // ln 2 in two parts (Cody–Waite), so `n · ln 2` is exact in the first.
+    let r = x - n * k(0.693_145_75) - n * k(1.428_606_8e-6);
+    let mut p = k(1.0 / 720.0);
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p * r + k(c);
+    }
+    p * n.pow2i()
+}
 
 pub struct Shader<'a> {
     lighting: Lighting,
@@ -108,7 +154,7 @@ impl<'a> Shader<'a> {
     /// [`Shader::surface`] for one point per lane, given each lane's material colour and emission:
     /// the same operations in the same order, so every lane equals the scalar colour bit for bit.
     #[inline(always)]
-    pub fn surface_lanes<L: Lane>(&self, color: V3<L>, emissive: L, n: V3<L>, t: L) -> V3<L> {
+    pub fn surface_lanes<L: ShadeLane>(&self, color: V3<L>, emissive: L, n: V3<L>, t: L) -> V3<L> {
         let k = L::splat;
         if self.debug == DebugView::Normals {
             return V3::new(
@@ -124,7 +170,7 @@ impl<'a> Shader<'a> {
         match self.fog {
             Some(f) => {
                 // `c.lerp(fog, s)` as glam spells it: c·(1 − s) + fog·s.
-                let e = L::per_lane(t, t, t, |t, _, _| (-f.density * t).exp());
+                let e = exp(-k(f.density) * t);
                 let s = k(1.0) - e;
                 let (w, fc) = (k(1.0) - s, f.color);
                 V3::new(
@@ -172,5 +218,31 @@ impl<'a> Shader<'a> {
                 px.copy_from_slice(&c.to_le_bytes());
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_is_within_3e7_of_the_library_and_equal_on_every_lane_type() {
+        for i in 0..=40_000 {
+            let x = -87.0 + i as f32 * (175.0 / 40_000.0);
+            let (got, want) = (exp(x), x.exp());
+            let rel = ((got as f64 - want as f64) / want as f64).abs() as f32;
+            assert!(rel <= 3e-7, "exp({x}) = {got}, library {want}");
+            let bits = got.to_bits();
+            assert!(exp(f32x4::splat(x))
+                .to_array()
+                .iter()
+                .all(|v| v.to_bits() == bits));
+            assert!(exp(f32x16::splat(x))
+                .to_array()
+                .iter()
+                .all(|v| v.to_bits() == bits));
+        }
+        // Clamped outside the range, never infinite or NaN.
+        assert!(exp(-1e9f32) > 0.0 && exp(1e9f32).is_finite());
     }
 }
