@@ -322,6 +322,39 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
     }
 }
 
+/// Is `shape`'s distance never below the signed distance to its [`shape_bounds`] box? Then a field
+/// that takes `max(distance, box distance)` can skip the box: the maximum is the distance itself.
+/// True for exact distances (the box holds the shape, so it is never farther, and inside the shape
+/// its surface is never farther than the box's), unions of such shapes (their box holds every
+/// operand's), differences whose base has it (`max(a, -b) ≥ a`, and their box is the base's), and
+/// translated, rotated or uniformly scaled such shapes (rotation only grows the box). Intersections,
+/// smooth blends, non-uniform scales, repetitions and mirrors are not classified (false).
+pub fn distance_above_bounds(shape: &Shape) -> bool {
+    match shape.node() {
+        Node::Sphere { .. }
+        | Node::Box { .. }
+        | Node::RoundBox { .. }
+        | Node::Plane { .. }
+        | Node::Capsule { .. }
+        | Node::Cylinder { .. }
+        | Node::InfiniteCylinder { .. }
+        | Node::Torus { .. }
+        | Node::Cone { .. } => true,
+        Node::Union(children) => children.iter().all(distance_above_bounds),
+        Node::Subtract(a, _) => distance_above_bounds(a),
+        Node::Translate(_, c) | Node::Rotate(_, c) | Node::Scale(_, c) | Node::Material(_, c) => {
+            distance_above_bounds(c)
+        }
+        Node::Intersect(..)
+        | Node::SmoothUnion(..)
+        | Node::SmoothIntersect(..)
+        | Node::SmoothSubtract(..)
+        | Node::ScaleXyz(..)
+        | Node::Repeat { .. }
+        | Node::Mirror(..) => false,
+    }
+}
+
 /// Rotation of a box with infinite extents: an axis stays bounded only if the rotation maps bounded
 /// axes onto it exclusively.
 fn rotate_infinite(b: &Aabb, m: DMat3) -> Aabb {

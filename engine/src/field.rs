@@ -5,7 +5,8 @@
 //! of *local* object indices (for a screen quad: those its cone can reach). Within a list, an object
 //! whose box is already farther than the best distance found is skipped without running its tape;
 //! each object contributes `max(tape, signed box distance)`, which keeps the field exact where the tape
-//! is exact, Lipschitz-1, and never larger than the true distance.
+//! is exact, Lipschitz-1, and never larger than the true distance (objects whose tape is never below
+//! that box distance, such as exact primitives and differences of them, skip the box).
 //!
 //! [`Field::nearest4`] and [`Field::nearest16`] are the batch forms of [`Field::nearest`] for four and
 //! sixteen points (packets of rays, or the probes of their normals, in the marcher), written once with it over a [`Lane`]: an object is skipped
@@ -43,6 +44,9 @@ pub struct Field {
     /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
     /// (infinite objects have an infinite half-extent, so their box never prunes them).
     boxes: Vec<[Vec3; 2]>,
+    /// Per object, whether its tape is never below its box's signed distance
+    /// ([`crate::bounds::distance_above_bounds`]): then the scan skips that box distance.
+    tight: Vec<bool>,
     /// Per object, its box for the per-quad cone tests: the box itself, or all of space for an
     /// infinite object (see `bounded`), packed.
     pub culling: Vec<Aabb32>,
@@ -91,9 +95,15 @@ impl Field {
                 }
             })
             .collect();
+        let tight = ids
+            .iter()
+            .take(objects.len())
+            .map(|&id| crate::bounds::distance_above_bounds(&scene.objects()[id as usize].shape))
+            .collect();
         Field {
             origin,
             boxes,
+            tight,
             culling: objects
                 .iter()
                 .map(|o| {
@@ -151,9 +161,16 @@ impl Field {
         let zero = L::splat(0.0);
         if let [i] = list {
             // One object: nothing to prune, but its box still tightens a loose bound far away.
-            let [c, h] = self.boxes[*i as usize];
-            let f = self.objects[*i as usize].tape.eval_lanes(p);
-            return (f.max(prim::cuboid(p - V3::splat(c), h)), L::only(*i));
+            let i = *i as usize;
+            let f = self.objects[i].tape.eval_lanes(p);
+            if self.tight[i] {
+                return (f, L::only(i as Local));
+            }
+            let [c, h] = self.boxes[i];
+            return (
+                f.max(prim::cuboid(p - V3::splat(c), h)),
+                L::only(i as Local),
+            );
         }
         let mut best = L::splat(f32::INFINITY);
         let mut who = L::only(Local::MAX);
@@ -165,9 +182,11 @@ impl Field {
             if L::all(out2.cmp_gt(zero) & (best.cmp_le(zero) | out2.cmp_ge(best * best))) {
                 continue;
             }
-            // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
-            let sd = out2.sqrt() + q.max_element().min(zero);
-            let d = self.objects[i as usize].tape.eval_lanes(p).max(sd);
+            let mut d = self.objects[i as usize].tape.eval_lanes(p);
+            if !self.tight[i as usize] {
+                // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
+                d = d.max(out2.sqrt() + q.max_element().min(zero));
+            }
             let nearer = d.cmp_lt(best);
             best = L::select(nearer, d, best);
             who = L::keep(nearer, i, who);

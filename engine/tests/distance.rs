@@ -174,6 +174,47 @@ fn every_primitive_and_operator_is_lipschitz_1() {
     }
 }
 
+/// Signed distance to the box `b` (the exact box formula, in `f64`).
+fn box_distance(b: &engine::bounds::Aabb, p: Vec3) -> f64 {
+    let p = p.as_dvec3();
+    let q = (p - b.center()).abs() - (b.hi - b.lo) * 0.5;
+    q.max(DVec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+#[test]
+fn shapes_classified_above_their_box_never_go_below_its_distance() {
+    use engine::bounds::{distance_above_bounds, shape_bounds};
+    let mut rng = Rng(11);
+    let mut classified = Vec::new();
+    for (name, s) in all_shapes() {
+        let b = shape_bounds(&s);
+        if !distance_above_bounds(&s) || !b.is_finite() {
+            continue;
+        }
+        classified.push(name);
+        let tape = compile(&s, DVec3::ZERO).unwrap();
+        for _ in 0..20_000 {
+            let p = rng.point(4.0);
+            let (f, sd) = (tape.eval(p) as f64, box_distance(&b, p));
+            assert!(
+                f >= sd - 1e-5,
+                "{name}: distance {f} below its box's {sd} at {p}"
+            );
+        }
+    }
+    // Exact primitives, unions, differences and rigid transforms are; blends and scales per axis not.
+    for name in [
+        "sphere", "box", "torus", "union", "subtract", "rotate", "scale",
+    ] {
+        assert!(classified.contains(&name), "{name} is classified");
+    }
+    for (name, s) in all_shapes() {
+        if ["smooth_union", "intersect", "scale_xyz", "mirror"].contains(&name) {
+            assert!(!distance_above_bounds(&s), "{name} is not classified");
+        }
+    }
+}
+
 #[test]
 fn csg_follows_min_max_identities() {
     let a = Shape::sphere(1.0).unwrap();
