@@ -211,6 +211,17 @@ struct Pick {
 impl Pick {
     /// The rays in the bit set `set` of a packet of `count` rays, at most `lanes` of them.
     fn new(set: u32, count: usize, lanes: usize) -> Pick {
+        if set & set.wrapping_add(1) == 0 {
+            // The rays 0..k (the usual case): lanes carry them in order.
+            let n = (set.count_ones() as usize).min(lanes);
+            let last = n.max(1) - 1;
+            return Pick {
+                idx: std::array::from_fn(|k| k.min(last)),
+                n,
+                in_order: true,
+                whole: n == count,
+            };
+        }
         let mut idx = [0; MAX_LANES];
         let mut n = 0;
         let mut bits = set;
