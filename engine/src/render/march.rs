@@ -1074,6 +1074,12 @@ impl Marcher<'_, '_> {
         if self.ctx.method == Method::ConeLerp {
             self.trace_child_corners(&children[..n], &span);
         }
+        if self.ctx.method == Method::Cone && quad.w <= 8 && quad.h <= 8 {
+            for child in &children[..n] {
+                self.quad_pixels(child, &span);
+            }
+            return;
+        }
         for &child in &children[..n] {
             // A child patch with all its corners traced needs neither a list nor a march of its own
             // to be tested.
