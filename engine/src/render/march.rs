@@ -10,8 +10,9 @@
 //!
 //! **Packets.** A quad of at most 4x4 pixels marches as a quad, then (unless it becomes a patch) its
 //! pixels are traced together as one packet of SIMD lanes, each ray with its own sphere-tracing step
-//! (one [`Field::scan`] per step for all of them); quads of at most 2x2 pixels skip the quad march. A
-//! packet uses sixteen lanes ([`f32x16`]) while more than four of its rays are active and four
+//! (one [`Field::scan`] per step for all of them); quads of at most 2x2 pixels skip the quad march,
+//! and so do `cone`'s 4x4 quads: an 8x8 quad that must split traces its four quarters as packets
+//! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel). A packet uses sixteen lanes ([`f32x16`]) while more than four of its rays are active and four
 //! ([`f32x4`]) after that, and its normals take three more evaluations in as few lanes as hold the
 //! rays that hit. Patch corners are traced the same way. Every lane counts as an evaluation, spare
 //! and finished ones too.
@@ -1075,6 +1076,7 @@ impl Marcher<'_, '_> {
             self.trace_child_corners(&children[..n], &span);
         }
         if self.ctx.method == Method::Cone && quad.w <= 8 && quad.h <= 8 {
+            // A packet steps each ray on its own: cheaper than four quad marches and lists.
             for child in &children[..n] {
                 self.quad_pixels(child, &span);
             }
