@@ -916,9 +916,17 @@ impl Marcher<'_, '_> {
                 break;
             }
             let at = L::select(march, t, L::select(refine, t2, inf));
-            let lo = at.min_lane();
-            let at = L::select(active, at, splat(lo));
-            self.lists.drop_passed(&mut list, lo);
+            let at = if list.len() > 1 {
+                // Idle lanes sample where the nearest active ray is (so they never stop a box from
+                // pruning), and objects all active rays have passed are dropped.
+                let lo = at.min_lane();
+                self.lists.drop_passed(&mut list, lo);
+                L::select(active, at, splat(lo))
+            } else {
+                // One object: nothing to prune or drop (`t_far` ends the rays past it), so idle
+                // lanes just sample at their own distance.
+                L::select(active, at, t)
+            };
             let (d, who) = self.sample_lanes(lanes * at, &list);
             steps = steps + (active & one);
             // Marching rays that hit start refining; the others step on.
