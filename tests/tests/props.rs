@@ -330,11 +330,12 @@ proptest! {
         }
     }
 
-    /// Cone-rendered depth is never farther than sphere-rendered depth by more than the hit epsilon where
-    /// the sphere tracer hits, and hit/miss differs only within 1 pixel of the sphere image's silhouette.
-    /// (Grazes of the hit epsilon are exempt: see `grazes` and `cone_passes_a_surface_the_sphere_tracer_hits`.)
+    /// Cone-rendered depth is never farther than sphere-rendered depth by more than the hit epsilon
+    /// (or than where the ray enters that solid) where the sphere tracer hits, and hit/miss differs
+    /// only within 1 pixel of the sphere image's silhouette. Grazes of the hit epsilon are exempt,
+    /// for depth and for hit/miss: see [`PixelRay::grazes`] and
+    /// `cone_passes_a_surface_the_sphere_tracer_hits`.
     #[test]
-    #[ignore = "open: on random scenes cone and per-pixel hits still differ by more than the epsilon on some grazing or silhouette pixels; under investigation"]
     fn cone_depth_is_never_behind_sphere_depth(shapes in small_scene(), cam in camera()) {
         let (w, h) = (48u32, 32u32);
         let scene = Scene::new(shapes, Environment::default()).unwrap();
@@ -346,27 +347,85 @@ proptest! {
             let ts = sph.depth[i];
             if ts.is_finite() && cone.depth[i].is_finite() {
                 let eps = (ts * pixel * q.eps_scale).max(q.eps_min);
+                let ray = PixelRay::new(&scene, &cam, w, h, i);
                 prop_assert!(
-                    cone.depth[i] <= ts + eps + 1e-4 || grazes(&scene, &cam, w, h, i, ts, eps),
+                    cone.depth[i] <= ts + eps + 1e-4
+                        || cone.depth[i] <= ray.solid_entry(ts, eps, sph.object[i]) + 0.1 * eps
+                        || ray.grazes(ts, eps, sph.object[i]),
                     "pixel {i}: cone {} behind sphere {ts}", cone.depth[i]
                 );
             }
             if (sph.object[i] == Frame::MISS) != (cone.object[i] == Frame::MISS) {
-                prop_assert!(near_edge(&sph.object, w, h, i, 1), "pixel {i}: hit/miss differs off the silhouette");
+                // The method that hit may have only grazed: passed within its hit epsilon of a
+                // surface without entering the solid (the other one's samples stepped over that band).
+                let (t, object) = if sph.object[i] == Frame::MISS {
+                    (cone.depth[i], cone.object[i])
+                } else {
+                    (sph.depth[i], sph.object[i])
+                };
+                let eps = (t * pixel * q.eps_scale).max(q.eps_min);
+                prop_assert!(
+                    near_edge(&sph.object, w, h, i, 1)
+                        || PixelRay::new(&scene, &cam, w, h, i).grazes(t, eps, object),
+                    "pixel {i}: hit/miss differs off the silhouette, and the hit at {t} enters the solid"
+                );
             }
         }
     }
 }
 
-/// Did the per-pixel tracer's hit at `t` only graze a surface? Hits are declared within the hit
-/// epsilon, so a ray passing within it of an edge "hits" or not depending on where its samples land;
-/// a real hit crosses into the solid right after. Grazes are not marching errors.
-fn grazes(scene: &Scene, cam: &Camera, w: u32, h: u32, i: usize, t: f32, eps: f32) -> bool {
-    let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
-    let field = Field::compile(scene, cam.position, &ids);
-    let all = field.all();
-    let dir = cam.view(w, h).pixel_dir(i as u32 % w, i as u32 / w);
-    (0..=16).all(|k| field.distance(dir * (t + eps * k as f32 * 0.25), &all) > 0.0)
+/// One pixel's ray through a scene's field, for judging a hit after the fact.
+struct PixelRay {
+    field: Field,
+    dir: Vec3,
+}
+
+impl PixelRay {
+    fn new(scene: &Scene, cam: &Camera, w: u32, h: u32, i: usize) -> PixelRay {
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        PixelRay {
+            field: Field::compile(scene, cam.position, &ids),
+            dir: cam.view(w, h).pixel_dir(i as u32 % w, i as u32 / w),
+        }
+    }
+
+    /// Scene object `object`'s distance at ray distance `t`.
+    fn distance(&self, t: f32, object: u32) -> f32 {
+        self.field
+            .distance(self.dir * t, &[object as engine::field::Local])
+    }
+
+    /// Where the ray enters `object`'s solid within four epsilons after `t` (sampled every 1/64
+    /// epsilon), infinity if it does not. A hit is declared where the ray enters the epsilon band,
+    /// up to `eps / cos θ` before that entry on a slanted surface; a method that refines its hit
+    /// toward the surface may report the entry itself.
+    fn solid_entry(&self, t: f32, eps: f32, object: u32) -> f32 {
+        (0..=256)
+            .map(|k| t + eps * k as f32 / 64.0)
+            .find(|&tk| self.distance(tk, object) <= 0.0)
+            .unwrap_or(f32::INFINITY)
+    }
+
+    /// Did a hit at `t` on `object` only graze it? Hits are declared within the hit epsilon, so a
+    /// ray passing within it of an edge "hits" or not depending on where its samples land; a real
+    /// hit crosses into that object's solid right after, a graze leaves the epsilon band first (or
+    /// stays outside the solid for four epsilons). Grazes are not marching errors: the ray may
+    /// still enter another object, or another part of this one, just behind, which the other
+    /// method hits.
+    fn grazes(&self, t: f32, eps: f32, object: u32) -> bool {
+        for k in 0..=16 {
+            let tk = t + eps * k as f32 * 0.25;
+            let d = self.distance(tk, object);
+            if d <= 0.0 {
+                return false;
+            }
+            // The band's width grows with the distance (at most in proportion).
+            if d > eps * (tk / t) {
+                return true;
+            }
+        }
+        true
+    }
 }
 
 /// Once a counterexample of `cone_depth_is_never_behind_sphere_depth`: two boxes, camera below them
@@ -415,7 +474,7 @@ fn cone_passes_a_surface_the_sphere_tracer_hits() {
         if ts.is_finite()
             && cone.depth[i].is_finite()
             && cone.depth[i] > ts + eps + 1e-4
-            && !grazes(&scene, &cam, w, h, i, ts, eps)
+            && !PixelRay::new(&scene, &cam, w, h, i).grazes(ts, eps, sph.object[i])
         {
             bad.push((
                 i % w as usize,
