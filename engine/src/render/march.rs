@@ -71,6 +71,9 @@ pub struct GBuffer {
     /// Objects still considered when the pixel was resolved.
     pub objects: Vec<u16>,
     done: Flags,
+    /// The whole tile shows the background (its cone meets no object) and nothing above was
+    /// written: the tile is written out as sky without reading the buffers.
+    pub sky_only: bool,
 }
 
 /// One flag per pixel of a tile, as bits (marking a patch's row resolved is one or two word writes).
@@ -125,6 +128,7 @@ impl GBuffer {
             interpolated: vec![false; n],
             objects: vec![0; n],
             done: Flags::new(n),
+            sky_only: false,
         }
     }
 
@@ -138,6 +142,7 @@ impl GBuffer {
     fn reset(&mut self) {
         self.done.clear();
         self.interpolated.fill(false);
+        self.sky_only = false;
     }
 }
 
@@ -473,6 +478,11 @@ impl FrameCtx<'_> {
             steps: 0,
         };
         let span = m.lists.narrow(self, &group, &tile);
+        if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
+            // Every ray misses (no debug view counts them): the tile is all sky.
+            m.gb.sky_only = true;
+            return m.stats;
+        }
         match self.method {
             Method::Sphere | Method::Relaxed => {
                 for y in y0..y0 + h {

@@ -352,14 +352,14 @@ pub fn render(
             let mut stats = TileStats::default();
             let mut gb = march::GBuffer::new(tile);
             let group_px = GROUP_TILES * tile as u32;
+            // One clock reading per stage boundary: each tile's march (after the group's candidates,
+            // which count as march too) starts where the previous stage ended.
+            let mut t0 = Instant::now();
             for gx in (0..w).step_by(group_px as usize) {
-                // The objects this group's cone can see, once for all of its tiles (timed as march).
-                let t0 = Instant::now();
+                // The objects this group's cone can see, once for all of its tiles.
                 let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
-                stats.march_ns += t0.elapsed().as_nanos() as u64;
                 for x0 in (gx..(gx + group_px).min(w)).step_by(tile) {
                     let tw = (w - x0).min(tile as u32);
-                    let t0 = Instant::now();
                     let ts = ctx.march_tile(x0, y0, tw, rows, &candidates, &mut gb);
                     let t1 = Instant::now();
                     let out = shade::TileOut {
@@ -378,6 +378,7 @@ pub fn render(
                         shade_ns: (t2 - t1).as_nanos() as u64,
                         ..ts
                     };
+                    t0 = t2;
                 }
             }
             stats
