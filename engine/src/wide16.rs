@@ -6,10 +6,11 @@
 //! on this CPU (it prefers 256-bit vectors), and a 64-byte load of a value stored as two halves
 //! cannot be forwarded from the store buffer, so closure arguments stalled. Halves keep every store
 //! and load the same size: `cargo bench -p engine --bench eval` went from 18.6 µs to 7.9 µs for its
-//! 256 sixteen-lane evaluations (the four-lane case, a control, stayed at 16.9 µs). Code that stays inlined (the marcher, the
-//! box tests of [`crate::field::Field::scan`]) keeps the single register, which is faster there,
-//! and converts at the tape's door. Each operation is the `f32x8` operation on both halves, so the
-//! lane-by-lane IEEE rules of [`crate::primitive`] hold unchanged.
+//! 256 sixteen-lane evaluations (the four-lane case, a control, stayed at 16.9 µs). Code that stays
+//! inlined keeps the single register, which is faster there, and converts at the tape's door: the
+//! marcher, the box tests of [`crate::field::Field::scan`], and a finite repetition's cell search
+//! inside the tape (see `TapeLane::Wide`). Each operation is the `f32x8` operation on both halves,
+//! so the lane-by-lane IEEE rules of [`crate::primitive`] hold unchanged.
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use wide::{f32x16, f32x8, i32x8};
