@@ -5,7 +5,8 @@
 //!   materials), validated on construction; [`primitive`] holds the distance formulas;
 //! - [`scene`] — top-level objects with conservative [`bounds`] in a [`bvh`], plus camera
 //!   ([`camera`]), lighting, fog and camera paths;
-//! - [`tape`] — each object compiled into a tree of specialised closures relative to an origin;
+//! - [`tape`] — each object compiled into a tree of specialised closures relative to an origin
+//!   (sixteen-lane trees run on the two-half lanes of [`wide16`]);
 //!   [`field`] — the evaluator over a chosen subset of objects ("model only what a region requires");
 //! - [`render`] — frustum culling, per-quad cone culling, per-pixel sphere tracing, over-relaxed
 //!   tracing, recursive cone marching and interpolated patches, flat shading, on all cores;
@@ -25,7 +26,7 @@ pub mod scene;
 pub mod script;
 pub mod shape;
 pub mod tape;
-mod wide16;
+pub mod wide16;
 
 pub use camera::{Camera, CameraPath, Keyframe, View};
 pub use field::Field;

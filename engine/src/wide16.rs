@@ -1,7 +1,7 @@
 //! [`f32x8x2`]: sixteen `f32` lanes held as two eight-lane halves ([`wide::f32x8`]), the lane type
 //! the tape's sixteen-lane closure tree runs on.
 //!
-//! Why not [`wide::f32x8x2`] there too? With AVX-512 that type is one 64-byte register, and the tape
+//! Why not [`wide::f32x16`] there too? With AVX-512 that type is one 64-byte register, and the tape
 //! passes lanes by value through its closures. LLVM copies such 64-byte values as two 32-byte moves
 //! on this CPU (it prefers 256-bit vectors), and a 64-byte load of a value stored as two halves
 //! cannot be forwarded from the store buffer, so closure arguments stalled. Halves keep every store
