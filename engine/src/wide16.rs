@@ -8,7 +8,7 @@
 //! and load the same size: `cargo bench -p engine --bench eval` went from 18.6 µs to 7.9 µs for its
 //! 256 sixteen-lane evaluations (the four-lane case, a control, stayed at 16.9 µs). Code that stays
 //! inlined keeps the single register, which is faster there, and converts at the tape's door: the
-//! marcher, the box tests of [`crate::field::Field::scan`], and a finite repetition's cell search
+//! marcher, the box tests of the field's object scan, and a finite repetition's cell search
 //! inside the tape (see `TapeLane::Wide`). Each operation is the `f32x8` operation on both halves,
 //! so the lane-by-lane IEEE rules of [`crate::primitive`] hold unchanged.
 
