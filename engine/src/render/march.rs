@@ -18,6 +18,13 @@
 //! hit. Patch corners are traced the same way. Every lane counts as an evaluation, spare
 //! and finished ones too.
 //!
+//! **Starts.** The last sample of a quad's march, `d` at `t`, leaves a ball around that point with
+//! no point within the hit epsilon of a surface (radius `d` less the epsilon). A pixel ray of the
+//! quad (or of its children) that is inside the ball at `t` starts where it leaves the ball instead
+//! of at `t`: one step fewer for most packet and corner rays (seed demo: `cone` 2.37 → 2.17 and
+//! `cone-lerp` 0.75 → 0.70 evaluations per pixel, and closer to `sphere`: 48.0 → 49.5 dB and
+//! 48.2 → 49.0 dB).
+//!
 //! **Culling.** Each child keeps only the objects whose grown box its cone meets within `[t, t_far]`, and
 //! tightens `t_far` (beyond it no ray of the quad can hit anything). An occlusion probe just past where a
 //! quad stopped tightens `t_far` further when every ray of the quad is inside solid there.
@@ -374,6 +381,31 @@ struct Span {
     list: std::ops::Range<usize>,
     t_far: f32,
     steps: u32,
+    /// A ball known to hold no point within the hit epsilon of a surface (centre, radius; radius 0
+    /// for none): the last sample of the quad march that produced this span. A ray of the span
+    /// whose point at `t` is inside it starts where it leaves it (see [`Span::start`]).
+    ball: (Vec3, f32),
+}
+
+impl Span {
+    /// Where the ray along unit direction `dir` (one of this span's rays) starts: `t`, or where it
+    /// leaves the empty ball if it is inside the ball at `t` (the ball is convex, so the whole
+    /// segment between is in it). Written over lanes, one ray per lane.
+    #[inline(always)]
+    fn start<L: Lane>(&self, dir: V3<L>) -> L {
+        let (c, r) = self.ball;
+        let k = L::splat;
+        let t = k(self.t);
+        if r <= 0.0 {
+            return t;
+        }
+        let b = dir.x * k(c.x) + dir.y * k(c.y) + dir.z * k(c.z);
+        let disc = b * b - k(c.length_squared() - r * r);
+        let root = disc.max(k(0.0)).sqrt();
+        let (t_in, t_out) = (b - root, b + root);
+        let inside = disc.cmp_gt(k(0.0)) & t_in.cmp_le(t) & t.cmp_le(t_out);
+        L::select(inside, t_out.max(t), t)
+    }
 }
 
 /// Object lists of the quads on the current recursion path, back to back in an arena.
@@ -434,6 +466,7 @@ impl FrameCtx<'_> {
             list: 0..lists.arena.len(),
             t_far: self.quality.max_distance,
             steps: 0,
+            ball: (Vec3::ZERO, 0.0),
         };
         let span = lists.narrow(
             self,
@@ -477,6 +510,7 @@ impl FrameCtx<'_> {
             list: 0..m.lists.arena.len(),
             t_far: candidates.t_far,
             steps: 0,
+            ball: (Vec3::ZERO, 0.0),
         };
         let span = m.lists.narrow(self, &group, &tile);
         if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
@@ -579,6 +613,8 @@ impl Lists {
             list,
             t_far: far,
             steps: parent.steps,
+            // The ball is empty for the parent's list, so for any part of it too.
+            ball: parent.ball,
         }
     }
 }
@@ -755,7 +791,8 @@ impl Marcher<'_, '_> {
         }
         let dir = self.ctx.view.pixel_dir(x, y);
         let list = &span.list;
-        let (hit, steps) = self.trace(dir, span.t, list, span.t_far);
+        let start = span.start(V3::new(dir.x, dir.y, dir.z));
+        let (hit, steps) = self.trace(dir, start, list, span.t_far);
         self.stats.steps += steps as u64;
         let hit = hit.map(|(t, d, who)| {
             let normal = self.normal(dir * t, d, t, dir, list);
@@ -816,6 +853,7 @@ impl Marcher<'_, '_> {
         for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
             rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
+        rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         // Sixteen lanes while more than four rays are active, then four: every lane counts.
         if n > 4 {
             self.trace_lanes::<f32x16>(&mut rays, span, 4);
@@ -1064,6 +1102,9 @@ impl Marcher<'_, '_> {
         }
         self.stats.steps += steps as u64;
         span.steps += steps;
+        // The ball around the last sample holds no point within the hit epsilon of a surface (the
+        // field is Lipschitz-1, and no point in it is farther than `t + d`).
+        span.ball = (quad.dir * span.t, d - self.eps(span.t + 2.0 * d));
         // A patch whose corners and centre were all traced (by the parent's packet) was already
         // tested before this march, by the parent: the result would be the same.
         let lerp = self.ctx.patch_sized(&quad) && !self.patch_traced(&quad);
