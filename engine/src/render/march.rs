@@ -1173,16 +1173,24 @@ impl Marcher<'_, '_> {
         if children.len() != 4 || !children.iter().all(|c| self.ctx.patch_sized(c)) {
             return;
         }
+        // With the one-pixel apron, the children's corners are a 3x3 grid: the top-left pixels of
+        // the first and last child, and the pixel past the last one's far corner.
+        debug_assert_eq!(children[0].apron, 1, "patch-sized quads have the apron");
+        let (a, d) = (&children[0], &children[3]);
+        let xs = [a.x0, d.x0, d.x0 + d.w];
+        let ys = [a.y0, d.y0, d.y0 + d.h];
         let mut px = [(0, 0); MAX_LANES];
-        let mut n = 0;
-        for c in children {
-            for p in c.corners().into_iter().chain(c.centre()) {
-                if !px[..n].contains(&p) {
-                    px[n] = p;
-                    n += 1;
-                }
-            }
+        for (k, p) in px.iter_mut().take(9).enumerate() {
+            *p = (xs[k % 3], ys[k / 3]);
         }
+        let mut n = 9;
+        for c in children.iter().filter_map(Quad::centre) {
+            px[n] = c;
+            n += 1;
+        }
+        debug_assert!(children
+            .iter()
+            .all(|c| c.corners().iter().all(|p| px[..9].contains(p))));
         self.trace_pixels(&px[..n], span);
     }
 
