@@ -345,6 +345,9 @@ pub fn render(
         .par_chunks_mut(band_px * 4)
         .zip(depth_bands)
         .zip(object_bands)
+        // Every band its own job, so the last ones are stolen one at a time (the costly bands are
+        // few and in the middle of a scene; seed demo `cone-lerp` 0.85–0.98x frame time).
+        .with_max_len(1)
         .enumerate()
         .map(|(band, ((rgba, depth), object))| {
             let y0 = (band * tile) as u32;
