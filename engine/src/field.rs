@@ -31,6 +31,9 @@ pub struct FieldObject {
     half: Vec3,
     /// False for infinite objects (their box is not used).
     pub bounded: bool,
+    /// The tape is never below the box's signed distance
+    /// ([`crate::bounds::distance_above_bounds`]), so the scan skips that box distance.
+    pub tight: bool,
     pub material: Material,
     /// Index of the object in the scene.
     pub scene_id: u32,
@@ -44,8 +47,7 @@ pub struct Field {
     /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
     /// (infinite objects have an infinite half-extent, so their box never prunes them).
     boxes: Vec<[Vec3; 2]>,
-    /// Per object, whether its tape is never below its box's signed distance
-    /// ([`crate::bounds::distance_above_bounds`]): then the scan skips that box distance.
+    /// Per object, its `tight` flag, packed for the scan.
     tight: Vec<bool>,
     /// Per object, its box for the per-quad cone tests: the box itself, or all of space for an
     /// infinite object (see `bounded`), packed.
@@ -80,6 +82,7 @@ impl Field {
                     center,
                     half,
                     bounded,
+                    tight: crate::bounds::distance_above_bounds(&o.shape),
                     material: o.material,
                     scene_id: id,
                 }
@@ -95,15 +98,10 @@ impl Field {
                 }
             })
             .collect();
-        let tight = ids
-            .iter()
-            .take(objects.len())
-            .map(|&id| crate::bounds::distance_above_bounds(&scene.objects()[id as usize].shape))
-            .collect();
         Field {
             origin,
             boxes,
-            tight,
+            tight: objects.iter().map(|o| o.tight).collect(),
             culling: objects
                 .iter()
                 .map(|o| {

@@ -57,8 +57,6 @@ pub trait Lane:
     fn any(m: Self::Mask) -> bool;
     /// The largest integer not above `self`, per lane (exact).
     fn floor(self) -> Self;
-    /// `f` applied to each lane's point: for code that stays scalar (branches per point).
-    fn per_lane(x: Self, y: Self, z: Self, f: impl Fn(f32, f32, f32) -> f32) -> Self;
 
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).
     #[inline(always)]
@@ -134,10 +132,6 @@ impl Lane for f32 {
     fn floor(self) -> f32 {
         f32::floor(self)
     }
-    #[inline(always)]
-    fn per_lane(x: f32, y: f32, z: f32, f: impl Fn(f32, f32, f32) -> f32) -> f32 {
-        f(x, y, z)
-    }
 }
 
 /// The [`Lane`] impl of a `wide` SIMD float type (every one follows the same rules, see the trait).
@@ -204,11 +198,6 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn floor(self) -> $t {
                 $t::floor(self)
-            }
-            #[inline(always)]
-            fn per_lane(x: $t, y: $t, z: $t, f: impl Fn(f32, f32, f32) -> f32) -> $t {
-                let (x, y, z) = (x.to_array(), y.to_array(), z.to_array());
-                $t::new(std::array::from_fn(|i| f(x[i], y[i], z[i])))
             }
         }
     };

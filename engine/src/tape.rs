@@ -101,70 +101,34 @@ pub trait TapeLane: Lane + sealed::Sealed {
     fn from_wide(w: Self::Wide) -> Self;
 }
 
-impl TapeLane for f32 {
-    type Wide = f32;
-    #[inline(always)]
-    fn to_wide(self) -> f32 {
-        self
-    }
-    #[inline(always)]
-    fn from_wide(w: f32) -> f32 {
-        w
-    }
-    #[inline(always)]
-    fn eval_tape(t: &Tape, x: f32, y: f32, z: f32) -> f32 {
-        (t.f)(x, y, z)
-    }
+/// A [`TapeLane`] impl: the lane type `$t`, the type its long formulas run on, and the closure tree
+/// of the [`Tape`] it evaluates (converting where those types differ; `into` is the identity
+/// elsewhere).
+macro_rules! tape_lane {
+    ($t:ty, wide $w:ty, tree $f:ident) => {
+        impl TapeLane for $t {
+            type Wide = $w;
+            #[inline(always)]
+            fn eval_tape(t: &Tape, x: $t, y: $t, z: $t) -> $t {
+                (t.$f)(x.into(), y.into(), z.into()).into()
+            }
+            #[inline(always)]
+            fn to_wide(self) -> $w {
+                self.into()
+            }
+            #[inline(always)]
+            fn from_wide(w: $w) -> $t {
+                w.into()
+            }
+        }
+    };
 }
 
-impl TapeLane for f32x4 {
-    type Wide = f32x4;
-    #[inline(always)]
-    fn to_wide(self) -> f32x4 {
-        self
-    }
-    #[inline(always)]
-    fn from_wide(w: f32x4) -> f32x4 {
-        w
-    }
-    #[inline(always)]
-    fn eval_tape(t: &Tape, x: f32x4, y: f32x4, z: f32x4) -> f32x4 {
-        (t.f4)(x, y, z)
-    }
-}
-
-/// Sixteen lanes cross the closure tree as two halves (see [`crate::wide16`] for why).
-impl TapeLane for f32x16 {
-    type Wide = f32x16;
-    #[inline(always)]
-    fn to_wide(self) -> f32x16 {
-        self
-    }
-    #[inline(always)]
-    fn from_wide(w: f32x16) -> f32x16 {
-        w
-    }
-    #[inline(always)]
-    fn eval_tape(t: &Tape, x: f32x16, y: f32x16, z: f32x16) -> f32x16 {
-        (t.f16)(x.into(), y.into(), z.into()).into()
-    }
-}
-
-impl TapeLane for f32x8x2 {
-    type Wide = f32x16;
-    #[inline(always)]
-    fn to_wide(self) -> f32x16 {
-        self.into()
-    }
-    #[inline(always)]
-    fn from_wide(w: f32x16) -> f32x8x2 {
-        w.into()
-    }
-    #[inline(always)]
-    fn eval_tape(t: &Tape, x: f32x8x2, y: f32x8x2, z: f32x8x2) -> f32x8x2 {
-        (t.f16)(x, y, z)
-    }
-}
+tape_lane!(f32, wide f32, tree f);
+tape_lane!(f32x4, wide f32x4, tree f4);
+// Sixteen lanes cross the closure tree as two halves (see [`crate::wide16`] for why).
+tape_lane!(f32x16, wide f32x16, tree f16);
+tape_lane!(f32x8x2, wide f32x16, tree f16);
 
 /// A finite grid of copies of one child.
 struct Repeat {

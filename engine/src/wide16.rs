@@ -12,8 +12,8 @@
 //! inside the tape (see `TapeLane::Wide`). Each operation is the `f32x8` operation on both halves,
 //! so the lane-by-lane IEEE rules of [`crate::primitive`] hold unchanged.
 
-use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
-use wide::{f32x16, f32x8, i32x8};
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
+use wide::{f32x16, f32x8};
 
 /// Sixteen `f32` lanes (lanes 0–7 in `lo`, 8–15 in `hi`); masks are lanes of all-one or all-zero bits.
 #[allow(non_camel_case_types)]
@@ -22,21 +22,6 @@ use wide::{f32x16, f32x8, i32x8};
 pub struct f32x8x2 {
     lo: f32x8,
     hi: f32x8,
-}
-
-/// Sixteen `i32` lanes (what [`f32x8x2::fast_trunc_int`] gives).
-#[allow(non_camel_case_types)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct i32x8x2 {
-    lo: i32x8,
-    hi: i32x8,
-}
-
-impl i32x8x2 {
-    pub fn to_array(self) -> [i32; 16] {
-        let (a, b) = (self.lo.to_array(), self.hi.to_array());
-        std::array::from_fn(|i| if i < 8 { a[i] } else { b[i - 8] })
-    }
 }
 
 /// Both halves through `f32x8::$f`.
@@ -98,47 +83,8 @@ impl f32x8x2 {
     }
 
     halves!(abs, sqrt, floor);
-    halves2!(fast_min, fast_max);
-
-    #[inline(always)]
-    pub fn simd_lt(self, o: f32x8x2) -> f32x8x2 {
-        f32x8x2 {
-            lo: self.lo.simd_lt(o.lo),
-            hi: self.hi.simd_lt(o.hi),
-        }
-    }
-
-    #[inline(always)]
-    pub fn simd_gt(self, o: f32x8x2) -> f32x8x2 {
-        f32x8x2 {
-            lo: self.lo.simd_gt(o.lo),
-            hi: self.hi.simd_gt(o.hi),
-        }
-    }
-
-    #[inline(always)]
-    pub fn simd_le(self, o: f32x8x2) -> f32x8x2 {
-        f32x8x2 {
-            lo: self.lo.simd_le(o.lo),
-            hi: self.hi.simd_le(o.hi),
-        }
-    }
-
-    #[inline(always)]
-    pub fn simd_ge(self, o: f32x8x2) -> f32x8x2 {
-        f32x8x2 {
-            lo: self.lo.simd_ge(o.lo),
-            hi: self.hi.simd_ge(o.hi),
-        }
-    }
-
-    #[inline(always)]
-    pub fn simd_eq(self, o: f32x8x2) -> f32x8x2 {
-        f32x8x2 {
-            lo: self.lo.simd_eq(o.lo),
-            hi: self.hi.simd_eq(o.hi),
-        }
-    }
+    // Comparisons give masks: lanes of all-one or all-zero bits.
+    halves2!(fast_min, fast_max, simd_lt, simd_gt, simd_le, simd_ge);
 
     /// Per lane, `t` where this mask holds, else `f`.
     #[inline(always)]
@@ -163,20 +109,6 @@ impl f32x8x2 {
     #[inline(always)]
     pub fn any(self) -> bool {
         self.to_bitmask() != 0
-    }
-
-    /// Lanes truncated toward zero (each must be in `i32` range).
-    #[inline(always)]
-    pub fn fast_trunc_int(self) -> i32x8x2 {
-        i32x8x2 {
-            lo: self.lo.fast_trunc_int(),
-            hi: self.hi.fast_trunc_int(),
-        }
-    }
-
-    /// Sum of the lanes.
-    pub fn reduce_add(self) -> f32 {
-        (self.lo + self.hi).reduce_add()
     }
 }
 
@@ -213,24 +145,6 @@ impl Neg for f32x8x2 {
     }
 }
 
-impl Not for f32x8x2 {
-    type Output = f32x8x2;
-    #[inline(always)]
-    fn not(self) -> f32x8x2 {
-        f32x8x2 {
-            lo: !self.lo,
-            hi: !self.hi,
-        }
-    }
-}
-
-impl AddAssign for f32x8x2 {
-    #[inline(always)]
-    fn add_assign(&mut self, o: f32x8x2) {
-        *self = *self + o;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -243,7 +157,6 @@ mod tests {
         let sum = (a + b).to_array();
         let lt = a.simd_lt(b);
         let pick = lt.select(a, b).to_array();
-        let ints = a.fast_trunc_int().to_array();
         for i in 0..16 {
             assert_eq!(sum[i], av[i] + bv[i], "lane {i}");
             assert_eq!(
@@ -251,12 +164,12 @@ mod tests {
                 if av[i] < bv[i] { av[i] } else { bv[i] },
                 "lane {i}"
             );
-            assert_eq!(ints[i], av[i] as i32, "lane {i}");
             assert_eq!(lt.to_bitmask() >> i & 1 == 1, av[i] < bv[i], "lane {i}");
         }
         assert_eq!(a.abs().to_array()[0], 7.5);
         assert!(a.simd_ge(a).all() && !a.simd_gt(a).any());
-        assert_eq!(a.reduce_add(), av.iter().sum::<f32>());
+        assert_eq!((a * b).to_array()[3], av[3] * bv[3]);
+        assert_eq!(a.floor().to_array()[0], av[0].floor());
         let wide: f32x16 = a.into();
         assert_eq!(wide.to_array(), av);
         assert_eq!(f32x8x2::from(wide), a);

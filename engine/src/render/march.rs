@@ -12,7 +12,8 @@
 //! pixels are traced together as one packet of SIMD lanes, each ray with its own sphere-tracing step
 //! (one [`Field::scan`] per step for all of them); quads of at most 2x2 pixels skip the quad march,
 //! and so do `cone`'s 4x4 quads: an 8x8 quad that must split traces its four quarters as packets
-//! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel). A packet
+//! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel, before the
+//! starts below brought them to 2.17). A packet
 //! uses sixteen lanes ([`f32x16`]) while more than four of its rays are active and four ([`f32x4`])
 //! after that, and its normals take three more evaluations in as few lanes as hold the rays that
 //! hit. Patch corners are traced the same way. Every lane counts as an evaluation, spare
