@@ -14,7 +14,7 @@
 //! best found, every lane's distance and object equal `nearest` at that lane's point, bit for bit.
 
 use crate::bounds::Aabb32;
-use crate::primitive::{self as prim, f32x16, f32x4, Lane, V3};
+use crate::primitive::{self as prim, f32x16, f32x4, f32x8, Lane, V3};
 use crate::scene::Scene;
 use crate::shape::Material;
 use crate::tape::{self, Tape, TapeLane};
@@ -236,4 +236,5 @@ macro_rules! simd_field_lane {
 }
 
 simd_field_lane!(f32x4);
+simd_field_lane!(f32x8);
 simd_field_lane!(f32x16);

@@ -1,6 +1,6 @@
 //! Distance formulas of the primitives and of the CSG blends, each at the origin of its own frame, written
-//! once over a [`Lane`]: `f32` for one point, or [`f32x4`] / [`f32x16`] for four or sixteen points at a
-//! time (one per lane).
+//! once over a [`Lane`]: `f32` for one point, or [`f32x4`] / [`f32x8`] / [`f32x16`] for four, eight or
+//! sixteen points at a time (one per lane).
 //!
 //! These are the closed forms (after Inigo Quilez's catalogue) that the compiled tape calls; the tests
 //! compare them against brute-force distances and check that each is Lipschitz-1.
@@ -14,10 +14,10 @@
 pub use crate::wide16::f32x8x2;
 use glam::{Mat3, Vec3};
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
-pub use wide::{f32x16, f32x4};
+pub use wide::{f32x16, f32x4, f32x8};
 
-/// A number type the formulas run on: `f32` (one point), or [`f32x4`] / [`f32x16`] (four or sixteen
-/// points, one per lane).
+/// A number type the formulas run on: `f32` (one point), or [`f32x4`] / [`f32x8`] / [`f32x16`] (four,
+/// eight or sixteen points, one per lane).
 ///
 /// `min` and `max` follow one rule for both types (the x86 `minps`/`maxps` one, which is also glam's
 /// `Vec3::min`/`max`): `a.min(b)` is `if a < b { a } else { b }`, so a NaN in either operand gives `b`, and
@@ -204,6 +204,7 @@ macro_rules! simd_lane {
 }
 
 simd_lane!(f32x4);
+simd_lane!(f32x8);
 simd_lane!(f32x16);
 simd_lane!(f32x8x2);
 

@@ -8,16 +8,17 @@
 //! unions/intersections are flattened, and the remaining nesting depth is limited so evaluation can
 //! never overflow a thread's stack.
 //!
-//! One traversal builds three closure trees from the same generic code (every leaf and operator is
+//! One traversal builds four closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
-//! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes and [`Tape::eval16`] for sixteen in
-//! [`f32x16`] lanes (the marcher's pixel packets and normal probes; inside the tree those sixteen
+//! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes, eight in [`f32x8`] lanes and
+//! [`Tape::eval16`] for sixteen in [`f32x16`] lanes (the marcher's pixel packets and normal probes,
+//! through [`Tape::eval_lanes`]; inside the tree those sixteen
 //! lanes travel as two halves, [`f32x8x2`], see [`crate::wide16`]). Every lane equals `eval` at that
 //! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]), finite
 //! repetition too: each lane finds its own cell with lane operations.
 
 use crate::bounds::{shape_bounds, Aabb32};
-use crate::primitive::{self as prim, f32x16, f32x4, f32x8x2, Lane, M3, V3};
+use crate::primitive::{self as prim, f32x16, f32x4, f32x8, f32x8x2, Lane, M3, V3};
 use crate::shape::{Node, Shape, ShapeError};
 use glam::{DMat3, DVec3, Vec3};
 use std::sync::Arc;
@@ -33,6 +34,7 @@ type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 pub struct Tape {
     f: Sdf<f32>,
     f4: Sdf<f32x4>,
+    f8: Sdf<f32x8>,
     f16: Sdf<f32x8x2>,
 }
 
@@ -42,6 +44,7 @@ impl Default for Tape {
         Tape {
             f: Arc::new(|_, _, _| f32::INFINITY),
             f4: Arc::new(|_, _, _| f32x4::splat(f32::INFINITY)),
+            f8: Arc::new(|_, _, _| f32x8::splat(f32::INFINITY)),
             f16: Arc::new(|_, _, _| f32x8x2::splat(f32::INFINITY)),
         }
     }
@@ -84,6 +87,7 @@ mod sealed {
     pub trait Sealed {}
     impl Sealed for f32 {}
     impl Sealed for super::f32x4 {}
+    impl Sealed for super::f32x8 {}
     impl Sealed for super::f32x16 {}
     impl Sealed for super::f32x8x2 {}
 }
@@ -126,6 +130,7 @@ macro_rules! tape_lane {
 
 tape_lane!(f32, wide f32, tree f);
 tape_lane!(f32x4, wide f32x4, tree f4);
+tape_lane!(f32x8, wide f32x8, tree f8);
 // Sixteen lanes cross the closure tree as two halves (see [`crate::wide16`] for why).
 tape_lane!(f32x16, wide f32x16, tree f16);
 tape_lane!(f32x8x2, wide f32x16, tree f16);
@@ -246,6 +251,7 @@ fn leaf<F: Formula>(f: F, p: &Pending) -> Tape {
     Tape {
         f: leaf_lanes(f.clone(), p),
         f4: leaf_lanes(f.clone(), p),
+        f8: leaf_lanes(f.clone(), p),
         f16: leaf_lanes(f, p),
     }
 }
@@ -330,6 +336,7 @@ impl Op {
         Tape {
             f: self.build(cs.iter().map(|c| c.f.clone()).collect()),
             f4: self.build(cs.iter().map(|c| c.f4.clone()).collect()),
+            f8: self.build(cs.iter().map(|c| c.f8.clone()).collect()),
             f16: self.build(cs.into_iter().map(|c| c.f16).collect()),
         }
     }
@@ -398,6 +405,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
             Tape {
                 f: plane_lanes(nn, h, sc),
                 f4: plane_lanes(nn, h, sc),
+                f8: plane_lanes(nn, h, sc),
                 f16: plane_lanes(nn, h, sc),
             }
         }

@@ -3,7 +3,7 @@
 //! batch path (four points per call) equal to the scalar one bit for bit, for tapes and fields.
 
 use engine::field::{Field, Local};
-use engine::primitive::{f32x16, f32x4};
+use engine::primitive::{f32x16, f32x4, f32x8, V3};
 use engine::shape::{Axis, Shape};
 use engine::tape::{compile, Tape, MAX_DEPTH};
 use engine::{Environment, Scene};
@@ -619,8 +619,16 @@ fn eval16(tape: &Tape, ps: &[[Vec3; 4]; 4]) -> [f32; 16] {
     tape.eval16(x, y, z).to_array()
 }
 
+/// Two packets as the eight lanes of one (through the generic entry the marcher uses).
+fn eval8(tape: &Tape, ps: &[[Vec3; 4]; 2]) -> [f32; 8] {
+    let at = |k: usize| ps[k / 4][k % 4];
+    let c = |f: fn(Vec3) -> f32| f32x8::new(std::array::from_fn(|k| f(at(k))));
+    tape.eval_lanes(V3::new(c(|p| p.x), c(|p| p.y), c(|p| p.z)))
+        .to_array()
+}
+
 #[test]
-fn eval4_lanes_equal_eval_bit_for_bit() {
+fn simd_lanes_equal_eval_bit_for_bit() {
     let mut rng = Rng(21);
     for (name, s, origin) in varied_shapes() {
         let tape = compile(&s, origin).unwrap();
@@ -645,6 +653,18 @@ fn eval4_lanes_equal_eval_bit_for_bit() {
                     g.to_bits(),
                     want.to_bits(),
                     "{name}: eval16 lane {g} != eval {want} at {p}"
+                );
+            }
+        }
+        for _ in 0..500 {
+            let ps = [0; 2].map(|_| packet(&mut rng, 1.0));
+            let got = eval8(&tape, &ps);
+            for (p, g) in ps.iter().flatten().zip(got) {
+                let want = tape.eval(*p);
+                assert_eq!(
+                    g.to_bits(),
+                    want.to_bits(),
+                    "{name}: eight-lane {g} != eval {want} at {p}"
                 );
             }
         }

@@ -14,9 +14,10 @@
 //! and so do `cone`'s 4x4 quads: an 8x8 quad that must split traces its four quarters as packets
 //! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel, before the
 //! starts below brought them to 2.17). A packet
-//! uses sixteen lanes ([`f32x16`]) while more than four of its rays are active and four ([`f32x4`])
-//! after that, and its normals take three more evaluations in as few lanes as hold the rays that
-//! hit. Patch corners are traced the same way. Every lane counts as an evaluation, spare
+//! uses sixteen lanes ([`f32x16`]) while more than eight of its rays are active, then eight
+//! ([`f32x8`]) while more than four are, then four ([`f32x4`]), and its normals take three more
+//! evaluations in as few lanes as hold the rays that hit (seed demo `cone-lerp` 0.70 → 0.56
+//! evaluations per pixel with the eight-lane width, for the same time). Patch corners are traced the same way. Every lane counts as an evaluation, spare
 //! and finished ones too.
 //!
 //! **Starts.** The last sample of a quad's march, `d` at `t`, leaves a ball around that point with
@@ -48,7 +49,7 @@ use super::{Frame, Method, Quality, TileStats};
 use crate::bounds::CullCone;
 use crate::camera::View;
 use crate::field::{Field, Local};
-use crate::primitive::{f32x16, f32x4, Lane, V3};
+use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
 use crate::shape::Material;
 use glam::Vec3;
 
@@ -829,6 +830,7 @@ impl Marcher<'_, '_> {
                 self.pixel(x, y, span);
             }
             2..=4 => self.packet::<f32x4>(&todo[..n], span),
+            5..=8 => self.packet::<f32x8>(&todo[..n], span),
             _ => self.packet::<f32x16>(&todo[..n], span),
         }
     }
@@ -855,15 +857,20 @@ impl Marcher<'_, '_> {
             rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
-        // Sixteen lanes while more than four rays are active, then four: every lane counts.
+        // Sixteen lanes while more than eight rays are active, then eight, then four: every lane counts.
+        if n > 8 {
+            self.trace_lanes::<f32x16>(&mut rays, span, 8);
+        }
         if n > 4 {
-            self.trace_lanes::<f32x16>(&mut rays, span, 4);
+            self.trace_lanes::<f32x8>(&mut rays, span, 4);
         }
         self.trace_lanes::<f32x4>(&mut rays, span, 0);
         // Normals of the rays that hit, in as few lanes as hold them.
         let mut normal = [[0.0; MAX_LANES]; 3];
-        if rays.found.count_ones() > 4 {
+        if rays.found.count_ones() > 8 {
             self.normals_lanes::<f32x16>(&rays, &span.list, &mut normal);
+        } else if rays.found.count_ones() > 4 {
+            self.normals_lanes::<f32x8>(&rays, &span.list, &mut normal);
         } else if rays.found != 0 {
             self.normals_lanes::<f32x4>(&rays, &span.list, &mut normal);
         }

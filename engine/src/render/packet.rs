@@ -2,13 +2,14 @@
 //! distance formula's [`Lane`] operations: building lanes per ray, reading them back, and masks as
 //! bits.
 //!
-//! Two widths: [`f32x4`] for up to four pixels (a 2x2 quad, a patch's corners) and [`f32x16`] for
-//! up to sixteen (a 4x4 quad). Every lane counts as an evaluation, so the marcher picks the
-//! narrowest type that holds a packet.
+//! Three widths: [`f32x4`] for up to four pixels (a 2x2 quad, a patch's corners), [`f32x8`] for up
+//! to eight and [`f32x16`] for up to sixteen (a 4x4 quad, the corners of four child patches). Every
+//! lane counts as an evaluation, so the marcher picks the narrowest type that holds a packet, and
+//! narrows it as its rays finish.
 
 use super::shade::ShadeLane;
 use crate::field::FieldLane;
-use crate::primitive::{f32x16, f32x4, Lane};
+use crate::primitive::{f32x16, f32x4, f32x8, Lane};
 
 /// Most pixels one packet traces.
 pub const MAX_LANES: usize = 16;
@@ -77,4 +78,5 @@ macro_rules! packet {
 }
 
 packet!(f32x4, 4);
+packet!(f32x8, 8);
 packet!(f32x16, 16);

@@ -14,7 +14,7 @@ use crate::field::Field;
 use crate::primitive::{Lane, V3};
 use crate::scene::{Fog, Lighting, Scene};
 use glam::Vec3;
-use wide::{f32x16, f32x4, i32x16, i32x4};
+use wide::{f32x16, f32x4, f32x8, i32x16, i32x4, i32x8};
 
 /// The lane types lighting runs on (`f32` for single pixels, the packet types): [`Lane`] plus
 /// building `2^n` from exponent bits, which [`exp`] needs.
@@ -42,6 +42,7 @@ macro_rules! shade_lane {
 }
 
 shade_lane!(f32x4, i32x4);
+shade_lane!(f32x8, i32x8);
 shade_lane!(f32x16, i32x16);
 
 /// `e^x`, within 3e-7 relative of `f32::exp` for `x` in `[-87, 88]` (clamped there): `2^n · e^r` with
