@@ -263,7 +263,13 @@ impl Pick {
         if self.in_order {
             return L::load(a);
         }
-        L::load(&self.idx.map(|i| a[i]))
+        // Only the lanes of `L` (a loop of known length, unrolled and inlined; a gather of all
+        // sixteen entries through `array::map` cost seed demo `cone-lerp` 1.05–1.09x frame time).
+        let mut lanes = [0.0; MAX_LANES];
+        for (lane, &i) in lanes.iter_mut().zip(&self.idx).take(L::N) {
+            *lane = a[i];
+        }
+        L::load(&lanes)
     }
 
     /// `a[idx[k]]` from lane `k` of `v`, for the carried rays.
@@ -282,11 +288,11 @@ impl Pick {
     /// Lanes all-one where the carried ray is in the bit set `set`.
     #[inline(always)]
     fn get_mask<L: Packet>(&self, set: u32) -> L {
-        L::load(
-            &self
-                .idx
-                .map(|i| f32::from_bits(0u32.wrapping_sub((set >> i) & 1))),
-        )
+        let mut lanes = [0.0; MAX_LANES];
+        for (lane, &i) in lanes.iter_mut().zip(&self.idx).take(L::N) {
+            *lane = f32::from_bits(0u32.wrapping_sub((set >> i) & 1));
+        }
+        L::load(&lanes)
     }
 
     /// The bit set of the carried rays whose lane of `m` holds.
