@@ -17,8 +17,8 @@
 //! uses sixteen lanes ([`f32x16`]) while more than eight of its rays are active, then eight
 //! ([`f32x8`]) while more than four are, then four ([`f32x4`]), and its normals take three more
 //! evaluations in as few lanes as hold the rays that hit (seed demo `cone-lerp` 0.70 → 0.56
-//! evaluations per pixel with the eight-lane width, for the same time). Patch corners are traced the same way. Every lane counts as an evaluation, spare
-//! and finished ones too.
+//! evaluations per pixel with the eight-lane width, for the same time). Patch corners are traced
+//! the same way. Every lane counts as an evaluation, spare and finished ones too.
 //!
 //! **Starts.** The last sample of a quad's march, `d` at `t`, leaves a ball around that point with
 //! no point within the hit epsilon of a surface (radius `d` less the epsilon). A pixel ray of the
@@ -64,8 +64,10 @@ const NARROW_MIN_PIXELS: u32 = 4;
 pub const NO_HIT: Local = Local::MAX;
 
 /// A tile's per-pixel results, indexed `y * side + x` in tile coordinates. `t`, `rgba` and `object`
-/// hold every pixel's final values (so writing the tile out is three row copies); `who`, `normal`
-/// and `color` are the traced pixels' results, cached for the quads that reuse them.
+/// hold every pixel's final values (so writing the tile out is three row copies); `who`, `point`,
+/// `normal` and `color` are the traced pixels' results, cached for the quads that reuse them (the
+/// patch tests read their hit points rather than recomputing each pixel's direction: 0.96x
+/// `cone-lerp` frame time).
 pub struct GBuffer {
     side: usize,
     pub t: Vec<f32>,
@@ -74,6 +76,7 @@ pub struct GBuffer {
     /// Scene index of the object hit, [`Frame::MISS`](super::Frame::MISS) for a miss.
     pub object: Vec<u32>,
     who: Vec<Local>,
+    point: Vec<Vec3>,
     normal: Vec<Vec3>,
     color: Vec<Vec3>,
     pub steps: Vec<u16>,
@@ -132,6 +135,7 @@ impl GBuffer {
             rgba: vec![0; n],
             object: vec![super::Frame::MISS; n],
             who: vec![NO_HIT; n],
+            point: vec![Vec3::ZERO; n],
             normal: vec![Vec3::ZERO; n],
             color: vec![Vec3::ZERO; n],
             steps: vec![0; n],
@@ -316,6 +320,8 @@ impl Pick {
 struct Hit {
     t: f32,
     who: Local,
+    /// The hit point, camera-relative (the unit pixel direction times `t`).
+    point: Vec3,
     normal: Vec3,
     color: Vec3,
 }
@@ -747,6 +753,7 @@ impl Marcher<'_, '_> {
         (g.who[i] != NO_HIT).then(|| Hit {
             t: g.t[i],
             who: g.who[i],
+            point: g.point[i],
             normal: g.normal[i],
             color: g.color[i],
         })
@@ -773,6 +780,7 @@ impl Marcher<'_, '_> {
                 g.who[i] = h.who;
                 if self.ctx.method == Method::ConeLerp {
                     // Only patches read a traced pixel back.
+                    g.point[i] = h.point;
                     g.normal[i] = h.normal;
                     g.color[i] = h.color;
                 }
@@ -807,6 +815,7 @@ impl Marcher<'_, '_> {
             Hit {
                 t,
                 who,
+                point: dir * t,
                 normal,
                 color: self.ctx.shader.surface(who, normal, t),
             }
@@ -911,6 +920,7 @@ impl Marcher<'_, '_> {
             let hit = (rays.found & (1 << k) != 0).then(|| Hit {
                 t: rays.rt[k],
                 who: rays.rwho[k] as Local,
+                point: Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) * rays.rt[k],
                 normal: Vec3::new(normal[0][k], normal[1][k], normal[2][k]),
                 color: lit(k),
             });
@@ -1211,7 +1221,8 @@ impl Marcher<'_, '_> {
     /// Are the corners (and centre) a patch of this quad tests all traced already?
     fn patch_traced(&self, quad: &Quad) -> bool {
         let done = |(x, y): (u32, u32)| self.gb.done.get(self.gb.index(x - self.x0, y - self.y0));
-        quad.corners().into_iter().chain(quad.centre()).all(done)
+        let [a, b, c, d] = quad.corners();
+        done(a) && done(b) && done(c) && done(d) && quad.centre().is_none_or(done)
     }
 
     /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet.
@@ -1250,8 +1261,7 @@ impl Marcher<'_, '_> {
             return false;
         }
         // All four hit points on one plane (within a pixel footprint): no step or thin object between.
-        let pts: [Vec3; 4] =
-            std::array::from_fn(|k| view.pixel_dir(corners[k].0, corners[k].1) * hits[k].t);
+        let pts = hits.map(|h| h.point);
         let n =
             (hits[0].normal + hits[1].normal + hits[2].normal + hits[3].normal).normalize_or_zero();
         let t_max = hits.iter().map(|h| h.t).fold(0.0, f32::max);
@@ -1265,8 +1275,9 @@ impl Marcher<'_, '_> {
         if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
                 Some(c) if c.who == hits[0].who => {
-                    let pc = view.pixel_dir(cx, cy) * c.t;
-                    if (pc - pts[0]).dot(n).abs() > tol || c.normal.dot(n0) < q.patch_normal_dot {
+                    if (c.point - pts[0]).dot(n).abs() > tol
+                        || c.normal.dot(n0) < q.patch_normal_dot
+                    {
                         return false;
                     }
                 }
