@@ -14,11 +14,14 @@
 //! and so do `cone`'s 4x4 quads: an 8x8 quad that must split traces its four quarters as packets
 //! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel, before the
 //! starts below brought them to 2.17). A packet
-//! uses sixteen lanes ([`f32x16`]) while more than eight of its rays are active, then eight
-//! ([`f32x8`]) while more than four are, then four ([`f32x4`]), and its normals take three more
-//! evaluations in as few lanes as hold the rays that hit (seed demo `cone-lerp` 0.70 → 0.56
-//! evaluations per pixel with the eight-lane width, for the same time). Patch corners are traced
-//! the same way. Every lane counts as an evaluation, spare and finished ones too.
+//! uses the narrowest of four ([`f32x4`]), eight ([`f32x8`]) and sixteen ([`f32x16`]) lanes that
+//! holds its rays, and keeps it to the end: each step evaluates only the halves (and quarters) of
+//! the lanes that still hold an active ray ([`Packet::scan_active`]). Moving the last active rays
+//! into narrower lanes instead cost more than it saved (seed demo `cone-lerp` 0.94x frame time
+//! without it, for 0.56 → 0.65 evaluations per pixel; `cone` 0.96x; `proc:1` 0.96–0.98x). Its
+//! normals take three more evaluations in as few lanes as hold the rays that hit. Patch corners
+//! are traced the same way. Every lane evaluated counts as an evaluation, spare and finished ones
+//! too.
 //!
 //! **Starts.** The last sample of a quad's march, `d` at `t`, leaves a ball around that point with
 //! no point within the hit epsilon of a surface (radius `d` less the epsilon). A pixel ray of the
@@ -872,14 +875,7 @@ impl Marcher<'_, '_> {
             rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
-        // Sixteen lanes while more than eight rays are active, then eight, then four: every lane counts.
-        if n > 8 {
-            self.trace_lanes::<f32x16>(&mut rays, span, 8);
-        }
-        if n > 4 {
-            self.trace_lanes::<f32x8>(&mut rays, span, 4);
-        }
-        self.trace_lanes::<f32x4>(&mut rays, span, 0);
+        self.trace_lanes::<L>(&mut rays, span);
         // Normals of the rays that hit, in as few lanes as hold them.
         let mut normal = [[0.0; MAX_LANES]; 3];
         if rays.found.count_ones() > 8 {
@@ -938,14 +934,26 @@ impl Marcher<'_, '_> {
         self.ctx.field.scan(p, &self.lists.arena[list.clone()])
     }
 
-    /// [`Marcher::trace`] for the active rays of `rays` (at most `L::N`) in lockstep on the lanes of
-    /// `L`, as lane masks: plain sphere tracing with the same hit test, refinement and step limits
-    /// per ray, until at most `until` of them are still active. Rays that finished keep riding along
-    /// (sampling where the nearest active ray does; their values are ignored), as do spare lanes.
-    fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span, until: u32) {
-        if (rays.march | rays.refine).count_ones() <= until {
-            return;
-        }
+    /// Evaluate the field at one point per lane, except in the halves of the lanes where no bit of
+    /// `active` is set (their values are meaningless); every lane evaluated counts.
+    #[inline(always)]
+    fn sample_active<L: Packet>(
+        &mut self,
+        p: V3<L>,
+        list: &std::ops::Range<usize>,
+        active: u32,
+    ) -> (L, L) {
+        let list = &self.lists.arena[list.clone()];
+        let (d, who, lanes) = L::scan_active(self.ctx.field, p, list, active);
+        self.stats.evals += lanes;
+        (d, who)
+    }
+
+    /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`) in lockstep on the lanes of `L`,
+    /// as lane masks: plain sphere tracing with the same hit test, refinement and step limits per
+    /// ray, until none is active. Rays that finished keep riding along (sampling where the nearest
+    /// active ray does; their values are ignored), as do spare lanes.
+    fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span) {
         let pick = Pick::new(rays.march | rays.refine, rays.count, L::N);
         let n = pick.n;
         let q = self.ctx.quality;
@@ -985,7 +993,8 @@ impl Marcher<'_, '_> {
             found = found | fin;
             refine = refine & !fin;
             let active = march | refine;
-            if active.bitmask().count_ones() <= until {
+            let bits = active.bitmask();
+            if bits == 0 {
                 break;
             }
             let at = L::select(march, t, L::select(refine, t2, inf));
@@ -1000,7 +1009,7 @@ impl Marcher<'_, '_> {
                 // lanes just sample at their own distance.
                 L::select(active, at, t)
             };
-            let (d, who) = self.sample_lanes(lanes * at, &list);
+            let (d, who) = self.sample_active(lanes * at, &list, bits);
             steps = steps + (active & one);
             // Marching rays that hit start refining; the others step on.
             let hit = march & d.cmp_lt(eps(t));

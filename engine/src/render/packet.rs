@@ -8,8 +8,8 @@
 //! narrows it as its rays finish.
 
 use super::shade::ShadeLane;
-use crate::field::FieldLane;
-use crate::primitive::{f32x16, f32x4, f32x8, Lane};
+use crate::field::{Field, FieldLane, Local};
+use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
 
 /// Most pixels one packet traces.
 pub const MAX_LANES: usize = 16;
@@ -40,10 +40,40 @@ pub trait Packet:
     fn min_lane(self) -> f32;
     /// `self == o` per lane.
     fn cmp_eq(self, o: Self) -> Self;
+    /// [`Field::scan`] at the lanes of `p`, skipping each half of the lanes whose bits in `active`
+    /// are all clear (those lanes hold no value then); returns the lanes evaluated too.
+    fn scan_active(field: &Field, p: V3<Self>, list: &[Local], active: u32) -> (Self, Self, u64);
+}
+
+/// [`Packet::scan_active`] for a type of two halves of type `$h` (`$n` lanes each): a half whose
+/// lanes are all inactive is not evaluated.
+macro_rules! scan_halves {
+    ($t:ident, $h:ident, $n:expr) => {
+        #[inline(always)]
+        fn scan_active(field: &Field, p: V3<$t>, list: &[Local], active: u32) -> ($t, $t, u64) {
+            let mask = (1u32 << $n) - 1;
+            let (lo, hi) = (active & mask != 0, (active >> $n) & mask != 0);
+            if lo && hi {
+                let (d, who) = field.scan(p, list);
+                return (d, who, 2 * $n);
+            }
+            let half = |v: $t| -> [$h; 2] { bytemuck::cast(v) };
+            let k = usize::from(hi);
+            let p = V3::new(half(p.x)[k], half(p.y)[k], half(p.z)[k]);
+            let (d, who, evaluated) = $h::scan_active(field, p, list, active >> (k * $n));
+            let none = $h::splat(f32::INFINITY);
+            let (d, who) = if hi {
+                ([none, d], [none, who])
+            } else {
+                ([d, none], [who, none])
+            };
+            (bytemuck::cast(d), bytemuck::cast(who), evaluated)
+        }
+    };
 }
 
 macro_rules! packet {
-    ($t:ident, $n:expr) => {
+    ($t:ident, $n:expr, $($scan:tt)*) => {
         impl Packet for $t {
             const N: usize = $n;
             type Lanes = [f32; $n];
@@ -73,10 +103,84 @@ macro_rules! packet {
             fn cmp_eq(self, o: $t) -> $t {
                 self.simd_eq(o)
             }
+            $($scan)*
         }
     };
 }
 
-packet!(f32x4, 4);
-packet!(f32x8, 8);
-packet!(f32x16, 16);
+packet!(
+    f32x4,
+    4,
+    #[inline(always)]
+    fn scan_active(field: &Field, p: V3<f32x4>, list: &[Local], _: u32) -> (f32x4, f32x4, u64) {
+        let (d, who) = field.scan(p, list);
+        (d, who, 4)
+    }
+);
+packet!(f32x8, 8, scan_halves! { f32x8, f32x4, 4 });
+packet!(f32x16, 16, scan_halves! { f32x16, f32x8, 8 });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Environment, Scene, Shape};
+    use glam::{DVec3, Vec3};
+
+    /// Lanes a scan of `active` on `n` lanes evaluates: a half with no active lane is skipped,
+    /// down to four lanes.
+    fn evaluated(active: u32, n: u32) -> u64 {
+        let half = n / 2;
+        let mask = (1 << half) - 1;
+        match (active & mask != 0, (active >> half) & mask != 0) {
+            _ if n == 4 => 4,
+            (true, true) => n as u64,
+            (false, true) => evaluated(active >> half, half),
+            _ => evaluated(active, half),
+        }
+    }
+
+    fn check<L: Packet>(field: &Field, list: &[Local]) {
+        let coord = |c: usize| {
+            let a: [f32; MAX_LANES] = std::array::from_fn(|k| (k * (c + 2)) as f32 * 0.37 - 2.0);
+            L::load(&a)
+        };
+        let p = V3::new(coord(0), coord(1), coord(2));
+        let (want, want_who) = field.scan(p, list);
+        let all = (1u32 << L::N) - 1;
+        for active in (1..=all)
+            .step_by(7)
+            .chain([1, 1 << (L::N - 1), 0b11 << 3, all])
+        {
+            let (d, who, lanes) = L::scan_active(field, p, list, active);
+            assert_eq!(lanes, evaluated(active, L::N as u32), "{active:#b}");
+            for k in (0..L::N).filter(|k| active >> k & 1 != 0) {
+                let (got, exp) = (d.lanes().as_ref()[k], want.lanes().as_ref()[k]);
+                assert_eq!(
+                    got.to_bits(),
+                    exp.to_bits(),
+                    "{} lanes, {active:#b}, lane {k}",
+                    L::N
+                );
+                assert_eq!(who.lanes().as_ref()[k], want_who.lanes().as_ref()[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn active_scans_equal_full_scans_on_the_active_lanes() {
+        let shapes = vec![
+            Shape::sphere(1.0).unwrap(),
+            Shape::cuboid(Vec3::splat(0.5))
+                .unwrap()
+                .translate(DVec3::new(2.0, 0.0, 1.0))
+                .unwrap(),
+        ];
+        let scene = Scene::new(shapes, Environment::default()).unwrap();
+        let field = Field::compile(&scene, DVec3::new(0.5, -3.0, 0.0), &[0, 1]);
+        for list in [&[0, 1][..], &[1], &[]] {
+            check::<f32x4>(&field, list);
+            check::<f32x8>(&field, list);
+            check::<f32x16>(&field, list);
+        }
+    }
+}
