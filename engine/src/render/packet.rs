@@ -45,10 +45,18 @@ pub trait Packet:
     fn scan_active(field: &Field, p: V3<Self>, list: &[Local], active: u32) -> (Self, Self, u64);
 }
 
-/// [`Packet::scan_active`] for a type of two halves of type `$h` (`$n` lanes each): a half whose
-/// lanes are all inactive is not evaluated.
-macro_rules! scan_halves {
+/// [`Packet::scan_active`] and [`Packet::min_lane`] for a type of two halves of type `$h` (`$n`
+/// lanes each): a half whose lanes are all inactive is not evaluated, and the least lane is the
+/// least of the halves' lane minima (a tree of SIMD minima instead of a chain of sixteen scalar
+/// ones: `proc:1` `cone` 0.89–0.96x frame time).
+macro_rules! halves {
     ($t:ident, $h:ident, $n:expr) => {
+        #[inline(always)]
+        fn min_lane(self) -> f32 {
+            let [lo, hi]: [$h; 2] = bytemuck::cast(self);
+            Lane::min(lo, hi).min_lane()
+        }
+
         #[inline(always)]
         fn scan_active(field: &Field, p: V3<$t>, list: &[Local], active: u32) -> ($t, $t, u64) {
             let mask = (1u32 << $n) - 1;
@@ -72,53 +80,61 @@ macro_rules! scan_halves {
     };
 }
 
-macro_rules! packet {
-    ($t:ident, $n:expr, $($scan:tt)*) => {
-        impl Packet for $t {
-            const N: usize = $n;
-            type Lanes = [f32; $n];
-            #[inline(always)]
-            fn load(a: &[f32]) -> $t {
-                let a: [f32; $n] = a[..$n].try_into().expect("N lanes");
-                $t::new(a)
-            }
-            #[inline(always)]
-            fn lanes(self) -> [f32; $n] {
-                self.to_array()
-            }
-            #[inline(always)]
-            fn bitmask(self) -> u32 {
-                self.to_bitmask() as u32
-            }
-            type Ints = [i32; $n];
-            #[inline(always)]
-            fn trunc_lanes(self) -> [i32; $n] {
-                self.fast_trunc_int().to_array()
-            }
-            #[inline(always)]
-            fn min_lane(self) -> f32 {
-                self.to_array().into_iter().fold(f32::INFINITY, Lane::min)
-            }
-            #[inline(always)]
-            fn cmp_eq(self, o: $t) -> $t {
-                self.simd_eq(o)
-            }
-            $($scan)*
+/// The items of a [`Packet`] impl that are the same for every width: `$t` of `$n` lanes.
+macro_rules! packet_common {
+    ($t:ident, $n:expr) => {
+        const N: usize = $n;
+        type Lanes = [f32; $n];
+        #[inline(always)]
+        fn load(a: &[f32]) -> $t {
+            let a: [f32; $n] = a[..$n].try_into().expect("N lanes");
+            $t::new(a)
+        }
+        #[inline(always)]
+        fn lanes(self) -> [f32; $n] {
+            self.to_array()
+        }
+        #[inline(always)]
+        fn bitmask(self) -> u32 {
+            self.to_bitmask() as u32
+        }
+        type Ints = [i32; $n];
+        #[inline(always)]
+        fn trunc_lanes(self) -> [i32; $n] {
+            self.fast_trunc_int().to_array()
+        }
+        #[inline(always)]
+        fn cmp_eq(self, o: $t) -> $t {
+            self.simd_eq(o)
         }
     };
 }
 
-packet!(
-    f32x4,
-    4,
+impl Packet for f32x4 {
+    packet_common!(f32x4, 4);
+
     #[inline(always)]
     fn scan_active(field: &Field, p: V3<f32x4>, list: &[Local], _: u32) -> (f32x4, f32x4, u64) {
         let (d, who) = field.scan(p, list);
         (d, who, 4)
     }
-);
-packet!(f32x8, 8, scan_halves! { f32x8, f32x4, 4 });
-packet!(f32x16, 16, scan_halves! { f32x16, f32x8, 8 });
+
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        let [a, b, c, d] = self.to_array();
+        Lane::min(Lane::min(a, b), Lane::min(c, d))
+    }
+}
+
+impl Packet for f32x8 {
+    packet_common!(f32x8, 8);
+    halves!(f32x8, f32x4, 4);
+}
+
+impl Packet for f32x16 {
+    packet_common!(f32x16, 16);
+    halves!(f32x16, f32x8, 8);
+}
 
 #[cfg(test)]
 mod tests {
@@ -164,6 +180,30 @@ mod tests {
                 assert_eq!(who.lanes().as_ref()[k], want_who.lanes().as_ref()[k]);
             }
         }
+    }
+
+    fn least<L: Packet>() {
+        let mut state = 7u32;
+        for round in 0..200 {
+            let a: [f32; MAX_LANES] = std::array::from_fn(|k| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                match (state >> 28, round % 3) {
+                    (0, _) => f32::INFINITY,
+                    (_, 0) => (state >> 8) as f32,
+                    _ => (state >> 8) as f32 / 1e6 - (k as f32),
+                }
+            });
+            let want = a[..L::N].iter().copied().fold(f32::INFINITY, Lane::min);
+            assert_eq!(L::load(&a).min_lane(), want, "{:?}", &a[..L::N]);
+        }
+        assert_eq!(L::splat(f32::INFINITY).min_lane(), f32::INFINITY);
+    }
+
+    #[test]
+    fn least_lane_is_the_minimum_on_every_width() {
+        least::<f32x4>();
+        least::<f32x8>();
+        least::<f32x16>();
     }
 
     #[test]
