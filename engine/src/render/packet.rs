@@ -1,11 +1,12 @@
 //! The SIMD lane types the marcher traces pixel packets with, and what it needs of them beyond a
-//! distance formula's [`Lane`] operations: building lanes per ray, reading them back, and masks as
-//! bits.
+//! distance formula's [`Lane`] operations: building lanes per ray, reading them back, masks as
+//! bits, the least lane, and a field scan that skips idle lanes.
 //!
 //! Three widths: [`f32x4`] for up to four pixels (a 2x2 quad, a patch's corners), [`f32x8`] for up
 //! to eight and [`f32x16`] for up to sixteen (a 4x4 quad, the corners of four child patches). Every
-//! lane counts as an evaluation, so the marcher picks the narrowest type that holds a packet, and
-//! narrows it as its rays finish.
+//! lane evaluated counts as an evaluation, so the marcher picks the narrowest type that holds a
+//! packet; as its rays finish, [`Packet::scan_active`] evaluates only the halves (down to quarters
+//! of four lanes) that still hold an active ray, without moving rays between lanes.
 
 use super::shade::ShadeLane;
 use crate::field::{Field, FieldLane, Local};
