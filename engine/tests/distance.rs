@@ -627,6 +627,18 @@ fn eval8(tape: &Tape, ps: &[[Vec3; 4]; 2]) -> [f32; 8] {
         .to_array()
 }
 
+/// Every lane of `got` is exactly `eval` at its point.
+fn assert_lanes(tape: &Tape, what: &str, points: &[Vec3], got: &[f32]) {
+    for (p, g) in points.iter().zip(got) {
+        let want = tape.eval(*p);
+        assert_eq!(
+            g.to_bits(),
+            want.to_bits(),
+            "{what} lane {g} != eval {want} at {p}"
+        );
+    }
+}
+
 #[test]
 fn simd_lanes_equal_eval_bit_for_bit() {
     let mut rng = Rng(21);
@@ -634,39 +646,22 @@ fn simd_lanes_equal_eval_bit_for_bit() {
         let tape = compile(&s, origin).unwrap();
         for _ in 0..1000 {
             let ps = packet(&mut rng, 1.0);
-            let got = eval4(&tape, &ps);
-            for (p, g) in ps.iter().zip(got) {
-                let want = tape.eval(*p);
-                assert_eq!(
-                    g.to_bits(),
-                    want.to_bits(),
-                    "{name}: eval4 lane {g} != eval {want} at {p}"
-                );
-            }
+            assert_lanes(&tape, &format!("{name}: eval4"), &ps, &eval4(&tape, &ps));
         }
         for _ in 0..250 {
             let ps = [0; 4].map(|_| packet(&mut rng, 1.0));
             let got = eval16(&tape, &ps);
-            for (p, g) in ps.iter().flatten().zip(got) {
-                let want = tape.eval(*p);
-                assert_eq!(
-                    g.to_bits(),
-                    want.to_bits(),
-                    "{name}: eval16 lane {g} != eval {want} at {p}"
-                );
-            }
+            assert_lanes(&tape, &format!("{name}: eval16"), ps.as_flattened(), &got);
         }
         for _ in 0..500 {
             let ps = [0; 2].map(|_| packet(&mut rng, 1.0));
             let got = eval8(&tape, &ps);
-            for (p, g) in ps.iter().flatten().zip(got) {
-                let want = tape.eval(*p);
-                assert_eq!(
-                    g.to_bits(),
-                    want.to_bits(),
-                    "{name}: eight-lane {g} != eval {want} at {p}"
-                );
-            }
+            assert_lanes(
+                &tape,
+                &format!("{name}: eight-lane"),
+                ps.as_flattened(),
+                &got,
+            );
         }
     }
 }
