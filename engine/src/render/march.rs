@@ -198,31 +198,28 @@ fn hit_slope(s: f32, pixel_size: f32, eps_scale: f32) -> f32 {
 /// What tracing one ray found: hit distance, field value there and object, or `None` for a miss.
 type Traced = Option<(f32, f32, Local)>;
 
-/// The rays of a packet being traced, one array entry per ray: direction, march distance and
-/// steps; as bit sets, which are still marching, refining a hit, or done with one; and the hit being
-/// refined (distance, field value, epsilon where first found, refinement steps, object as a float).
+/// The rays of a packet, one array entry per ray (entries from `count` up to the lane width are
+/// spare lanes, which repeat the last ray): direction and start distance; once traced, the steps
+/// taken, the rays that hit as a bit set, and each hit's distance, field value and object (as a
+/// float).
 #[derive(Clone, Copy, Default)]
 struct Rays {
-    /// Rays in the packet (entries beyond are unused).
+    /// Rays in the packet.
     count: usize,
     dir: [[f32; MAX_LANES]; 3],
     t: [f32; MAX_LANES],
     steps: [f32; MAX_LANES],
-    march: u32,
-    refine: u32,
     found: u32,
     rt: [f32; MAX_LANES],
     rd: [f32; MAX_LANES],
-    reps: [f32; MAX_LANES],
-    rk: [f32; MAX_LANES],
     rwho: [f32; MAX_LANES],
 }
 
-/// Which rays of a [`Rays`] the lanes of a packet carry: lane `k` carries ray `idx[k]` for the
-/// first `n` lanes. When the rays are `0..n` in order (the usual case), moving them in and out of
-/// lanes is plain loads and stores and the spare lanes carry the entries after them (finished rays,
-/// or unused entries, whose directions repeat the last pixel's); otherwise spare lanes repeat the
-/// last ray. Spare lanes are masked out of every decision.
+/// Which rays of a [`Rays`] the lanes of a normal probe carry (the rays that hit, in as few lanes
+/// as hold them): lane `k` carries ray `idx[k]` for the first `n` lanes. When the rays are `0..n`
+/// in order (the usual case), moving them in and out of lanes is plain loads and stores and the
+/// spare lanes carry the entries after them (misses, or spare entries, whose directions repeat
+/// the last pixel's); otherwise spare lanes repeat the last ray. Spare lanes' results are ignored.
 struct Pick {
     idx: [usize; MAX_LANES],
     n: usize,
@@ -271,7 +268,8 @@ impl Pick {
             return L::load(a);
         }
         // Only the lanes of `L` (a loop of known length, unrolled and inlined; a gather of all
-        // sixteen entries through `array::map` cost seed demo `cone-lerp` 1.05–1.09x frame time).
+        // sixteen entries through `array::map` cost seed demo `cone-lerp` 1.05–1.09x frame time
+        // when packets also moved their last rays into narrower lanes this way).
         let mut lanes = [0.0; MAX_LANES];
         for (lane, &i) in lanes.iter_mut().zip(&self.idx).take(L::N) {
             *lane = a[i];
@@ -290,31 +288,6 @@ impl Pick {
         for (k, &i) in self.idx[..self.n].iter().enumerate() {
             a[i] = v.as_ref()[k];
         }
-    }
-
-    /// Lanes all-one where the carried ray is in the bit set `set`.
-    #[inline(always)]
-    fn get_mask<L: Packet>(&self, set: u32) -> L {
-        let mut lanes = [0.0; MAX_LANES];
-        for (lane, &i) in lanes.iter_mut().zip(&self.idx).take(L::N) {
-            *lane = f32::from_bits(0u32.wrapping_sub((set >> i) & 1));
-        }
-        L::load(&lanes)
-    }
-
-    /// The bit set of the carried rays whose lane of `m` holds.
-    #[inline(always)]
-    fn put_mask<L: Packet>(&self, m: L) -> u32 {
-        let bits = m.bitmask() & ((1u32 << self.n) - 1);
-        if self.in_order {
-            return bits;
-        }
-        (0..self.n).fold(0, |set, k| set | ((bits >> k) & 1) << self.idx[k])
-    }
-
-    /// The bit set of the carried rays.
-    fn all(&self) -> u32 {
-        self.idx[..self.n].iter().fold(0, |set, &i| set | 1 << i)
     }
 }
 
@@ -859,9 +832,6 @@ impl Marcher<'_, '_> {
         let n = todo.len();
         let mut rays = Rays {
             count: n,
-            t: [span.t; MAX_LANES],
-            rwho: [NO_HIT as f32; MAX_LANES],
-            march: (1u32 << n) - 1,
             ..Rays::default()
         };
         // Pixel centres (spare lanes repeat the last pixel).
@@ -949,16 +919,18 @@ impl Marcher<'_, '_> {
         (d, who)
     }
 
-    /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`) in lockstep on the lanes of `L`,
-    /// as lane masks: plain sphere tracing with the same hit test, refinement and step limits per
-    /// ray, until none is active. Rays that finished keep riding along (sampling where the nearest
-    /// active ray does; their values are ignored), as do spare lanes.
+    /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`), from their start distances, in
+    /// lockstep on the lanes of `L`, as lane masks: plain sphere tracing with the same hit test,
+    /// refinement and step limits per ray, until none is active. Rays that finished keep riding
+    /// along (sampling where the nearest active ray does; their values are ignored), as do spare
+    /// lanes. Writes each ray's steps, and the hits.
     fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span) {
-        let pick = Pick::new(rays.march | rays.refine, rays.count, L::N);
-        let n = pick.n;
         let q = self.ctx.quality;
-        let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
-        let lanes = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
+        let lanes = V3::new(
+            L::load(&rays.dir[0]),
+            L::load(&rays.dir[1]),
+            L::load(&rays.dir[2]),
+        );
         let splat = L::splat;
         let (zero, one, inf) = (splat(0.0), splat(1.0), splat(f32::INFINITY));
         let (ts, tfar, max_steps) = (splat(span.t), splat(span.t_far), splat(q.max_steps as f32));
@@ -970,15 +942,13 @@ impl Marcher<'_, '_> {
         const IOTA: [f32; MAX_LANES] = [
             0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
         ];
-        let real = L::load(&IOTA).cmp_lt(splat(n as f32));
-        let (mut t, mut steps) = (get(&rays.t), get(&rays.steps));
-        // Lane masks: still marching, refining a hit, finished with a hit.
-        let mut march = pick.get_mask::<L>(rays.march) & real;
-        let mut refine = pick.get_mask::<L>(rays.refine) & real;
-        let mut found = pick.get_mask::<L>(rays.found) & real;
+        let (mut t, mut steps) = (L::load(&rays.t), zero);
+        // Lane masks: still marching (every real ray at first), refining a hit, finished with one.
+        let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
+        let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
         // The hit being refined: distance, field value, epsilon where first found, extra steps, object.
-        let (mut rt, mut rd, mut reps) = (get(&rays.rt), get(&rays.rd), get(&rays.reps));
-        let (mut rk, mut rwho) = (get(&rays.rk), get(&rays.rwho));
+        let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
+        let mut rwho = splat(NO_HIT as f32);
         let mut list = span.list.clone();
         loop {
             // A marching ray past the far distance or out of steps misses.
@@ -1025,17 +995,15 @@ impl Marcher<'_, '_> {
             march = march & !hit;
             refine = hit | stay;
         }
-        let mine = pick.all();
-        rays.march = (rays.march & !mine) | pick.put_mask(march);
-        rays.refine = (rays.refine & !mine) | pick.put_mask(refine);
-        rays.found = (rays.found & !mine) | pick.put_mask(found);
-        pick.put(t, &mut rays.t);
-        pick.put(steps, &mut rays.steps);
-        pick.put(rt, &mut rays.rt);
-        pick.put(rd, &mut rays.rd);
-        pick.put(reps, &mut rays.reps);
-        pick.put(rk, &mut rays.rk);
-        pick.put(rwho, &mut rays.rwho);
+        rays.found = found.bitmask();
+        for (v, a) in [
+            (steps, &mut rays.steps),
+            (rt, &mut rays.rt),
+            (rd, &mut rays.rd),
+            (rwho, &mut rays.rwho),
+        ] {
+            a[..L::N].copy_from_slice(v.lanes().as_ref());
+        }
     }
 
     /// Forward-difference normals (as [`Marcher::normal`], bit for bit) of the rays that hit (at
@@ -1270,7 +1238,7 @@ impl Marcher<'_, '_> {
             return false;
         }
         // All four hit points on one plane (within a pixel footprint): no step or thin object between.
-        let pts = hits.map(|h| h.point);
+        let pts = [hits[0].point, hits[1].point, hits[2].point, hits[3].point];
         let n =
             (hits[0].normal + hits[1].normal + hits[2].normal + hits[3].normal).normalize_or_zero();
         let t_max = hits.iter().map(|h| h.t).fold(0.0, f32::max);

@@ -42,7 +42,8 @@ pub trait Packet:
     /// `self == o` per lane.
     fn cmp_eq(self, o: Self) -> Self;
     /// [`Field::scan`] at the lanes of `p`, skipping each half of the lanes whose bits in `active`
-    /// are all clear (those lanes hold no value then); returns the lanes evaluated too.
+    /// are all clear (those lanes hold no value then; with no bit set, the first four lanes are
+    /// evaluated); returns the lanes evaluated too.
     fn scan_active(field: &Field, p: V3<Self>, list: &[Local], active: u32) -> (Self, Self, u64);
 }
 
