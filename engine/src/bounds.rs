@@ -154,6 +154,33 @@ impl Aabb32 {
         let (a, b, ok) = cone.ranges(v(self.lo), v(self.hi), t0, t1);
         ok.then_some((a, b))
     }
+
+    /// Rays from the origin, one per lane (`inv`: the reciprocals of their unit directions, every
+    /// component finite and nonzero), against this box grown by `t·k + pad` at ray distance `t`:
+    /// each lane's range within `[t0, t1]` over which its ray can come that close to the box, empty
+    /// (`a > b`) if it never does. Conservative as [`Aabb32::cone_range`]: the box is grown by the
+    /// largest radius over the range, twice, narrowing. An infinite box gives `[t0, t1]`.
+    #[inline(always)]
+    pub fn ray_ranges<L: Lane>(&self, inv: V3<L>, k: f32, pad: f32, t0: L, t1: L) -> (L, L) {
+        let (a, b) = self.ray_slab(inv, t1 * L::splat(k) + L::splat(pad), t0, t1);
+        self.ray_slab(inv, b * L::splat(k) + L::splat(pad), a, b)
+    }
+
+    #[inline(always)]
+    fn ray_slab<L: Lane>(&self, inv: V3<L>, r: L, t0: L, t1: L) -> (L, L) {
+        let (mut a, mut b) = (t0, t1);
+        for (lo, hi, inv) in [
+            (self.lo.x, self.hi.x, inv.x),
+            (self.lo.y, self.hi.y, inv.y),
+            (self.lo.z, self.hi.z, inv.z),
+        ] {
+            // `inv` is finite and nonzero, so neither product is NaN (an infinite side gives ±inf).
+            let (u, v) = ((L::splat(lo) - r) * inv, (L::splat(hi) + r) * inv);
+            a = a.max(u.min(v));
+            b = b.min(u.max(v));
+        }
+        (a, b)
+    }
 }
 
 /// A cone with its apex at the origin, unit axis `dir` (and its reciprocal) and radius `t * s + pad`
@@ -383,4 +410,83 @@ fn rotate_infinite(b: &Aabb, m: DMat3) -> Aabb {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::primitive::f32x8;
+    use proptest::prelude::*;
+
+    fn unit(x: f32, y: f32, z: f32) -> Option<Vec3> {
+        let d = Vec3::new(x, y, z).normalize_or_zero();
+        // The contract: no zero component.
+        (d.abs().min_element() > 1e-3).then_some(d)
+    }
+
+    proptest! {
+        /// Every point of a ray that comes within the grown radius of the box is inside the
+        /// range `ray_ranges` gives, and eight lanes give what one ray does, bit for bit.
+        #[test]
+        fn ray_ranges_hold_every_close_point(
+            lo in prop::array::uniform3(-10.0f32..10.0),
+            size in prop::array::uniform3(0.01f32..8.0),
+            d in prop::array::uniform3(-1.0f32..1.0),
+            k in 0.0f32..0.01,
+            pad in 0.001f32..0.1,
+            t0 in 0.0f32..5.0,
+            len in 0.0f32..60.0,
+        ) {
+            let Some(dir) = unit(d[0], d[1], d[2]) else { return Ok(()) };
+            let lo = Vec3::from(lo);
+            let bx = Aabb32 { lo, hi: lo + Vec3::from(size) };
+            let t1 = t0 + len;
+            let inv = dir.recip();
+            let (a, b) = bx.ray_ranges(V3::new(inv.x, inv.y, inv.z), k, pad, t0, t1);
+            for i in 0..=400 {
+                let t = t0 + (t1 - t0) * i as f32 / 400.0;
+                // Strictly inside the grown radius, beyond rounding.
+                if bx.distance(dir * t) < t * k + pad - 1e-4 {
+                    prop_assert!(a <= t + 1e-4 && t <= b + 1e-4, "t {t} outside [{a}, {b}]");
+                }
+            }
+            let s = f32x8::splat;
+            let (la, lb) = bx.ray_ranges(V3::new(s(inv.x), s(inv.y), s(inv.z)), k, pad, s(t0), s(t1));
+            for lane in 0..8 {
+                prop_assert_eq!(la.to_array()[lane].to_bits(), a.to_bits());
+                prop_assert_eq!(lb.to_array()[lane].to_bits(), b.to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn rays_past_a_box_get_an_empty_range_and_infinite_boxes_all_of_it() {
+        let bx = Aabb32 {
+            lo: Vec3::new(-1.0, 9.0, -1.0),
+            hi: Vec3::new(1.0, 11.0, 1.0),
+        };
+        let v = |d: Vec3| {
+            let inv = d.normalize().recip();
+            V3::new(inv.x, inv.y, inv.z)
+        };
+        // Straight at it: the faces at 9 and 11, less and plus the radius at the far end of the first
+        // pass's range (11 + 0.11 for the radius 0.11 at 100), 0.0211.
+        let (a, b) = bx.ray_ranges(v(Vec3::new(1e-7, 1.0, 1e-7)), 0.001, 0.01, 0.0, 100.0);
+        let r = 11.11 * 0.001 + 0.01;
+        assert!(
+            (a - (9.0 - r)).abs() < 1e-4 && (b - (11.0 + r)).abs() < 1e-4,
+            "[{a}, {b}]"
+        );
+        // Passing 2 units to the side of it, with a radius of at most 0.11.
+        let (a, b) = bx.ray_ranges(v(Vec3::new(0.3, 1.0, 0.0)), 0.001, 0.1, 0.0, 100.0);
+        assert!(a > b, "[{a}, {b}]");
+        let all = Aabb32 {
+            lo: Vec3::NEG_INFINITY,
+            hi: Vec3::INFINITY,
+        };
+        assert_eq!(
+            all.ray_ranges(v(Vec3::new(0.3, 1.0, 0.0)), 0.001, 0.1, 2.0, 50.0),
+            (2.0, 50.0)
+        );
+    }
 }

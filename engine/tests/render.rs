@@ -277,3 +277,58 @@ fn quad_cones_contain_every_pixel_ray() {
         }
     }
 }
+
+#[test]
+fn rays_that_pass_every_box_take_no_step() {
+    // Two spheres to the left of the view; tiles far from them are culled whole, and the pixel
+    // rays of the tiles around them that pass outside both boxes must not march either.
+    let scene = engine::script::load_str(
+        "add(sphere(1.0).at(-3.0, 10.0, 0.5)); add(sphere(0.7).at(-1.0, 12.0, -0.5));\n\
+         camera(#{ pos: [0, 0, 0], look_at: [0, 1, 0], fov: 60 });",
+        "two_spheres.rhai",
+    )
+    .expect("scene loads");
+    let cam = scene.env.camera;
+    let (w, h) = (160, 90);
+    let view = cam.view(w, h);
+    // The boxes, grown by more than any hit epsilon here.
+    let boxes = [
+        (Vec3::new(-4.1, 8.9, -0.6), Vec3::new(-1.9, 11.1, 1.6)),
+        (Vec3::new(-1.8, 11.2, -1.3), Vec3::new(-0.2, 12.8, 0.3)),
+    ];
+    let meets = |d: Vec3| {
+        boxes.iter().any(|&(lo, hi)| {
+            let (u, v) = (lo / d, hi / d);
+            u.min(v).max_element() <= u.max(v).min_element()
+        })
+    };
+    for method in [Method::Sphere, Method::Relaxed] {
+        let settings = RenderSettings {
+            method,
+            quality: scene.env.quality,
+            debug: engine::DebugView::Steps,
+        };
+        let mut frame = Frame::new(w, h);
+        render(&scene, &cam, &settings, &mut frame).expect("renders");
+        let px = |x: u32, y: u32| {
+            let i = 4 * (y * w + x) as usize;
+            [frame.rgba[i], frame.rgba[i + 1], frame.rgba[i + 2]]
+        };
+        // The step heat map is pure blue at zero steps.
+        let (mut passed, mut marched) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                if meets(view.pixel_dir(x, y)) {
+                    marched += (px(x, y) != [0, 0, 255]) as u32;
+                } else {
+                    assert_eq!(px(x, y), [0, 0, 255], "{method}: pixel {x},{y} took steps");
+                    passed += 1;
+                }
+            }
+        }
+        assert!(
+            passed > 0 && marched > 0,
+            "{method}: {passed} passed, {marched} marched"
+        );
+    }
+}

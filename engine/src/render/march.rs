@@ -30,6 +30,15 @@
 //! `cone-lerp` 0.75 → 0.70 evaluations per pixel, and closer to `sphere`: 48.0 → 49.5 dB and
 //! 48.2 → 49.0 dB).
 //!
+//! **Ray ranges.** Every object's field is at least the signed distance to its box, so a ray can
+//! only hit where it comes within its hit epsilon of one of its list's boxes. Before a ray (or a
+//! packet's rays, one per lane) takes a step, it is clipped against them: it starts where it first
+//! meets one and misses once past the last ([`Marcher::clip`]). Rays just past a silhouette that
+//! would have grazed it for dozens of steps take none (seed demo `cone-lerp` 0.645 → 0.578
+//! evaluations per pixel, 0.97x frame time; `proc:1` `cone` 7.36 → 5.00, 0.80x), and rays that stopped
+//! at the step limit there no longer show as hits (`sphere` against the seed demo's reference: 32
+//! → 8 silhouette pixels differ).
+//!
 //! **Culling.** Each child keeps only the objects whose grown box its cone meets within `[t, t_far]`, and
 //! tightens `t_far` (beyond it no ray of the quad can hit anything). An occlusion probe just past where a
 //! quad stopped tightens `t_far` further when every ray of the quad is inside solid there.
@@ -622,11 +631,41 @@ impl Marcher<'_, '_> {
         self.ctx.field.nearest(p, &self.lists.arena[list.clone()])
     }
 
+    /// Where the rays along unit directions `dir` (one per lane), starting at `t`, can hit an
+    /// object of `list`: from where each first comes within its hit epsilon of one of the objects'
+    /// boxes to where it last leaves one, within `[t, t_far]`; a ray that meets no box gets an
+    /// empty range (its start past its end). Every object's field is at least its box's signed
+    /// distance, so outside the boxes grown by the epsilon no sample can hit.
+    #[inline(always)]
+    fn clip<L: Lane>(&self, dir: V3<L>, t: L, t_far: f32, list: &std::ops::Range<usize>) -> (L, L) {
+        let k = L::splat;
+        let objects = &self.lists.arena[list.clone()];
+        // No zero components: a ray parallel to a slab moves less than 1e-27 across it.
+        let tiny = k(1e-30);
+        let away = |c: L| L::select(c.abs().cmp_lt(tiny), tiny, c);
+        let inv = V3::new(
+            k(1.0) / away(dir.x),
+            k(1.0) / away(dir.y),
+            k(1.0) / away(dir.z),
+        );
+        let q = &self.ctx.quality;
+        let slope = self.ctx.view.pixel_size * q.eps_scale;
+        let (mut near, mut far) = (k(f32::INFINITY), k(0.0));
+        for &i in objects {
+            let bx = &self.ctx.field.culling[i as usize];
+            let (a, b) = bx.ray_ranges(inv, slope, q.eps_min, t, k(t_far));
+            let meets = a.cmp_le(b);
+            near = L::select(meets, near.min(a), near);
+            far = L::select(meets, far.max(b), far);
+        }
+        (near, far)
+    }
+
     /// Sphere-trace (or over-relax, per method) one ray from `t`; returns the hit and the steps taken.
     fn trace(
         &mut self,
         dir: Vec3,
-        mut t: f32,
+        t: f32,
         list: &std::ops::Range<usize>,
         t_far: f32,
     ) -> (Traced, u32) {
@@ -641,6 +680,8 @@ impl Marcher<'_, '_> {
         let mut steps = 0;
         let mut list = list.clone();
         let t_start = t;
+        let (near, t_far) = self.clip(V3::new(dir.x, dir.y, dir.z), t, t_far, &list);
+        let mut t = near;
         while steps < q.max_steps {
             if t > t_far {
                 match safe {
@@ -933,7 +974,7 @@ impl Marcher<'_, '_> {
         );
         let splat = L::splat;
         let (zero, one, inf) = (splat(0.0), splat(1.0), splat(f32::INFINITY));
-        let (ts, tfar, max_steps) = (splat(span.t), splat(span.t_far), splat(q.max_steps as f32));
+        let (ts, max_steps) = (splat(span.t), splat(q.max_steps as f32));
         let (eps_k, eps_min) = (
             splat(self.ctx.view.pixel_size * q.eps_scale),
             splat(q.eps_min),
@@ -942,7 +983,8 @@ impl Marcher<'_, '_> {
         const IOTA: [f32; MAX_LANES] = [
             0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
         ];
-        let (mut t, mut steps) = (L::load(&rays.t), zero);
+        let (t, tfar) = self.clip(lanes, L::load(&rays.t), span.t_far, &span.list);
+        let (mut t, mut steps) = (t, zero);
         // Lane masks: still marching (every real ray at first), refining a hit, finished with one.
         let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
         let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
