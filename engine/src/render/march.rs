@@ -64,6 +64,11 @@ use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
 use crate::shape::Material;
 use glam::Vec3;
+use wide::i32x8;
+
+/// Column offsets `0..8`, as integers and as floats.
+const IOTA8: i32x8 = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
+const IOTA8F: [f32; 8] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
 const REFINE_STEPS: u32 = 1;
@@ -186,14 +191,56 @@ pub struct FrameCtx<'a> {
     pub counters: bool,
 }
 
-/// `v` truncated toward zero per component, as one SIMD conversion (`v` is in `i32` range, so this
-/// is `as_ivec3` without its per-component saturation checks).
-#[inline(always)]
-fn trunc3(v: Vec3) -> glam::IVec3 {
-    let [x, y, z, _] = f32x4::from([v.x, v.y, v.z, 0.0])
-        .fast_trunc_int()
-        .to_array();
-    glam::IVec3::new(x, y, z)
+/// Bilinear colours of a patch of `w × h` pixels whose top-left is `rgba[i0]` (rows `stride` apart)
+/// from its corner colours `fixed` (top-left, top-right, bottom-left, bottom-right; 16.16 fixed
+/// point of 0..=255 per channel) at relative positions `column · inv_w`, `row · inv_h`, packed as
+/// opaque RGBA8. Each row's left end and step are found in floating point, eight rows at a time
+/// (no integer division per row); along the row the colour is integer multiply-adds and packing is
+/// shifts, eight columns at a time, with no float-to-byte conversion per pixel.
+#[allow(clippy::too_many_arguments)]
+fn lerp_rows(
+    rgba: &mut [u32],
+    i0: usize,
+    stride: usize,
+    w: usize,
+    h: usize,
+    fixed: [Vec3; 4],
+    inv_w: f32,
+    inv_h: f32,
+) {
+    let s = f32x8::splat;
+    for y0 in (0..h).step_by(8) {
+        let v = (f32x8::new(IOTA8F) + s(y0 as f32)) * s(inv_h);
+        // Per channel, the rows' left ends and steps.
+        let (mut c0, mut dc) = ([[0i32; 8]; 3], [[0i32; 8]; 3]);
+        for ch in 0..3 {
+            let (f0, f1, f2, f3) = (fixed[0][ch], fixed[1][ch], fixed[2][ch], fixed[3][ch]);
+            let cl = s(f0) + s(f2 - f0) * v;
+            let cr = s(f1) + s(f3 - f1) * v;
+            c0[ch] = cl.fast_trunc_int().to_array();
+            dc[ch] = ((cr - cl) * s(inv_w)).fast_trunc_int().to_array();
+        }
+        for y in 0..(h - y0).min(8) {
+            let start = i0 + (y0 + y) * stride;
+            let k = |ch: usize| (i32x8::splat(c0[ch][y]), i32x8::splat(dc[ch][y]));
+            let ((r0, dr), (g0, dg), (b0, db)) = (k(0), k(1), k(2));
+            for (j, out) in rgba[start..start + w].chunks_mut(8).enumerate() {
+                let k = IOTA8 + i32x8::splat(8 * j as i32);
+                let (r, g, b) = (r0 + dr * k, g0 + dg * k, b0 + db * k);
+                let px = (r >> 16) | (g >> 16) << 8 | (b >> 16) << 16 | i32x8::splat(-0x0100_0000);
+                let px: [u32; 8] = bytemuck::cast(px);
+                match <&mut [u32; 8]>::try_from(&mut *out) {
+                    // A whole vector store (a slice copy would call `memcpy` per row).
+                    Ok(whole) => *whole = px,
+                    Err(_) => {
+                        for (o, p) in out.iter_mut().zip(px) {
+                            *o = p;
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
@@ -1262,28 +1309,25 @@ impl Marcher<'_, '_> {
         let corners = quad.corners();
         // Traced pixels are cached, so when a test fails the children reuse these results.
         self.trace_pixels(&corners, span);
-        let hit = |k: usize| {
-            let (x, y) = corners[k];
-            self.traced(self.gb.index(x - self.x0, y - self.y0))
-        };
-        let (Some(a), Some(b), Some(c), Some(d)) = (hit(0), hit(1), hit(2), hit(3)) else {
+        // The corners' results, read straight from the G-buffer's arrays.
+        let at = corners.map(|(x, y)| self.gb.index(x - self.x0, y - self.y0));
+        let g = &*self.gb;
+        let who = g.who[at[0]];
+        if who == NO_HIT || at.iter().any(|&i| g.who[i] != who) {
             return false;
-        };
-        let hits = [a, b, c, d];
+        }
         let q = self.ctx.quality;
         let view = self.ctx.view;
-        let n0 = hits[0].normal;
-        if hits
-            .iter()
-            .any(|h| h.who != hits[0].who || h.normal.dot(n0) < q.patch_normal_dot)
-        {
+        let normals = at.map(|i| g.normal[i]);
+        let n0 = normals[0];
+        if normals.iter().any(|m| m.dot(n0) < q.patch_normal_dot) {
             return false;
         }
         // All four hit points on one plane (within a pixel footprint): no step or thin object between.
-        let pts = [hits[0].point, hits[1].point, hits[2].point, hits[3].point];
-        let n =
-            (hits[0].normal + hits[1].normal + hits[2].normal + hits[3].normal).normalize_or_zero();
-        let t_max = hits.iter().map(|h| h.t).fold(0.0, f32::max);
+        let pts = at.map(|i| g.point[i]);
+        let ts = at.map(|i| g.t[i]);
+        let n = (normals[0] + normals[1] + normals[2] + normals[3]).normalize_or_zero();
+        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
         let tol = 2.0 * self.eps(t_max) + 0.02 * (pts[3] - pts[0]).length();
         if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
             return false;
@@ -1293,7 +1337,7 @@ impl Marcher<'_, '_> {
         let centre = quad.centre();
         if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
-                Some(c) if c.who == hits[0].who => {
+                Some(c) if c.who == who => {
                     if (c.point - pts[0]).dot(n).abs() > tol
                         || c.normal.dot(n0) < q.patch_normal_dot
                     {
@@ -1307,14 +1351,13 @@ impl Marcher<'_, '_> {
         // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each pixel
         // costs a few multiply-adds and a square root (the loop vectorises).
         let plane_d = pts[0].dot(n);
-        let t_lo = hits.iter().map(|h| h.t).fold(f32::INFINITY, f32::min);
+        let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
         let (fw, fh) = (
             (quad.w - 1 + quad.apron) as f32,
             (quad.h - 1 + quad.apron) as f32,
         );
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
-        let who = hits[0].who;
         // The traced pixels (corners, and the centre if traced) keep their own results.
         let mut keep = [(0usize, 0.0f32, 0u32, 0u16); 5];
         let mut kept = 0;
@@ -1332,23 +1375,25 @@ impl Marcher<'_, '_> {
         // Corner colours in 16.16 fixed point of 0..=255 per channel. Each row's left end and step
         // are found in floating point (no integer division per row); along the row the colour is
         // integer additions and packing is shifts, with no float-to-byte conversion per pixel.
-        let fixed = hits.map(|h| h.color.clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
+        let fixed = at.map(|i| self.gb.color[i].clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
         let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
+        let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
+        let stride = self.gb.side;
+        lerp_rows(
+            &mut self.gb.rgba,
+            i0,
+            stride,
+            w,
+            quad.h as usize,
+            fixed,
+            inv_w,
+            inv_h,
+        );
         for y in quad.y0..quad.y0 + quad.h {
             let v = (y - quad.y0) as f32 * inv_h;
-            let cl = fixed[0] + (fixed[2] - fixed[0]) * v;
-            let cr = fixed[1] + (fixed[3] - fixed[1]) * v;
-            let (c0, dc) = (trunc3(cl), trunc3((cr - cl) * inv_w));
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
-            // A pure function of the column, so the loop vectorises.
-            for (k, px) in g.rgba[row.clone()].iter_mut().enumerate() {
-                let k = k as i32;
-                let (r, gr, b) = (c0.x + dc.x * k, c0.y + dc.y * k, c0.z + dc.z * k);
-                *px = (r >> 16) as u32 | ((gr >> 16) as u32) << 8 | ((b >> 16) as u32) << 16;
-                *px |= 0xff00_0000;
-            }
             g.done.set_run(i0, w);
             if self.ctx.counters {
                 g.steps[row.clone()].fill(steps);
@@ -1359,8 +1404,8 @@ impl Marcher<'_, '_> {
                 continue;
             }
             g.object[row.clone()].fill(scene_id);
-            let tl = hits[0].t + (hits[2].t - hits[0].t) * v;
-            let tr = hits[1].t + (hits[3].t - hits[1].t) * v;
+            let tl = ts[0] + (ts[2] - ts[0]) * v;
+            let tr = ts[1] + (ts[3] - ts[1]) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
             let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
             for (k, t) in g.t[row].iter_mut().enumerate() {
