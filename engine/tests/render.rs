@@ -332,3 +332,38 @@ fn rays_that_pass_every_box_take_no_step() {
         );
     }
 }
+
+#[test]
+fn relaxed_packet_steps_never_skip_a_thin_wall() {
+    // Rays graze a floor (the field falls slowly along them, so packet rays over-relax their
+    // steps) toward walls 2 cm thick standing on it: every wall pixel of the per-pixel tracer must
+    // be a wall pixel of the packets too, but for a few along the walls' edges.
+    let mut src = String::from(
+        "add(plane(0, 0, 1, 0).color(0.5, 0.5, 0.5));\n\
+         camera(#{ pos: [0, 0, 0.4], look_at: [0, 10, 0.15], fov: 70 });\n",
+    );
+    for (k, y) in [4.0, 7.0, 11.0, 16.0, 23.0].iter().enumerate() {
+        let x = k as f64 * 1.3 - 2.6;
+        src += &format!("add(box(0.6, 0.01, 0.08).at({x}, {y}, 0.08).color(1.0, 0.0, 0.0));\n");
+    }
+    let scene = engine::script::load_str(&src, "thin_walls.rhai").expect("scene loads");
+    let cam = scene.env.camera;
+    let (sphere, _) = draw(&scene, &cam, Method::Sphere, 320, 180, 1);
+    for method in [Method::Cone, Method::ConeLerp] {
+        let (packets, stats) = draw(&scene, &cam, method, 320, 180, 1);
+        let walls = |f: &Frame, i: usize| f.object[i] != Frame::MISS && f.object[i] > 0;
+        let (mut wall, mut lost) = (0, 0);
+        for i in 0..sphere.object.len() {
+            if walls(&sphere, i) {
+                wall += 1;
+                lost += (packets.object[i] != sphere.object[i]) as u32;
+            }
+        }
+        assert!(wall > 500, "{method}: only {wall} wall pixels");
+        assert!(
+            lost * 50 < wall,
+            "{method}: {lost} of {wall} wall pixels lost ({} evaluations per pixel)",
+            stats.evals_per_pixel()
+        );
+    }
+}

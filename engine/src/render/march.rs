@@ -10,7 +10,8 @@
 //!
 //! **Packets.** A quad of at most 4x4 pixels marches as a quad, then (unless it becomes a patch) its
 //! pixels are traced together as one packet of SIMD lanes, each ray with its own sphere-tracing step
-//! (one [`Field::scan`] per step for all of them); quads of at most 2x2 pixels skip the quad march,
+//! (one [`Field::scan`] per step for all of them), over-relaxed where the field falls slowly along
+//! it (see **Relaxation**); quads of at most 2x2 pixels skip the quad march,
 //! and so do `cone`'s 4x4 quads: an 8x8 quad that must split traces its four quarters as packets
 //! from its own distance (seed demo 0.96x time for 2.10 → 2.37 evaluations per pixel, before the
 //! starts below brought them to 2.17). A packet
@@ -29,6 +30,17 @@
 //! of at `t`: one step fewer for most packet and corner rays (seed demo: `cone` 2.37 → 2.17 and
 //! `cone-lerp` 0.75 → 0.70 evaluations per pixel, and closer to `sphere`: 48.0 → 49.5 dB and
 //! 48.2 → 49.0 dB).
+//!
+//! **Relaxation.** A packet ray that approaches a surface at a grazing angle (the field fell by
+//! less than a fifth, or two fifths, of its last step) steps 1.6 (1.35) times its distance instead
+//! of once: on a plane at that angle consecutive balls still overlap, and a step is kept only where
+//! they do; otherwise the ray falls back to the end of the last ball, so every segment it passes is
+//! covered by empty balls as in plain sphere tracing (Keinert et al. 2014). Rays grazing the seed
+//! demo's tunnel walls take far fewer steps: `cone-lerp` 0.578 → 0.494 evaluations per pixel,
+//! 0.96–0.98x frame time, `cone` 2.05 → 1.89 (0.98x); `proc:1` 0.88 → 0.84 and 5.00 → 4.96
+//! (1.00x). Hits land elsewhere in the epsilon band: 50.2 → 48.8 dB (`cone`) and 49.3 → 48.1 dB
+//! (`cone-lerp`) against `sphere`. A fixed ω = 1.6 costs more steps on surfaces met head-on (the
+//! fallback), and a rate-proportional ω (a division per step) cost more time than it saved.
 //!
 //! **Ray ranges.** Every object's field is at least the signed distance to its box, so a ray can
 //! only hit where it comes within its hit epsilon of one of its list's boxes. Before a ray (or a
@@ -73,6 +85,12 @@ const IOTA8F: [f32; 8] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
 const REFINE_STEPS: u32 = 1;
 const REFINE_TOLERANCE: f32 = 0.1;
+
+/// Over-relaxation of packet rays: where the field fell by less than `RELAX[k].0` of the last step,
+/// the next step is `RELAX[k].1` times the distance (else plain). On a plane approached at that rate
+/// consecutive balls overlap for steps up to `2 / (1 + rate)` times the distance (1.67 and 1.43
+/// here), so the certification below rarely fails.
+const RELAX: [(f32, f32); 2] = [(0.2, 1.6), (0.4, 1.35)];
 
 /// Quads of at most this many pixels pass their object list to their children unchanged.
 const NARROW_MIN_PIXELS: u32 = 4;
@@ -1008,8 +1026,9 @@ impl Marcher<'_, '_> {
     }
 
     /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`), from their start distances, in
-    /// lockstep on the lanes of `L`, as lane masks: plain sphere tracing with the same hit test,
-    /// refinement and step limits per ray, until none is active. Rays that finished keep riding
+    /// lockstep on the lanes of `L`, as lane masks: sphere tracing with the same hit test,
+    /// refinement and step limits per ray, certified over-relaxation (see the module docs), until
+    /// none is active. Rays that finished keep riding
     /// along (sampling where the nearest active ray does; their values are ignored), as do spare
     /// lanes. Writes each ray's steps, and the hits.
     fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span) {
@@ -1039,9 +1058,13 @@ impl Marcher<'_, '_> {
         let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
         let mut rwho = splat(NO_HIT as f32);
         let mut list = span.list.clone();
+        // The last certified sample of each marching ray (distance, field value): its ball is
+        // empty, and the ray up to the ball's far end (its certified frontier) holds no hit.
+        let (mut tp, mut dp) = (t, zero);
         loop {
-            // A marching ray past the far distance or out of steps misses.
-            march = march & t.cmp_le(tfar) & steps.cmp_lt(max_steps);
+            // A marching ray past the far distance or out of steps misses (a relaxed ray once its
+            // certified frontier, the end of its last certified ball, is past it).
+            march = march & (tp + dp).cmp_le(tfar) & steps.cmp_lt(max_steps);
             // A refinement ends when close enough, out of steps or refinements, or stuck.
             let t2 = Lane::max(rt + rd, ts);
             let fin = refine
@@ -1059,8 +1082,9 @@ impl Marcher<'_, '_> {
             let at = L::select(march, t, L::select(refine, t2, inf));
             let at = if list.len() > 1 {
                 // Idle lanes sample where the nearest active ray is (so they never stop a box from
-                // pruning), and objects all active rays have passed are dropped.
-                let lo = at.min_lane();
+                // pruning), and objects all active rays have passed are dropped (a marching ray
+                // has passed only its certified frontier: a relaxed step may fall back to it).
+                let lo = L::select(march, Lane::min(at, tp + dp), at).min_lane();
                 self.lists.drop_passed(&mut list, lo);
                 L::select(active, at, splat(lo))
             } else {
@@ -1070,12 +1094,30 @@ impl Marcher<'_, '_> {
             };
             let (d, who) = self.sample_active(lanes * at, &list, bits);
             steps = steps + (active & one);
-            // Marching rays that hit start refining; the others step on.
-            let hit = march & d.cmp_lt(eps(t));
             // Refining rays keep the new sample while it stays inside its own epsilon.
             let stay = refine & d.cmp_lt(eps(at));
             found = found | (refine & !stay);
-            t = L::select(march & !hit, t + d, t);
+            // A step longer than the last certified sample's radius is certified only if the two
+            // balls overlap; otherwise the ray falls back to the end of that ball.
+            let s = t - tp;
+            let bad = march & s.cmp_gt(dp) & (d + dp).cmp_lt(s);
+            let good = march & !bad;
+            // Marching rays that hit start refining; the others step on.
+            let hit = good & d.cmp_lt(eps(t));
+            let on = good & !hit;
+            // How fast the field fell over the last step (the sine of the angle to a plane it
+            // approaches) picks the relaxation: on a plane, consecutive balls overlap for steps of
+            // up to 2 / (1 + rate) times the distance. The first step (`s` = 0) is plain.
+            let fall = L::select(s.cmp_gt(zero), dp - d, inf);
+            let omega = L::select(
+                fall.cmp_lt(s * splat(RELAX[0].0)),
+                splat(RELAX[0].1),
+                L::select(fall.cmp_lt(s * splat(RELAX[1].0)), splat(RELAX[1].1), one),
+            );
+            let back = tp + dp;
+            tp = L::select(on, t, tp);
+            dp = L::select(on, d, dp);
+            t = L::select(on, t + omega * d, L::select(bad, back, t));
             rt = L::select(hit, t, L::select(stay, at, rt));
             rd = L::select(hit | stay, d, rd);
             reps = L::select(hit, eps(t), reps);
