@@ -1061,19 +1061,23 @@ impl Marcher<'_, '_> {
         // The last certified sample of each marching ray (distance, field value): its ball is
         // empty, and the ray up to the ball's far end (its certified frontier) holds no hit.
         let (mut tp, mut dp) = (t, zero);
+        // Is any lane refining? (If not, and none hit, the refinement's selects are skipped.)
+        let mut refining = false;
         loop {
             // A marching ray past the far distance or out of steps misses (a relaxed ray once its
             // certified frontier, the end of its last certified ball, is past it).
             march = march & (tp + dp).cmp_le(tfar) & steps.cmp_lt(max_steps);
             // A refinement ends when close enough, out of steps or refinements, or stuck.
             let t2 = Lane::max(rt + rd, ts);
-            let fin = refine
-                & (rd.abs().cmp_le(reps * splat(REFINE_TOLERANCE))
-                    | steps.cmp_ge(max_steps)
-                    | rk.cmp_ge(splat(REFINE_STEPS as f32))
-                    | t2.cmp_eq(rt));
-            found = found | fin;
-            refine = refine & !fin;
+            if refining {
+                let fin = refine
+                    & (rd.abs().cmp_le(reps * splat(REFINE_TOLERANCE))
+                        | steps.cmp_ge(max_steps)
+                        | rk.cmp_ge(splat(REFINE_STEPS as f32))
+                        | t2.cmp_eq(rt));
+                found = found | fin;
+                refine = refine & !fin;
+            }
             let active = march | refine;
             let bits = active.bitmask();
             if bits == 0 {
@@ -1097,6 +1101,8 @@ impl Marcher<'_, '_> {
             // Refining rays keep the new sample while it stays inside its own epsilon.
             let stay = refine & d.cmp_lt(eps(at));
             found = found | (refine & !stay);
+            // (Did this step sample refining rays? Then their results are updated below.)
+            let was = refining;
             // A step longer than the last certified sample's radius is certified only if the two
             // balls overlap; otherwise the ray falls back to the end of that ball.
             let s = t - tp;
@@ -1118,13 +1124,18 @@ impl Marcher<'_, '_> {
             tp = L::select(on, t, tp);
             dp = L::select(on, d, dp);
             t = L::select(on, t + omega * d, L::select(bad, back, t));
-            rt = L::select(hit, t, L::select(stay, at, rt));
-            rd = L::select(hit | stay, d, rd);
-            reps = L::select(hit, eps(t), reps);
-            rk = L::select(hit, zero, L::select(stay, rk + one, rk));
-            rwho = L::select(hit | stay, who, rwho);
-            march = march & !hit;
-            refine = hit | stay;
+            // With no ray refining or hitting, the hit state keeps its values.
+            let hits = hit.bitmask() != 0;
+            if was || hits {
+                rt = L::select(hit, t, L::select(stay, at, rt));
+                rd = L::select(hit | stay, d, rd);
+                reps = L::select(hit, eps(t), reps);
+                rk = L::select(hit, zero, L::select(stay, rk + one, rk));
+                rwho = L::select(hit | stay, who, rwho);
+                march = march & !hit;
+                refine = hit | stay;
+                refining = (hit | stay).bitmask() != 0;
+            }
         }
         rays.found = found.bitmask();
         for (v, a) in [
