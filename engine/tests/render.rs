@@ -367,3 +367,40 @@ fn relaxed_packet_steps_never_skip_a_thin_wall() {
         );
     }
 }
+
+#[test]
+fn normals_are_those_of_the_object_hit() {
+    // A floor and a wall meeting at a right angle, as two objects: floor pixels next to the crease
+    // (within the normal probes' offset of the wall) still show the floor's normal, +Z.
+    let scene = engine::script::load_str(
+        "add(box(4, 4, 0.5).at(0, 6, -0.5));\n\
+         add(box(4, 0.5, 2).at(0, 6.5, 2));\n\
+         camera(#{ pos: [0, 0, 1.5], look_at: [0, 6, 0], fov: 60 });",
+        "crease.rhai",
+    )
+    .expect("scene loads");
+    let cam = scene.env.camera;
+    let (w, h) = (320, 180);
+    let (shaded, _) = draw(&scene, &cam, Method::Sphere, w, h, 1);
+    let settings = RenderSettings {
+        method: Method::Sphere,
+        quality: scene.env.quality,
+        debug: engine::DebugView::Normals,
+    };
+    let mut normals = Frame::new(w, h);
+    render(&scene, &cam, &settings, &mut normals).expect("renders");
+    let (mut floor, mut tilted) = (0, 0);
+    for i in 0..(w * h) as usize {
+        if shaded.object[i] == 0 {
+            floor += 1;
+            let c = &normals.rgba[4 * i..4 * i + 3];
+            // +Z is (127, 127, 255) as a colour.
+            tilted += (c[0].abs_diff(127) > 1 || c[1].abs_diff(127) > 1 || c[2] < 254) as u32;
+        }
+    }
+    assert!(floor > 5000, "{floor} floor pixels");
+    assert_eq!(
+        tilted, 0,
+        "{tilted} of {floor} floor pixels lean toward the wall"
+    );
+}

@@ -365,6 +365,12 @@ impl Pick {
     }
 }
 
+/// What the normal probes of a packet evaluate: the one object all its hits are on, or its list.
+enum Probe {
+    Object(Local),
+    List(std::ops::Range<usize>),
+}
+
 /// One traced pixel.
 #[derive(Clone, Copy)]
 struct Hit {
@@ -803,21 +809,22 @@ impl Marcher<'_, '_> {
         (None, steps)
     }
 
-    /// Forward-difference normal at `p` where the field is `d0`.
-    fn normal(
-        &mut self,
-        p: Vec3,
-        d0: f32,
-        t: f32,
-        dir: Vec3,
-        list: &std::ops::Range<usize>,
-    ) -> Vec3 {
+    /// Forward-difference normal at `p`, a hit on object `who` whose field is `d0` there. The probes
+    /// evaluate that object alone (as a packet's do when all its hits are on one object): the
+    /// normal of the surface hit rather than of another object of the list within the probe
+    /// offset, and one tape instead of a scan of the list (`proc:1` `cone` 0.92x frame time).
+    fn normal(&mut self, p: Vec3, d0: f32, t: f32, dir: Vec3, who: Local) -> Vec3 {
         let q = self.ctx.quality;
         let h = (t * self.ctx.view.pixel_size * q.normal_scale).max(q.eps_min);
+        let one = [who];
+        let mut probe = |p: Vec3| {
+            self.stats.evals += 1;
+            self.ctx.field.nearest(p, &one).0 - d0
+        };
         let g = Vec3::new(
-            self.sample(p + Vec3::X * h, list).0 - d0,
-            self.sample(p + Vec3::Y * h, list).0 - d0,
-            self.sample(p + Vec3::Z * h, list).0 - d0,
+            probe(p + Vec3::X * h),
+            probe(p + Vec3::Y * h),
+            probe(p + Vec3::Z * h),
         );
         let n = g.normalize_or_zero();
         if n == Vec3::ZERO || !n.is_finite() {
@@ -893,7 +900,7 @@ impl Marcher<'_, '_> {
         let (hit, steps) = self.trace(dir, start, list, span.t_far);
         self.stats.steps += steps as u64;
         let hit = hit.map(|(t, d, who)| {
-            let normal = self.normal(dir * t, d, t, dir, list);
+            let normal = self.normal(dir * t, d, t, dir, who);
             Hit {
                 t,
                 who,
@@ -952,14 +959,26 @@ impl Marcher<'_, '_> {
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
-        // Normals of the rays that hit, in as few lanes as hold them.
+        // Normals of the rays that hit, in as few lanes as hold them: of the object they hit when
+        // they all hit one (three tapes instead of three scans of the list), else of the list.
         let mut normal = [[0.0; MAX_LANES]; 3];
-        if rays.found.count_ones() > 8 {
-            self.normals_lanes::<f32x16>(&rays, &span.list, &mut normal);
-        } else if rays.found.count_ones() > 4 {
-            self.normals_lanes::<f32x8>(&rays, &span.list, &mut normal);
-        } else if rays.found != 0 {
-            self.normals_lanes::<f32x4>(&rays, &span.list, &mut normal);
+        let first = rays.rwho[rays.found.trailing_zeros().min(15) as usize];
+        let mut bits = rays.found;
+        let mut one = true;
+        while bits != 0 {
+            one &= rays.rwho[bits.trailing_zeros() as usize] == first;
+            bits &= bits - 1;
+        }
+        let objects = if one {
+            Probe::Object(first as Local)
+        } else {
+            Probe::List(span.list.clone())
+        };
+        match rays.found.count_ones() {
+            0 => {}
+            9.. => self.normals_lanes::<f32x16>(&rays, &objects, &mut normal),
+            5..=8 => self.normals_lanes::<f32x8>(&rays, &objects, &mut normal),
+            _ => self.normals_lanes::<f32x4>(&rays, &objects, &mut normal),
         }
         // Light every lane (misses are ignored), with each lane's material.
         let objects = &self.ctx.field.objects;
@@ -1001,13 +1020,6 @@ impl Marcher<'_, '_> {
             let px = if hit.is_some() { rgba[k] } else { self.sky };
             self.store(i, hit, px, span.steps + steps, span.list.len());
         }
-    }
-
-    /// Evaluate the field at one point per lane; every lane counts as an evaluation.
-    #[inline(always)]
-    fn sample_lanes<L: Packet>(&mut self, p: V3<L>, list: &std::ops::Range<usize>) -> (L, L) {
-        self.stats.evals += L::N as u64;
-        self.ctx.field.scan(p, &self.lists.arena[list.clone()])
     }
 
     /// Evaluate the field at one point per lane, except in the halves of the lanes where no bit of
@@ -1148,12 +1160,13 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Forward-difference normals (as [`Marcher::normal`], bit for bit) of the rays that hit (at
-    /// most `L::N`), three SIMD evaluations for all of them, into `out` (per axis, per ray).
+    /// Forward-difference normals of the rays that hit (at most `L::N`), probing `objects`, three
+    /// SIMD evaluations for all of them, into `out` (per axis, per ray). With one object they equal
+    /// [`Marcher::normal`]'s, bit for bit.
     fn normals_lanes<L: Packet>(
         &mut self,
         rays: &Rays,
-        list: &std::ops::Range<usize>,
+        objects: &Probe,
         out: &mut [[f32; MAX_LANES]; 3],
     ) {
         // Spare lanes probe along the last ray (ignored).
@@ -1165,10 +1178,21 @@ impl Marcher<'_, '_> {
         let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
         let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
         let p = dir * t;
+        let one;
+        let list = match objects {
+            Probe::Object(who) => {
+                one = [*who];
+                &one[..]
+            }
+            Probe::List(list) => &self.lists.arena[list.clone()],
+        };
+        let field = self.ctx.field;
+        let probe = |p: V3<L>| field.scan(p, list).0 - d0;
+        self.stats.evals += 3 * L::N as u64;
         let g = V3::new(
-            self.sample_lanes(V3::new(p.x + h, p.y, p.z), list).0 - d0,
-            self.sample_lanes(V3::new(p.x, p.y + h, p.z), list).0 - d0,
-            self.sample_lanes(V3::new(p.x, p.y, p.z + h), list).0 - d0,
+            probe(V3::new(p.x + h, p.y, p.z)),
+            probe(V3::new(p.x, p.y + h, p.z)),
+            probe(V3::new(p.x, p.y, p.z + h)),
         );
         // glam's `normalize_or_zero`, then the fallback of `normal` for a zero or broken gradient.
         let (zero, inf) = (L::splat(0.0), L::splat(f32::INFINITY));
