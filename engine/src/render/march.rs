@@ -365,12 +365,6 @@ impl Pick {
     }
 }
 
-/// What the normal probes of a packet evaluate: the one object all its hits are on, or its list.
-enum Probe {
-    Object(Local),
-    List(std::ops::Range<usize>),
-}
-
 /// One traced pixel.
 #[derive(Clone, Copy)]
 struct Hit {
@@ -810,9 +804,9 @@ impl Marcher<'_, '_> {
     }
 
     /// Forward-difference normal at `p`, a hit on object `who` whose field is `d0` there. The probes
-    /// evaluate that object alone (as a packet's do when all its hits are on one object): the
-    /// normal of the surface hit rather than of another object of the list within the probe
-    /// offset, and one tape instead of a scan of the list (`proc:1` `cone` 0.92x frame time).
+    /// evaluate that object alone (as a packet's do): the normal of the surface hit rather than of
+    /// another object of the list within the probe offset, and one tape instead of a scan of the
+    /// list (`proc:1` `cone` 0.92x frame time).
     fn normal(&mut self, p: Vec3, d0: f32, t: f32, dir: Vec3, who: Local) -> Vec3 {
         let q = self.ctx.quality;
         let h = (t * self.ctx.view.pixel_size * q.normal_scale).max(q.eps_min);
@@ -959,26 +953,27 @@ impl Marcher<'_, '_> {
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
-        // Normals of the rays that hit, in as few lanes as hold them: of the object they hit when
-        // they all hit one (three tapes instead of three scans of the list), else of the list.
+        // Normals of the rays that hit, of the object each hit alone (three tapes instead of three
+        // scans of the list), per object in as few lanes as hold its rays.
         let mut normal = [[0.0; MAX_LANES]; 3];
-        let first = rays.rwho[rays.found.trailing_zeros().min(15) as usize];
-        let mut bits = rays.found;
-        let mut one = true;
-        while bits != 0 {
-            one &= rays.rwho[bits.trailing_zeros() as usize] == first;
-            bits &= bits - 1;
-        }
-        let objects = if one {
-            Probe::Object(first as Local)
-        } else {
-            Probe::List(span.list.clone())
-        };
-        match rays.found.count_ones() {
-            0 => {}
-            9.. => self.normals_lanes::<f32x16>(&rays, &objects, &mut normal),
-            5..=8 => self.normals_lanes::<f32x8>(&rays, &objects, &mut normal),
-            _ => self.normals_lanes::<f32x4>(&rays, &objects, &mut normal),
+        let mut left = rays.found;
+        while left != 0 {
+            let who = rays.rwho[left.trailing_zeros() as usize];
+            let (mut set, mut bits) = (0, left);
+            while bits != 0 {
+                let k = bits.trailing_zeros();
+                if rays.rwho[k as usize] == who {
+                    set |= 1 << k;
+                }
+                bits &= bits - 1;
+            }
+            left &= !set;
+            let who = who as Local;
+            match set.count_ones() {
+                9.. => self.normals_lanes::<f32x16>(&rays, set, who, &mut normal),
+                5..=8 => self.normals_lanes::<f32x8>(&rays, set, who, &mut normal),
+                _ => self.normals_lanes::<f32x4>(&rays, set, who, &mut normal),
+            }
         }
         // Light every lane (misses are ignored), with each lane's material.
         let objects = &self.ctx.field.objects;
@@ -1160,17 +1155,18 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Forward-difference normals of the rays that hit (at most `L::N`), probing `objects`, three
-    /// SIMD evaluations for all of them, into `out` (per axis, per ray). With one object they equal
-    /// [`Marcher::normal`]'s, bit for bit.
+    /// Forward-difference normals (as [`Marcher::normal`], bit for bit) of the rays `set` (at most
+    /// `L::N`, all hits on object `who`), three SIMD evaluations of that object for all of them,
+    /// into `out` (per axis, per ray).
     fn normals_lanes<L: Packet>(
         &mut self,
         rays: &Rays,
-        objects: &Probe,
+        set: u32,
+        who: Local,
         out: &mut [[f32; MAX_LANES]; 3],
     ) {
         // Spare lanes probe along the last ray (ignored).
-        let pick = Pick::new(rays.found, rays.count, L::N);
+        let pick = Pick::new(set, rays.count, L::N);
         let q = self.ctx.quality;
         let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
@@ -1178,16 +1174,9 @@ impl Marcher<'_, '_> {
         let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
         let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
         let p = dir * t;
-        let one;
-        let list = match objects {
-            Probe::Object(who) => {
-                one = [*who];
-                &one[..]
-            }
-            Probe::List(list) => &self.lists.arena[list.clone()],
-        };
+        let list = [who];
         let field = self.ctx.field;
-        let probe = |p: V3<L>| field.scan(p, list).0 - d0;
+        let probe = |p: V3<L>| field.scan(p, &list).0 - d0;
         self.stats.evals += 3 * L::N as u64;
         let g = V3::new(
             probe(V3::new(p.x + h, p.y, p.z)),
