@@ -371,7 +371,8 @@ fn relaxed_packet_steps_never_skip_a_thin_wall() {
 #[test]
 fn normals_are_those_of_the_object_hit() {
     // A floor and a wall meeting at a right angle, as two objects: floor pixels next to the crease
-    // (within the normal probes' offset of the wall) still show the floor's normal, +Z.
+    // (within the normal probes' offset of the wall) still show the floor's normal, +Z, whether a
+    // pixel was traced alone or in a packet whose rays hit both.
     let scene = engine::script::load_str(
         "add(box(4, 4, 0.5).at(0, 6, -0.5));\n\
          add(box(4, 0.5, 2).at(0, 6.5, 2));\n\
@@ -381,26 +382,28 @@ fn normals_are_those_of_the_object_hit() {
     .expect("scene loads");
     let cam = scene.env.camera;
     let (w, h) = (320, 180);
-    let (shaded, _) = draw(&scene, &cam, Method::Sphere, w, h, 1);
-    let settings = RenderSettings {
-        method: Method::Sphere,
-        quality: scene.env.quality,
-        debug: engine::DebugView::Normals,
-    };
-    let mut normals = Frame::new(w, h);
-    render(&scene, &cam, &settings, &mut normals).expect("renders");
-    let (mut floor, mut tilted) = (0, 0);
-    for i in 0..(w * h) as usize {
-        if shaded.object[i] == 0 {
-            floor += 1;
-            let c = &normals.rgba[4 * i..4 * i + 3];
-            // +Z is (127, 127, 255) as a colour.
-            tilted += (c[0].abs_diff(127) > 1 || c[1].abs_diff(127) > 1 || c[2] < 254) as u32;
+    for method in [Method::Sphere, Method::Cone] {
+        let (shaded, _) = draw(&scene, &cam, method, w, h, 1);
+        let settings = RenderSettings {
+            method,
+            quality: scene.env.quality,
+            debug: engine::DebugView::Normals,
+        };
+        let mut normals = Frame::new(w, h);
+        render(&scene, &cam, &settings, &mut normals).expect("renders");
+        let (mut floor, mut tilted) = (0, 0);
+        for i in 0..(w * h) as usize {
+            if shaded.object[i] == 0 {
+                floor += 1;
+                let c = &normals.rgba[4 * i..4 * i + 3];
+                // +Z is (127, 127, 255) as a colour.
+                tilted += (c[0].abs_diff(127) > 1 || c[1].abs_diff(127) > 1 || c[2] < 254) as u32;
+            }
         }
+        assert!(floor > 5000, "{method}: {floor} floor pixels");
+        assert_eq!(
+            tilted, 0,
+            "{method}: {tilted} of {floor} floor pixels lean toward the wall"
+        );
     }
-    assert!(floor > 5000, "{floor} floor pixels");
-    assert_eq!(
-        tilted, 0,
-        "{tilted} of {floor} floor pixels lean toward the wall"
-    );
 }
