@@ -7,10 +7,10 @@
 //!
 //! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
 //! |---|---|---|
-//! | low (cone-lerp, 0.5x, eps 1) | 29.5 dB, 1.05 %, 0.33 | 24.8 dB, 0.47 %, 0.76 |
-//! | medium (cone-lerp, 0.75x, eps 1) | 31.1 dB, 0.75 %, 0.57 | 26.5 dB, 0.28 %, 1.50 |
-//! | high (cone-lerp, 1x, eps 0.5) | 39.9 dB, 0.12 %, 0.84 | 32.0 dB, 0.06 %, 2.24 |
-//! | ultra (cone, 1x, eps 0.5) | 40.0 dB, 0.12 %, 2.29 | 32.4 dB, 0.06 %, 6.70 |
+//! | low (cone-lerp, 0.5x, eps 1) | 29.5 dB, 1.05 %, 0.33 | 24.7 dB, 0.47 %, 0.80 |
+//! | medium (cone-lerp, 0.75x, eps 1) | 31.1 dB, 0.75 %, 0.57 | 26.3 dB, 0.28 %, 1.56 |
+//! | high (cone-lerp, 1x, eps 0.5) | 39.9 dB, 0.12 %, 0.84 | 32.2 dB, 0.06 %, 2.34 |
+//! | ultra (cone, 1x, eps 0.5) | 40.0 dB, 0.12 %, 2.29 | 32.6 dB, 0.06 %, 6.78 |
 //!
 //! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no time saving, so `low` drops resolution instead;
 //! `eps_scale` 0.5 is the largest single gain (+6.7 dB seed, +3.8 dB proc for 7–9 % more evaluations)
