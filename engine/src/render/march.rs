@@ -633,32 +633,49 @@ impl Lists {
         let field = ctx.field;
         // Infinite objects test all of space, and are kept whatever the test says (below).
         let bounds = |i: Local| field.culling[i as usize];
-        for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
-            // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
-            let mut lo = [[0.0; MAX_LANES]; 3];
-            let mut hi = [[0.0; MAX_LANES]; 3];
-            for (k, &i) in chunk.iter().enumerate() {
-                let bx = bounds(i);
-                for c in 0..3 {
-                    (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
-                }
+        if parent.list.len() == 1 {
+            // One object (a scene of one solid, or a quad deep inside one): the scalar form of the
+            // same cone test, equal to a lane's bit for bit, without sixteen-lane arrays (seed
+            // demo 0.98x frame time).
+            let i = self.arena[parent.list.start];
+            if !field.objects[i as usize].bounded {
+                sorted.push((f32::INFINITY, i));
+                near = t0;
+                far = t1;
+            } else if let Some((a, b)) = bounds(i).cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
+                let exit = Lane::min(b * stretch, t1);
+                sorted.push((exit, i));
+                near = a;
+                far = exit;
             }
-            let v = |a: &[[f32; MAX_LANES]; 3]| {
-                V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
-            };
-            let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
-            let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
-            for (k, &i) in chunk.iter().enumerate() {
-                if !field.objects[i as usize].bounded {
-                    sorted.push((f32::INFINITY, i));
-                    near = near.min(t0);
-                    far = t1;
-                } else if hit & (1 << k) != 0 {
-                    // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
-                    let exit = Lane::min(b[k] * stretch, t1);
-                    sorted.push((exit, i));
-                    near = Lane::min(near, a[k]);
-                    far = Lane::max(far, exit);
+        } else {
+            for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
+                // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
+                let mut lo = [[0.0; MAX_LANES]; 3];
+                let mut hi = [[0.0; MAX_LANES]; 3];
+                for (k, &i) in chunk.iter().enumerate() {
+                    let bx = bounds(i);
+                    for c in 0..3 {
+                        (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
+                    }
+                }
+                let v = |a: &[[f32; MAX_LANES]; 3]| {
+                    V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
+                };
+                let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
+                let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
+                for (k, &i) in chunk.iter().enumerate() {
+                    if !field.objects[i as usize].bounded {
+                        sorted.push((f32::INFINITY, i));
+                        near = near.min(t0);
+                        far = t1;
+                    } else if hit & (1 << k) != 0 {
+                        // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
+                        let exit = Lane::min(b[k] * stretch, t1);
+                        sorted.push((exit, i));
+                        near = Lane::min(near, a[k]);
+                        far = Lane::max(far, exit);
+                    }
                 }
             }
         }
