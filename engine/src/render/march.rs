@@ -1051,10 +1051,10 @@ impl Marcher<'_, '_> {
 
     /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`), from their start distances, in
     /// lockstep on the lanes of `L`, as lane masks: sphere tracing with the same hit test,
-    /// refinement and step limits per ray, certified over-relaxation (see the module docs), until
-    /// none is active. Rays that finished keep riding
-    /// along (sampling where the nearest active ray does; their values are ignored), as do spare
-    /// lanes. Writes each ray's steps, and the hits.
+    /// refinement and step limits per ray, and certified over-relaxation (see the module docs),
+    /// until none is active. Rays that finished keep riding along (sampling where the nearest
+    /// active ray does; their values are ignored), as do spare lanes. Writes each ray's steps, and
+    /// the hits.
     fn trace_lanes<L: Packet>(&mut self, rays: &mut Rays, span: &Span) {
         let q = self.ctx.quality;
         let lanes = V3::new(
@@ -1455,9 +1455,7 @@ impl Marcher<'_, '_> {
         let dx = view.ray_dx();
         let (bn, q2) = (dx.dot(n), dx.length_squared());
         let w = quad.w as usize;
-        // Corner colours in 16.16 fixed point of 0..=255 per channel. Each row's left end and step
-        // are found in floating point (no integer division per row); along the row the colour is
-        // integer additions and packing is shifts, with no float-to-byte conversion per pixel.
+        // Corner colours in 16.16 fixed point of 0..=255 per channel (see `lerp_rows`).
         let fixed = at.map(|i| self.gb.color[i].clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
         let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
         let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
@@ -1473,7 +1471,6 @@ impl Marcher<'_, '_> {
             inv_h,
         );
         for y in quad.y0..quad.y0 + quad.h {
-            let v = (y - quad.y0) as f32 * inv_h;
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
@@ -1487,6 +1484,7 @@ impl Marcher<'_, '_> {
                 continue;
             }
             g.object[row.clone()].fill(scene_id);
+            let v = (y - quad.y0) as f32 * inv_h;
             let tl = ts[0] + (ts[2] - ts[0]) * v;
             let tr = ts[1] + (ts[3] - ts[1]) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
