@@ -1019,13 +1019,27 @@ impl Marcher<'_, '_> {
         let rgba = pack_lanes(lit);
         let (lr, lg, lb) = (lit.x.lanes(), lit.y.lanes(), lit.z.lanes());
         let lit = |k: usize| Vec3::new(lr.as_ref()[k], lg.as_ref()[k], lb.as_ref()[k]);
+        // Only patches read a traced pixel's point, normal and colour back.
+        let lerp = self.ctx.method == Method::ConeLerp;
         for (k, &(i, _)) in todo.iter().enumerate() {
-            let hit = (rays.found & (1 << k) != 0).then(|| Hit {
-                t: rays.rt[k],
-                who: rays.rwho[k] as Local,
-                point: Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) * rays.rt[k],
-                normal: Vec3::new(normal[0][k], normal[1][k], normal[2][k]),
-                color: lit(k),
+            let hit = (rays.found & (1 << k) != 0).then(|| {
+                let t = rays.rt[k];
+                let (point, normal, color) = if lerp {
+                    (
+                        Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) * t,
+                        Vec3::new(normal[0][k], normal[1][k], normal[2][k]),
+                        lit(k),
+                    )
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO)
+                };
+                Hit {
+                    t,
+                    who: rays.rwho[k] as Local,
+                    point,
+                    normal,
+                    color,
+                }
             });
             let steps = rays.steps[k] as u32;
             self.stats.steps += steps as u64;
