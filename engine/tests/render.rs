@@ -38,6 +38,25 @@ fn draw(
     (frame, stats)
 }
 
+/// A debug view of `scene` from `camera` at `w × h`, on the current thread pool.
+fn draw_view(
+    scene: &Scene,
+    camera: &Camera,
+    method: Method,
+    debug: engine::DebugView,
+    w: u32,
+    h: u32,
+) -> Frame {
+    let settings = RenderSettings {
+        method,
+        quality: scene.env.quality,
+        debug,
+    };
+    let mut frame = Frame::new(w, h);
+    render(scene, camera, &settings, &mut frame).expect("renders");
+    frame
+}
+
 /// PSNR over RGB of two RGBA8 images.
 fn psnr(a: &[u8], b: &[u8]) -> f64 {
     assert_eq!(a.len(), b.len());
@@ -303,13 +322,7 @@ fn rays_that_pass_every_box_take_no_step() {
         })
     };
     for method in [Method::Sphere, Method::Relaxed] {
-        let settings = RenderSettings {
-            method,
-            quality: scene.env.quality,
-            debug: engine::DebugView::Steps,
-        };
-        let mut frame = Frame::new(w, h);
-        render(&scene, &cam, &settings, &mut frame).expect("renders");
+        let frame = draw_view(&scene, &cam, method, engine::DebugView::Steps, w, h);
         let px = |x: u32, y: u32| {
             let i = 4 * (y * w + x) as usize;
             [frame.rgba[i], frame.rgba[i + 1], frame.rgba[i + 2]]
@@ -384,13 +397,7 @@ fn normals_are_those_of_the_object_hit() {
     let (w, h) = (320, 180);
     for method in [Method::Sphere, Method::Cone] {
         let (shaded, _) = draw(&scene, &cam, method, w, h, 1);
-        let settings = RenderSettings {
-            method,
-            quality: scene.env.quality,
-            debug: engine::DebugView::Normals,
-        };
-        let mut normals = Frame::new(w, h);
-        render(&scene, &cam, &settings, &mut normals).expect("renders");
+        let normals = draw_view(&scene, &cam, method, engine::DebugView::Normals, w, h);
         let (mut floor, mut tilted) = (0, 0);
         for i in 0..(w * h) as usize {
             if shaded.object[i] == 0 {
