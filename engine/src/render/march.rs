@@ -20,7 +20,8 @@
 //! the lanes that still hold an active ray ([`Packet::scan_active`]). Moving the last active rays
 //! into narrower lanes instead cost more than it saved (seed demo `cone-lerp` 0.94x frame time
 //! without it, for 0.56 → 0.65 evaluations per pixel; `cone` 0.96x; `proc:1` 0.96–0.98x). Its
-//! normals take three more evaluations in as few lanes as hold the rays that hit. Patch corners
+//! normals take three more evaluations of the object each ray hit, in as few lanes as hold that
+//! object's hits. Patch corners
 //! are traced the same way. Every lane evaluated counts as an evaluation, spare and finished ones
 //! too.
 //!
