@@ -79,9 +79,11 @@ use crate::shape::Material;
 use glam::Vec3;
 use wide::i32x8;
 
-/// Column offsets `0..8`, as integers and as floats.
+/// Lane (or row, or column) indices `0..16` as floats, and `0..8` as integers.
+const IOTA: [f32; MAX_LANES] = [
+    0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
+];
 const IOTA8: i32x8 = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
-const IOTA8F: [f32; 8] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
 const REFINE_STEPS: u32 = 1;
@@ -210,6 +212,46 @@ pub struct FrameCtx<'a> {
     pub counters: bool,
 }
 
+/// The cone's ranges over the boxes of the objects `chunk` (at most [`MAX_LANES`]) within
+/// `[t0, t1]`, per object, and the objects whose box it meets, as bits. Sixteen boxes per
+/// [`CullCone::ranges`] test, one per lane (spare lanes test an empty box); a single object (a
+/// scene of one solid, or a quad deep inside one) takes the scalar form of the same test, equal to
+/// a lane's bit for bit, without the sixteen-lane arrays (seed demo 0.98x frame time).
+fn cone_test(
+    cone: &CullCone,
+    field: &Field,
+    chunk: &[Local],
+    t0: f32,
+    t1: f32,
+) -> ([f32; MAX_LANES], [f32; MAX_LANES], u32) {
+    let bounds = |i: Local| field.culling[i as usize];
+    let (mut a, mut b) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+    if let [i] = chunk {
+        let range = bounds(*i).cone_range(cone.dir, cone.inv_dir, cone.s, cone.pad, t0, t1);
+        return match range {
+            Some((a0, b0)) => {
+                (a[0], b[0]) = (a0, b0);
+                (a, b, 1)
+            }
+            None => (a, b, 0),
+        };
+    }
+    let mut lo = [[0.0; MAX_LANES]; 3];
+    let mut hi = [[0.0; MAX_LANES]; 3];
+    for (k, &i) in chunk.iter().enumerate() {
+        let bx = bounds(i);
+        for c in 0..3 {
+            (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
+        }
+    }
+    let v = |a: &[[f32; MAX_LANES]; 3]| {
+        V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
+    };
+    let (ra, rb, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
+    (a, b) = (ra.to_array(), rb.to_array());
+    (a, b, hit.to_bitmask())
+}
+
 /// Bilinear colours of a patch of `w × h` pixels whose top-left is `rgba[i0]` (rows `stride` apart)
 /// from its corner colours `fixed` (top-left, top-right, bottom-left, bottom-right; 16.16 fixed
 /// point of 0..=255 per channel) at relative positions `column · inv_w`, `row · inv_h`, packed as
@@ -229,7 +271,7 @@ fn lerp_rows(
 ) {
     let s = f32x8::splat;
     for y0 in (0..h).step_by(8) {
-        let v = (f32x8::new(IOTA8F) + s(y0 as f32)) * s(inv_h);
+        let v = (<f32x8 as Packet>::load(&IOTA) + s(y0 as f32)) * s(inv_h);
         // Per channel, the rows' left ends and steps.
         let (mut c0, mut dc) = ([[0i32; 8]; 3], [[0i32; 8]; 3]);
         for ch in 0..3 {
@@ -633,50 +675,19 @@ impl Lists {
         };
         let field = ctx.field;
         // Infinite objects test all of space, and are kept whatever the test says (below).
-        let bounds = |i: Local| field.culling[i as usize];
-        if parent.list.len() == 1 {
-            // One object (a scene of one solid, or a quad deep inside one): the scalar form of the
-            // same cone test, equal to a lane's bit for bit, without sixteen-lane arrays (seed
-            // demo 0.98x frame time).
-            let i = self.arena[parent.list.start];
-            if !field.objects[i as usize].bounded {
-                sorted.push((f32::INFINITY, i));
-                near = t0;
-                far = t1;
-            } else if let Some((a, b)) = bounds(i).cone_range(dir, inv, s_hit, q.eps_min, t0, t1) {
-                let exit = Lane::min(b * stretch, t1);
-                sorted.push((exit, i));
-                near = a;
-                far = exit;
-            }
-        } else {
-            for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
-                // Sixteen boxes per cone test, one per lane (spare lanes test an empty box).
-                let mut lo = [[0.0; MAX_LANES]; 3];
-                let mut hi = [[0.0; MAX_LANES]; 3];
-                for (k, &i) in chunk.iter().enumerate() {
-                    let bx = bounds(i);
-                    for c in 0..3 {
-                        (lo[c][k], hi[c][k]) = (bx.lo[c], bx.hi[c]);
-                    }
-                }
-                let v = |a: &[[f32; MAX_LANES]; 3]| {
-                    V3::new(f32x16::new(a[0]), f32x16::new(a[1]), f32x16::new(a[2]))
-                };
-                let (a, b, hit) = cone.ranges(v(&lo), v(&hi), t0, t1);
-                let (a, b, hit) = (a.to_array(), b.to_array(), hit.to_bitmask());
-                for (k, &i) in chunk.iter().enumerate() {
-                    if !field.objects[i as usize].bounded {
-                        sorted.push((f32::INFINITY, i));
-                        near = near.min(t0);
-                        far = t1;
-                    } else if hit & (1 << k) != 0 {
-                        // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
-                        let exit = Lane::min(b[k] * stretch, t1);
-                        sorted.push((exit, i));
-                        near = Lane::min(near, a[k]);
-                        far = Lane::max(far, exit);
-                    }
+        for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
+            let (a, b, hit) = cone_test(&cone, field, chunk, t0, t1);
+            for (k, &i) in chunk.iter().enumerate() {
+                if !field.objects[i as usize].bounded {
+                    sorted.push((f32::INFINITY, i));
+                    near = near.min(t0);
+                    far = t1;
+                } else if hit & (1 << k) != 0 {
+                    // b is along the axis; a pixel ray at distance ρ is at most ρ along it.
+                    let exit = Lane::min(b[k] * stretch, t1);
+                    sorted.push((exit, i));
+                    near = Lane::min(near, a[k]);
+                    far = Lane::max(far, exit);
                 }
             }
         }
@@ -1085,9 +1096,6 @@ impl Marcher<'_, '_> {
             splat(q.eps_min),
         );
         let eps = |t: L| Lane::max(t * eps_k, eps_min);
-        const IOTA: [f32; MAX_LANES] = [
-            0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0,
-        ];
         let (t, tfar) = self.clip(lanes, L::load(&rays.t), span.t_far, &span.list);
         let (mut t, mut steps) = (t, zero);
         // Lane masks: still marching (every real ray at first), refining a hit, finished with one.
