@@ -8,6 +8,8 @@
 //! is exact, Lipschitz-1, and never larger than the true distance (objects whose tape is never below
 //! that box distance, such as exact primitives and differences of them, skip the box).
 //!
+//! `Field::scan_reach` adds the union's [reach](crate::reach) along a ray to the same scan.
+//!
 //! [`Field::nearest4`] and [`Field::nearest16`] are the batch forms of [`Field::nearest`] for four and
 //! sixteen points (packets of rays, or the probes of their normals, in the marcher), written once with it over a [`Lane`]: an object is skipped
 //! only where its box prunes it for all four lanes, and since a pruned object is never nearer than the
@@ -15,6 +17,7 @@
 
 use crate::bounds::Aabb32;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, Lane, V3};
+use crate::reach::{self, Ray};
 use crate::scene::Scene;
 use crate::shape::Material;
 use crate::tape::{self, Tape, TapeLane};
@@ -190,6 +193,62 @@ impl Field {
             who = L::keep(nearer, i, who);
         }
         (best, who)
+    }
+
+    /// [`Field::scan`] (the same distance and object, bit for bit) and the [reach](crate::reach)
+    /// of the field along `ray`: how far along it the union of the objects stays above the ray's
+    /// threshold (the least of the objects' reaches). An object is skipped only where its box is
+    /// beyond both the best distance and the best reach, which its box's ball then certifies.
+    #[inline(always)]
+    pub(crate) fn scan_reach<L: FieldLane>(
+        &self,
+        p: V3<L>,
+        ray: &Ray<L>,
+        list: &[Local],
+    ) -> (L, L::Who, L) {
+        let zero = L::splat(0.0);
+        if let [i] = list {
+            let i = *i as usize;
+            let (f, r) = self.objects[i].tape.reach_lanes(p, ray);
+            if self.tight[i] {
+                return (f, L::only(i as Local), r);
+            }
+            let [c, h] = self.boxes[i];
+            let b = prim::cuboid(p - V3::splat(c), h);
+            return (
+                f.max(b),
+                L::only(i as Local),
+                r.max(reach::ball(b, false, ray)),
+            );
+        }
+        let mut best = L::splat(f32::INFINITY);
+        let mut reach = best;
+        let mut who = L::only(Local::MAX);
+        let grow = L::splat(1.0) + ray.c1;
+        for &i in list {
+            let [c, h] = self.boxes[i as usize];
+            let q = (p - V3::splat(c)).abs() - V3::splat(h);
+            let out2 = q.max(V3::zero()).length_squared();
+            // Beyond the best distance (as `scan` prunes) and beyond where the best reach ends.
+            let edge = reach * grow + ray.c0;
+            let far = out2.cmp_gt(zero)
+                & (best.cmp_le(zero) | out2.cmp_ge(best * best))
+                & out2.cmp_ge(edge * edge);
+            if L::all(far) {
+                continue;
+            }
+            let (mut d, mut r) = self.objects[i as usize].tape.reach_lanes(p, ray);
+            if !self.tight[i as usize] {
+                let b = out2.sqrt() + q.max_element().min(zero);
+                d = d.max(b);
+                r = r.max(reach::ball(b, false, ray));
+            }
+            let nearer = d.cmp_lt(best);
+            best = L::select(nearer, d, best);
+            who = L::keep(nearer, i, who);
+            reach = reach.min(r);
+        }
+        (best, who, reach)
     }
 }
 

@@ -8,6 +8,7 @@
 //! - [`tape`] — each object compiled into a tree of specialised closures relative to an origin
 //!   (sixteen-lane trees run on the two-half lanes of [`wide16`]);
 //!   [`field`] — the evaluator over a chosen subset of objects ("model only what a region requires");
+//!   [`reach`] — how far along a ray a bound provably stays above a threshold (directional steps);
 //! - [`render`] — frustum culling, per-quad cone culling, per-pixel sphere tracing, over-relaxed
 //!   tracing, recursive cone marching and interpolated patches, flat shading, on all cores;
 //! - [`query`] — distance, normal, ray cast and sphere sweep for collision;
@@ -21,6 +22,7 @@ pub mod camera;
 pub mod field;
 pub mod primitive;
 pub mod query;
+pub mod reach;
 pub mod render;
 pub mod scene;
 pub mod script;

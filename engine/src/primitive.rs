@@ -57,6 +57,10 @@ pub trait Lane:
     fn any(m: Self::Mask) -> bool;
     /// The largest integer not above `self`, per lane (exact).
     fn floor(self) -> Self;
+    /// At most `1 / self` and within `2⁻¹⁰` of it, for `self` positive and finite (SIMD lanes
+    /// use the approximate reciprocal instruction, whose relative error is below `1.5·2⁻¹²`,
+    /// scaled down by `1 − 2⁻¹¹`; `f32` divides).
+    fn recip_below(self) -> Self;
 
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).
     #[inline(always)]
@@ -129,6 +133,10 @@ impl Lane for f32 {
         m
     }
     #[inline(always)]
+    fn recip_below(self) -> f32 {
+        1.0 / self
+    }
+    #[inline(always)]
     fn floor(self) -> f32 {
         f32::floor(self)
     }
@@ -198,6 +206,10 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn floor(self) -> $t {
                 $t::floor(self)
+            }
+            #[inline(always)]
+            fn recip_below(self) -> $t {
+                self.recip() * $t::splat(1.0 - 1.0 / 2048.0)
             }
         }
     };

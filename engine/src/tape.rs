@@ -16,9 +16,16 @@
 //! lanes travel as two halves, [`f32x8x2`], see [`crate::wide16`]). Every lane equals `eval` at that
 //! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]), finite
 //! repetition too: each lane finds its own cell with lane operations.
+//!
+//! The same traversal builds four more trees that return each value with its
+//! [reach](crate::reach) along a ray ([`Tape::reach`], [`Tape::reach_lanes`]): each node is
+//! compiled for the polarity it has under the subtractions above it, leaves with directional
+//! bounds (planes, boxes, cylinders) give their lines, and smooth blends, mirrors and repetitions
+//! their ball. Their values equal the value trees' bit for bit.
 
 use crate::bounds::{shape_bounds, Aabb32};
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, f32x8x2, Lane, M3, V3};
+use crate::reach::{self, Ray};
 use crate::shape::{Node, Shape, ShapeError};
 use glam::{DMat3, DVec3, Vec3};
 use std::sync::Arc;
@@ -29,6 +36,10 @@ pub const MAX_DEPTH: usize = 200;
 /// Points are passed as three lanes so they travel in registers through the indirect calls.
 type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 
+/// The value and the [reach](crate::reach) along a ray, for the polarity the node was compiled
+/// with.
+type Reach<L> = Arc<dyn Fn(L, L, L, &Ray<L>) -> (L, L) + Send + Sync>;
+
 /// A compiled shape: call [`Tape::eval`] (one point) or [`Tape::eval4`] (four).
 #[derive(Clone)]
 pub struct Tape {
@@ -36,6 +47,11 @@ pub struct Tape {
     f4: Sdf<f32x4>,
     f8: Sdf<f32x8>,
     f16: Sdf<f32x8x2>,
+    /// The value and reach trees, one per lane type like the value trees.
+    r: Reach<f32>,
+    r4: Reach<f32x4>,
+    r8: Reach<f32x8>,
+    r16: Reach<f32x8x2>,
 }
 
 impl Default for Tape {
@@ -46,6 +62,13 @@ impl Default for Tape {
             f4: Arc::new(|_, _, _| f32x4::splat(f32::INFINITY)),
             f8: Arc::new(|_, _, _| f32x8::splat(f32::INFINITY)),
             f16: Arc::new(|_, _, _| f32x8x2::splat(f32::INFINITY)),
+            r: Arc::new(|_, _, _, _| (f32::INFINITY, f32::INFINITY)),
+            r4: Arc::new(|_, _, _, _| (f32x4::splat(f32::INFINITY), f32x4::splat(f32::INFINITY))),
+            r8: Arc::new(|_, _, _, _| (f32x8::splat(f32::INFINITY), f32x8::splat(f32::INFINITY))),
+            r16: Arc::new(|_, _, _, _| {
+                let inf = f32x8x2::splat(f32::INFINITY);
+                (inf, inf)
+            }),
         }
     }
 }
@@ -81,6 +104,20 @@ impl Tape {
     pub fn eval_lanes<L: TapeLane>(&self, p: V3<L>) -> L {
         L::eval_tape(self, p.x, p.y, p.z)
     }
+
+    /// The distance bound at `p` (exactly [`Tape::eval`]) and its [reach](crate::reach) along
+    /// `ray`.
+    #[inline]
+    pub fn reach(&self, p: Vec3, ray: &Ray<f32>) -> (f32, f32) {
+        (self.r)(p.x, p.y, p.z, ray)
+    }
+
+    /// [`Tape::reach`] on any lane type: each lane's value equals the `f32` one bit for bit, its
+    /// reach is the `f32` one or up to `2⁻¹⁰` shorter (SIMD lanes take reciprocals from below).
+    #[inline(always)]
+    pub fn reach_lanes<L: TapeLane>(&self, p: V3<L>, ray: &Ray<L>) -> (L, L) {
+        L::reach_tape(self, p.x, p.y, p.z, ray)
+    }
 }
 
 mod sealed {
@@ -101,6 +138,8 @@ pub trait TapeLane: Lane + sealed::Sealed {
     type Wide: TapeLane;
     /// Run the tape's closure tree for this lane type.
     fn eval_tape(t: &Tape, x: Self, y: Self, z: Self) -> Self;
+    /// Run the tape's value and reach tree for this lane type.
+    fn reach_tape(t: &Tape, x: Self, y: Self, z: Self, ray: &Ray<Self>) -> (Self, Self);
     fn to_wide(self) -> Self::Wide;
     fn from_wide(w: Self::Wide) -> Self;
 }
@@ -109,12 +148,17 @@ pub trait TapeLane: Lane + sealed::Sealed {
 /// of the [`Tape`] it evaluates (converting where those types differ; `into` is the identity
 /// elsewhere).
 macro_rules! tape_lane {
-    ($t:ty, wide $w:ty, tree $f:ident) => {
+    ($t:ty, wide $w:ty, tree $f:ident, reach $r:ident) => {
         impl TapeLane for $t {
             type Wide = $w;
             #[inline(always)]
             fn eval_tape(t: &Tape, x: $t, y: $t, z: $t) -> $t {
                 (t.$f)(x.into(), y.into(), z.into()).into()
+            }
+            #[inline(always)]
+            fn reach_tape(t: &Tape, x: $t, y: $t, z: $t, ray: &Ray<$t>) -> ($t, $t) {
+                let (v, r) = (t.$r)(x.into(), y.into(), z.into(), &ray.map(Into::into));
+                (v.into(), r.into())
             }
             #[inline(always)]
             fn to_wide(self) -> $w {
@@ -128,12 +172,12 @@ macro_rules! tape_lane {
     };
 }
 
-tape_lane!(f32, wide f32, tree f);
-tape_lane!(f32x4, wide f32x4, tree f4);
-tape_lane!(f32x8, wide f32x8, tree f8);
+tape_lane!(f32, wide f32, tree f, reach r);
+tape_lane!(f32x4, wide f32x4, tree f4, reach r4);
+tape_lane!(f32x8, wide f32x8, tree f8, reach r8);
 // Sixteen lanes cross the closure tree as two halves (see [`crate::wide16`] for why).
-tape_lane!(f32x16, wide f32x16, tree f16);
-tape_lane!(f32x8x2, wide f32x16, tree f16);
+tape_lane!(f32x16, wide f32x16, tree f16, reach r16);
+tape_lane!(f32x8x2, wide f32x16, tree f16, reach r16);
 
 /// A finite grid of copies of one child.
 struct Repeat {
@@ -180,17 +224,29 @@ pub fn compile(shape: &Shape, origin: DVec3) -> Result<Tape, ShapeError> {
         t: origin,
         ..Pending::IDENTITY
     };
-    node(shape, p, 0)
+    node(shape, p, 0, false)
 }
 
 /// A leaf formula at the origin of its own frame, for any lane type.
 trait Formula: Clone + Send + Sync + 'static {
     fn at<L: TapeLane>(&self, q: V3<L>) -> L;
+
+    /// The [reach](crate::reach) of this leaf with value `v` (in world units: the formula at `q`
+    /// times the distance scale `sc`) along the ray's direction `w` in the leaf's frame, times
+    /// `sc` (the rate of change of a formula's term per unit along the ray, before `sc`). Unless
+    /// a leaf knows better, its ball.
+    #[inline(always)]
+    fn reach<L: TapeLane>(&self, q: V3<L>, w: V3<L>, sc: f32, v: L, neg: bool, ray: &Ray<L>) -> L {
+        let _ = (q, w, sc);
+        reach::ball(v, neg, ray)
+    }
 }
 
-/// Declare a [`Formula`] per leaf: a struct of its parameters and its body (which sees them by reference).
+/// Declare a [`Formula`] per leaf: a struct of its parameters and its body (which sees them by
+/// reference), and optionally its reach.
 macro_rules! formulas {
-    ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr;)*) => {$(
+    ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr
+        $(, reach |$this:ident, $rq:ident, $rw:ident, $rs:ident, $rv:ident, $rn:ident, $rr:ident| $reach:expr)?;)*) => {$(
         #[derive(Clone)]
         struct $name { $($f: $t),* }
         impl Formula for $name {
@@ -199,19 +255,39 @@ macro_rules! formulas {
                 let $name { $($f),* } = self;
                 $body
             }
+            $(
+            #[inline(always)]
+            fn reach<L: TapeLane>(
+                &self, $rq: V3<L>, $rw: V3<L>, $rs: f32, $rv: L, $rn: bool, $rr: &Ray<L>,
+            ) -> L {
+                let $this = self;
+                $reach
+            }
+            )?
         }
     )*};
 }
 
 formulas! {
     Sphere(r: f32) => |q| prim::sphere(q, *r);
-    Cuboid(h: Vec3) => |q| prim::cuboid(q, *h);
-    RoundBox(h: Vec3, r: f32) => |q| prim::round_box(q, *h, *r);
+    Cuboid(h: Vec3) => |q| prim::cuboid(q, *h),
+        reach |s, q, w, sc, v, neg, ray| reach::cuboid(q, w, s.h, sc, v, neg, ray);
+    // Inside a round box is not inside its box's slabs' corners: its ball there.
+    RoundBox(h: Vec3, r: f32) => |q| prim::round_box(q, *h, *r),
+        reach |s, q, w, sc, v, neg, ray| if neg {
+            reach::ball(v, neg, ray)
+        } else {
+            reach::cuboid(q, w, s.h, sc, v, neg, ray)
+        };
     Capsule(a: Vec3, b: Vec3, r: f32) => |q| prim::capsule(q, *a, *b, *r);
-    Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h);
-    InfiniteCylinderX(r: f32) => |q| prim::infinite_cylinder(q, 0, *r);
-    InfiniteCylinderY(r: f32) => |q| prim::infinite_cylinder(q, 1, *r);
-    InfiniteCylinderZ(r: f32) => |q| prim::infinite_cylinder(q, 2, *r);
+    Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h),
+        reach |s, q, w, sc, v, neg, ray| reach::cylinder(q, w, s.r, s.h, sc, v, neg, ray);
+    InfiniteCylinderX(r: f32) => |q| prim::infinite_cylinder(q, 0, *r),
+        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 0, v, neg, ray);
+    InfiniteCylinderY(r: f32) => |q| prim::infinite_cylinder(q, 1, *r),
+        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 1, v, neg, ray);
+    InfiniteCylinderZ(r: f32) => |q| prim::infinite_cylinder(q, 2, *r),
+        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 2, v, neg, ray);
     Torus(a: f32, b: f32) => |q| prim::torus(q, *a, *b);
     Cone(h: f32, r1: f32, r2: f32) => |q| prim::cone(q, *h, *r1, *r2);
     // Per flagged axis |x|, others unchanged (the flags are fixed per node, so the branches predict).
@@ -246,19 +322,55 @@ fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
     }
 }
 
-/// A leaf for every lane type.
-fn leaf<F: Formula>(f: F, p: &Pending) -> Tape {
+/// [`leaf_lanes`] with the leaf's reach for polarity `neg` (the value is the same, bit for bit:
+/// the same map, specialised the same way). The ray's direction goes through the linear part of
+/// the map and the distance scale.
+fn leaf_reach<L: TapeLane, F: Formula>(f: F, p: &Pending, neg: bool) -> Reach<L> {
+    let s = p.scale as f32;
+    let t = p.t.as_vec3();
+    let (sl, tl, m) = (
+        L::splat(s),
+        V3::<L>::splat(t),
+        M3::<L>::splat(p.m.as_mat3()),
+    );
+    let scaled = s != 1.0;
+    let v = V3::new;
+    let finish = move |f: &F, q: V3<L>, w: V3<L>, ray: &Ray<L>| {
+        let (d, w) = if scaled {
+            (f.at(q) * sl, w * sl)
+        } else {
+            (f.at(q), w)
+        };
+        (d, f.reach(q, w, s, d, neg, ray))
+    };
+    match (p.pure_translation, t == Vec3::ZERO) {
+        (true, true) => Arc::new(move |x, y, z, ray: &Ray<L>| finish(&f, v(x, y, z), ray.dir, ray)),
+        (true, false) => {
+            Arc::new(move |x, y, z, ray: &Ray<L>| finish(&f, v(x, y, z) + tl, ray.dir, ray))
+        }
+        (false, _) => {
+            Arc::new(move |x, y, z, ray: &Ray<L>| finish(&f, m * v(x, y, z) + tl, m * ray.dir, ray))
+        }
+    }
+}
+
+/// A leaf for every lane type, its reach for polarity `neg`.
+fn leaf<F: Formula>(f: F, p: &Pending, neg: bool) -> Tape {
     Tape {
         f: leaf_lanes(f.clone(), p),
         f4: leaf_lanes(f.clone(), p),
         f8: leaf_lanes(f.clone(), p),
-        f16: leaf_lanes(f, p),
+        f16: leaf_lanes(f.clone(), p),
+        r: leaf_reach(f.clone(), p, neg),
+        r4: leaf_reach(f.clone(), p, neg),
+        r8: leaf_reach(f.clone(), p, neg),
+        r16: leaf_reach(f, p, neg),
     }
 }
 
 /// Apply the pending map to the point before `f` (for operators that need the local point).
-fn pre<F: Formula>(f: F, p: &Pending) -> Tape {
-    leaf(f, &Pending { scale: 1.0, ..*p })
+fn pre<F: Formula>(f: F, p: &Pending, neg: bool) -> Tape {
+    leaf(f, &Pending { scale: 1.0, ..*p }, neg)
 }
 
 /// Operands of a chain of the same binary operator, flattened (`(a - b) - c` → `a`, `[b, c]`).
@@ -291,6 +403,23 @@ fn plane_lanes<L: TapeLane>(nn: Vec3, h: f32, sc: f32) -> Sdf<L> {
     } else {
         Arc::new(move |x, y, z| prim::plane(V3::new(x, y, z), nn, h) * scl)
     }
+}
+
+/// [`plane_lanes`] with its reach for polarity `neg`: the plane's value changes at `sc·|n·u|`
+/// along the ray, so a ray is certified up to where it could meet the plane.
+fn plane_reach<L: TapeLane>(nn: Vec3, h: f32, sc: f32, neg: bool) -> Reach<L> {
+    let scl = L::splat(sc);
+    let n = V3::<L>::splat(nn);
+    Arc::new(move |x, y, z, ray: &Ray<L>| {
+        let p = V3::new(x, y, z);
+        let d = if sc == 1.0 {
+            prim::plane(p, nn, h)
+        } else {
+            prim::plane(p, nn, h) * scl
+        };
+        let rate = n.dot(ray.dir).abs() * scl;
+        (d, reach::line(reach::signed(d, neg), rate, ray))
+    })
 }
 
 /// The operators over children, each defined once for every lane type in [`Op::build`].
@@ -331,14 +460,102 @@ impl Op {
         }
     }
 
-    /// The operator over `cs`, for every lane type.
-    fn apply(&self, cs: Vec<Tape>) -> Tape {
-        Tape {
-            f: self.build(cs.iter().map(|c| c.f.clone()).collect()),
-            f4: self.build(cs.iter().map(|c| c.f4.clone()).collect()),
-            f8: self.build(cs.iter().map(|c| c.f8.clone()).collect()),
-            f16: self.build(cs.into_iter().map(|c| c.f16).collect()),
+    /// The value and reach of the operator over the children's (`cs`, compiled with the
+    /// polarities the operator gives them), for polarity `neg`; `value` is the operator's value
+    /// tree, which the smooth operators certify with its ball.
+    fn build_reach<L: TapeLane>(
+        &self,
+        mut cs: Vec<Reach<L>>,
+        value: Sdf<L>,
+        neg: bool,
+    ) -> Reach<L> {
+        match *self {
+            Op::Min => fold_reach(cs, false, neg),
+            Op::Max => fold_reach(cs, true, neg),
+            Op::Subtract => {
+                // a − (b ∪ c …) = max(a, −(b ∪ c …)): the cut has the other polarity.
+                let b = fold_reach(cs.split_off(1), false, !neg);
+                let a = cs.pop().expect("a base");
+                Arc::new(move |x, y, z, ray: &Ray<L>| {
+                    let (va, ra) = a(x, y, z, ray);
+                    let (vb, rb) = b(x, y, z, ray);
+                    let r = if neg { ra.min(rb) } else { ra.max(rb) };
+                    (va.max(-vb), r)
+                })
+            }
+            Op::SmoothMin(_) | Op::SmoothMax(_) | Op::SmoothSubtract(_) => {
+                Arc::new(move |x, y, z, ray: &Ray<L>| {
+                    let v = value(x, y, z);
+                    (v, reach::ball(v, neg, ray))
+                })
+            }
         }
+    }
+
+    /// The operator over `cs`, for every lane type, its reach for polarity `neg`.
+    fn apply(&self, cs: Vec<Tape>, neg: bool) -> Tape {
+        let f = self.build(cs.iter().map(|c| c.f.clone()).collect());
+        let f4 = self.build(cs.iter().map(|c| c.f4.clone()).collect());
+        let f8 = self.build(cs.iter().map(|c| c.f8.clone()).collect());
+        let f16 = self.build(cs.iter().map(|c| c.f16.clone()).collect());
+        Tape {
+            r: self.build_reach(cs.iter().map(|c| c.r.clone()).collect(), f.clone(), neg),
+            r4: self.build_reach(cs.iter().map(|c| c.r4.clone()).collect(), f4.clone(), neg),
+            r8: self.build_reach(cs.iter().map(|c| c.r8.clone()).collect(), f8.clone(), neg),
+            r16: self.build_reach(cs.into_iter().map(|c| c.r16).collect(), f16.clone(), neg),
+            f,
+            f4,
+            f8,
+            f16,
+        }
+    }
+}
+
+/// Values and reaches of a union (`max` false) or an intersection (`max` true) of `cs`, for
+/// polarity `neg`: the whole is certified as far as its least child's reach for a union (or a
+/// negated intersection), its greatest otherwise. Values combine in [`min_all`]'s and
+/// [`max_all`]'s order, so they equal them bit for bit.
+fn fold_reach<L: TapeLane>(cs: Vec<Reach<L>>, max: bool, neg: bool) -> Reach<L> {
+    match (max, max == neg) {
+        (false, true) => fold_reach_as::<L, false, true>(cs),
+        (false, false) => fold_reach_as::<L, false, false>(cs),
+        (true, true) => fold_reach_as::<L, true, true>(cs),
+        (true, false) => fold_reach_as::<L, true, false>(cs),
+    }
+}
+
+fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(cs: Vec<Reach<L>>) -> Reach<L> {
+    #[inline(always)]
+    fn join<L: Lane, const MAX: bool, const LEAST: bool>(
+        (va, ra): (L, L),
+        (vb, rb): (L, L),
+    ) -> (L, L) {
+        let v = if MAX { va.max(vb) } else { va.min(vb) };
+        let r = if LEAST { ra.min(rb) } else { ra.max(rb) };
+        (v, r)
+    }
+    let j = join::<L, MAX, LEAST>;
+    match cs.len() {
+        1 => cs[0].clone(),
+        2 => {
+            let (a, b) = (cs[0].clone(), cs[1].clone());
+            Arc::new(move |x, y, z, ray: &Ray<L>| j(a(x, y, z, ray), b(x, y, z, ray)))
+        }
+        3 => {
+            let (a, b, c) = (cs[0].clone(), cs[1].clone(), cs[2].clone());
+            Arc::new(move |x, y, z, ray: &Ray<L>| {
+                j(j(a(x, y, z, ray), b(x, y, z, ray)), c(x, y, z, ray))
+            })
+        }
+        _ => Arc::new(move |x, y, z, ray: &Ray<L>| {
+            let v0 = L::splat(if MAX {
+                f32::NEG_INFINITY
+            } else {
+                f32::INFINITY
+            });
+            let r0 = L::splat(if LEAST { f32::INFINITY } else { 0.0 });
+            cs.iter().fold((v0, r0), |acc, c| j(acc, c(x, y, z, ray)))
+        }),
     }
 }
 
@@ -379,7 +596,9 @@ fn max_all<L: TapeLane>(cs: Vec<Sdf<L>>) -> Sdf<L> {
     }
 }
 
-fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
+/// Compile `s` under the pending map `p`, its reach for polarity `neg` (`true` under an odd number
+/// of subtractions: the reach of `−f`).
+fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeError> {
     if depth > MAX_DEPTH {
         return Err(ShapeError(format!(
             "shape is nested too deeply (more than {MAX_DEPTH} levels of operators)"
@@ -388,12 +607,12 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
     let d = depth + 1;
     let k = |k: f32| (k as f64 * p.scale) as f32;
     let all = |cs: &[Shape]| -> Result<Vec<Tape>, ShapeError> {
-        cs.iter().map(|c| node(c, p, d)).collect()
+        cs.iter().map(|c| node(c, p, d, neg)).collect()
     };
     Ok(match s.node() {
-        Node::Sphere { r } => leaf(Sphere { r: *r }, &p),
-        Node::Box { half } => leaf(Cuboid { h: *half }, &p),
-        Node::RoundBox { half, r } => leaf(RoundBox { h: *half, r: *r }, &p),
+        Node::Sphere { r } => leaf(Sphere { r: *r }, &p, neg),
+        Node::Box { half } => leaf(Cuboid { h: *half }, &p, neg),
+        Node::RoundBox { half, r } => leaf(RoundBox { h: *half, r: *r }, &p, neg),
         Node::Plane { normal, offset } => {
             // n·(m q + t) − h = (mᵀn)·q + (n·t − h): fold the whole map into the plane, in f64.
             let n = normal.as_dvec3();
@@ -407,6 +626,10 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 f4: plane_lanes(nn, h, sc),
                 f8: plane_lanes(nn, h, sc),
                 f16: plane_lanes(nn, h, sc),
+                r: plane_reach(nn, h, sc, neg),
+                r4: plane_reach(nn, h, sc, neg),
+                r8: plane_reach(nn, h, sc, neg),
+                r16: plane_reach(nn, h, sc, neg),
             }
         }
         Node::Capsule { a, b, r } => leaf(
@@ -416,12 +639,13 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 r: *r,
             },
             &p,
+            neg,
         ),
-        Node::Cylinder { r, half_h } => leaf(Cylinder { r: *r, h: *half_h }, &p),
+        Node::Cylinder { r, half_h } => leaf(Cylinder { r: *r, h: *half_h }, &p, neg),
         Node::InfiniteCylinder { axis, r } => match axis.index() {
-            0 => leaf(InfiniteCylinderX { r: *r }, &p),
-            1 => leaf(InfiniteCylinderY { r: *r }, &p),
-            _ => leaf(InfiniteCylinderZ { r: *r }, &p),
+            0 => leaf(InfiniteCylinderX { r: *r }, &p, neg),
+            1 => leaf(InfiniteCylinderY { r: *r }, &p, neg),
+            _ => leaf(InfiniteCylinderZ { r: *r }, &p, neg),
         },
         Node::Torus { major, minor } => leaf(
             Torus {
@@ -429,6 +653,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 b: *minor,
             },
             &p,
+            neg,
         ),
         Node::Cone {
             half_h,
@@ -441,24 +666,32 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 r2: *r_top,
             },
             &p,
+            neg,
         ),
-        Node::Union(cs) => Op::Min.apply(all(cs)?),
+        Node::Union(cs) => Op::Min.apply(all(cs)?, neg),
         Node::Intersect(..) => {
             let mut parts = Vec::new();
             intersect_chain(s, &mut parts);
-            Op::Max.apply(all(&parts)?)
+            Op::Max.apply(all(&parts)?, neg)
         }
         Node::Subtract(..) => {
-            let (base, mut cut) = subtract_chain(s);
-            cut.insert(0, base);
-            Op::Subtract.apply(all(&cut)?)
+            let (base, cut) = subtract_chain(s);
+            let mut cs = vec![node(&base, p, d, neg)?];
+            for c in &cut {
+                cs.push(node(c, p, d, !neg)?);
+            }
+            Op::Subtract.apply(cs, neg)
         }
-        Node::SmoothUnion(a, b, r) => Op::SmoothMin(k(*r)).apply(all(&[a.clone(), b.clone()])?),
-        Node::SmoothIntersect(a, b, r) => Op::SmoothMax(k(*r)).apply(all(&[a.clone(), b.clone()])?),
+        Node::SmoothUnion(a, b, r) => {
+            Op::SmoothMin(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
+        }
+        Node::SmoothIntersect(a, b, r) => {
+            Op::SmoothMax(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
+        }
         Node::SmoothSubtract(a, b, r) => {
-            Op::SmoothSubtract(k(*r)).apply(all(&[a.clone(), b.clone()])?)
+            Op::SmoothSubtract(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
         }
-        Node::Translate(o, c) => node(c, Pending { t: p.t - *o, ..p }, depth)?,
+        Node::Translate(o, c) => node(c, Pending { t: p.t - *o, ..p }, depth, neg)?,
         Node::Rotate(q, c) => {
             let inv = DMat3::from_quat(q.inverse());
             let next = Pending {
@@ -467,7 +700,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 pure_translation: false,
                 ..p
             };
-            node(c, next, depth)?
+            node(c, next, depth, neg)?
         }
         Node::Scale(f, c) => {
             let f = *f as f64;
@@ -477,7 +710,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 scale: p.scale * f,
                 pure_translation: false,
             };
-            node(c, next, depth)?
+            node(c, next, depth, neg)?
         }
         Node::ScaleXyz(f, c) => {
             let f = f.as_dvec3();
@@ -488,7 +721,7 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 scale: p.scale * f.min_element(),
                 pure_translation: false,
             };
-            node(c, next, depth)?
+            node(c, next, depth, neg)?
         }
         Node::Mirror(axes, c) => {
             let child = node(
@@ -498,8 +731,9 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                     ..Pending::IDENTITY
                 },
                 d,
+                false,
             )?;
-            pre(Mirror { axes: *axes, child }, &p)
+            pre(Mirror { axes: *axes, child }, &p, neg)
         }
         Node::Repeat {
             spacing,
@@ -531,15 +765,15 @@ fn node(s: &Shape, p: Pending, depth: usize) -> Result<Tape, ShapeError> {
                 spacing: *spacing,
                 count: count.map(|n| n as i32),
                 mid: Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5)),
-                child: node(child, Pending::IDENTITY, d)?,
+                child: node(child, Pending::IDENTITY, d, false)?,
                 child_box,
                 box_centre: (child_box.lo + child_box.hi) * 0.5,
                 box_half: (child_box.hi - child_box.lo) * 0.5,
                 reach,
             };
-            leaf(Repeated { rep: Arc::new(rep) }, &p)
+            leaf(Repeated { rep: Arc::new(rep) }, &p, neg)
         }
-        Node::Material(_, c) => node(c, p, depth)?,
+        Node::Material(_, c) => node(c, p, depth, neg)?,
     })
 }
 

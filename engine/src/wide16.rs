@@ -82,7 +82,7 @@ impl f32x8x2 {
         std::array::from_fn(|i| if i < 8 { a[i] } else { b[i - 8] })
     }
 
-    halves!(abs, sqrt, floor);
+    halves!(abs, sqrt, floor, recip);
     // Comparisons give masks: lanes of all-one or all-zero bits.
     halves2!(fast_min, fast_max, simd_lt, simd_gt, simd_le, simd_ge);
 

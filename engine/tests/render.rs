@@ -414,3 +414,33 @@ fn normals_are_those_of_the_object_hit() {
         );
     }
 }
+
+#[test]
+fn rays_along_a_tunnel_reach_its_wall_in_few_steps() {
+    // From inside a long round tunnel, rays meet its wall at a few degrees: sphere tracing creeps
+    // toward the wall by its shrinking distance, while a reach (the cylinder's field changes
+    // only across its axis) lands on it. The images must still agree.
+    let src = "add((box(12, 200, 12) - cylinder_y(5)).color(0.8, 0.3, 0.2));\n\
+               camera(#{ pos: [0, -150, 1], look_at: [0, 0, 0], fov: 60 });\n";
+    let scene = engine::script::load_str(src, "tunnel.rhai").expect("scene loads");
+    let cam = scene.env.camera;
+    let (sphere, s) = draw(&scene, &cam, Method::Sphere, 320, 180, 1);
+    // Without reaches (ball steps, over-relaxed where the field falls slowly): 6.98 and 0.62
+    // steps per pixel, 0.41 and 0.037 of sphere tracing's.
+    for (method, most) in [(Method::Cone, 0.36), (Method::ConeLerp, 0.034)] {
+        let (frame, c) = draw(&scene, &cam, method, 320, 180, 1);
+        let p = psnr(&frame.rgba, &sphere.rgba);
+        println!(
+            "tunnel {method}: {:.2} steps/px ({:.2} for sphere), {p:.2} dB",
+            c.steps_per_pixel(),
+            s.steps_per_pixel()
+        );
+        assert!(p >= 40.0, "{method}: {p:.2} dB against sphere");
+        assert!(
+            c.steps_per_pixel() < most * s.steps_per_pixel(),
+            "{method}: {:.2} steps per pixel, sphere {:.2}",
+            c.steps_per_pixel(),
+            s.steps_per_pixel()
+        );
+    }
+}

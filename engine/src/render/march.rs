@@ -43,6 +43,18 @@
 //! (`cone-lerp`) against `sphere`. A fixed ω = 1.6 costs more steps on surfaces met head-on (the
 //! fallback), and a rate-proportional ω (a division per step) cost more time than it saved.
 //!
+//! **Reach.** Where a packet ray grazes a surface (its field fell by less than two fifths of its
+//! last step), its next samples also measure the field's [reach](crate::reach): how far along the
+//! ray the field provably stays above (just under) the hit epsilon, from directional bounds of
+//! planes, infinite cylinders and box slabs combined through the CSG tree. The ray steps by the
+//! reach or its distance, whichever is longer; a reach is not over-relaxed (it is already as
+//! long as the bounds allow), and like a ball it certifies backward too, so the overlap test below
+//! applies to both. Elsewhere the field's distance alone is cheaper (a reach costs a reciprocal
+//! per bound). A quad's march always steps by its cone's reach, which is the ball step `(d − r) /
+//! (1 + s)` where no directional bound helps. Rays along the seed demo's tunnels land on the wall
+//! instead of creeping toward it: seed demo `cone-lerp` 0.494 → 0.387 evaluations per pixel, `cone`
+//! 1.888 → 1.682, closer to `sphere` (48.1 → 48.4 dB, 48.8 → 48.3 dB); `proc:1` `cone` 4.99 → 4.94.
+//!
 //! **Ray ranges.** Every object's field is at least the signed distance to its box, so a ray can
 //! only hit where it comes within its hit epsilon of one of its list's boxes. Before a ray (or a
 //! packet's rays, one per lane) takes a step, it is clipped against them: it starts where it first
@@ -75,6 +87,7 @@ use crate::bounds::CullCone;
 use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
+use crate::reach::Ray;
 use crate::shape::Material;
 use glam::Vec3;
 use wide::i32x8;
@@ -94,6 +107,9 @@ const REFINE_TOLERANCE: f32 = 0.1;
 /// consecutive balls overlap for steps up to `2 / (1 + rate)` times the distance (1.67 and 1.43
 /// here), so the certification below rarely fails.
 const RELAX: [(f32, f32); 2] = [(0.2, 1.6), (0.4, 1.35)];
+
+/// Packet rays reach as far as the field provably stays above this fraction of the hit epsilon.
+const REACH_MARGIN: f32 = 0.999;
 
 /// Quads of at most this many pixels pass their object list to their children unchanged.
 const NARROW_MIN_PIXELS: u32 = 4;
@@ -725,6 +741,22 @@ impl Marcher<'_, '_> {
         self.ctx.field.nearest(p, &self.lists.arena[list.clone()])
     }
 
+    /// The field at `p` and its reach along `ray`.
+    #[inline(always)]
+    fn sample_reach(
+        &mut self,
+        p: Vec3,
+        ray: &Ray<f32>,
+        list: &std::ops::Range<usize>,
+    ) -> (f32, f32) {
+        self.stats.evals += 1;
+        let (d, _, r) =
+            self.ctx
+                .field
+                .scan_reach(V3::new(p.x, p.y, p.z), ray, &self.lists.arena[list.clone()]);
+        (d, r)
+    }
+
     /// Where the rays along unit directions `dir` (one per lane), starting at `t`, can hit an
     /// object of `list`: from where each first comes within its hit epsilon of one of the objects'
     /// boxes to where it last leaves one, within `[t, t_far]`; a ray that meets no box gets an
@@ -1060,19 +1092,28 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Evaluate the field at one point per lane, except in the halves of the lanes where no bit of
+    /// Evaluate the field at one point per lane, and with `ray` its reach along it (else the
+    /// reach is the distance, its ball), except in the halves of the lanes where no bit of
     /// `active` is set (their values are meaningless); every lane evaluated counts.
     #[inline(always)]
     fn sample_active<L: Packet>(
         &mut self,
         p: V3<L>,
+        ray: Option<&Ray<L>>,
         list: &std::ops::Range<usize>,
         active: u32,
-    ) -> (L, L) {
+    ) -> (L, L, L) {
         let list = &self.lists.arena[list.clone()];
-        let (d, who, lanes) = L::scan_active(self.ctx.field, p, list, active);
+        let field = self.ctx.field;
+        let (d, who, r, lanes) = match ray {
+            Some(ray) => L::reach_active(field, p, ray, list, active),
+            None => {
+                let (d, who, lanes) = L::scan_active(field, p, list, active);
+                (d, who, d, lanes)
+            }
+        };
         self.stats.evals += lanes;
-        (d, who)
+        (d, who, r)
     }
 
     /// [`Marcher::trace`] for the rays of `rays` (at most `L::N`), from their start distances, in
@@ -1105,11 +1146,19 @@ impl Marcher<'_, '_> {
         let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
         let mut rwho = splat(NO_HIT as f32);
         let mut list = span.list.clone();
-        // The last certified sample of each marching ray (distance, field value): its ball is
-        // empty, and the ray up to the ball's far end (its certified frontier) holds no hit.
+        // A reach certifies no hit along a ray: the field stays above (just under) the hit
+        // epsilon, which grows along it. (Exactly at the epsilon, a ray landing where a plane's
+        // field reaches it would sample `d = eps`, not a hit, and take no step.)
+        let below = splat(REACH_MARGIN);
+        let ray = Ray::new(lanes, zero, eps_k * below);
+        // The last certified sample of each marching ray (distance, reach): the ray holds no hit
+        // within its reach either way, up to its far end (its certified frontier).
         let (mut tp, mut dp) = (t, zero);
         // Is any lane refining? (If not, and none hit, the refinement's selects are skipped.)
         let mut refining = false;
+        // Did the field fall slowly along some marching ray over its last step (it grazes a
+        // surface)? Then the next step measures reaches, which cost more than the distance alone.
+        let mut graze = false;
         loop {
             // A marching ray past the far distance or out of steps misses (a relaxed ray once its
             // certified frontier, the end of its last certified ball, is past it).
@@ -1143,17 +1192,26 @@ impl Marcher<'_, '_> {
                 // lanes just sample at their own distance.
                 L::select(active, at, t)
             };
-            let (d, who) = self.sample_active(lanes * at, &list, bits);
+            let reach = graze.then(|| ray.with_c0(eps(at) * below));
+            let (d, who, r) = self.sample_active(lanes * at, reach.as_ref(), &list, bits);
+            // The step: the reach, or the sphere-tracing step where that is longer (a hit can
+            // only be seen at a sample, and a ball step samples inside the epsilon band
+            // where a reach stops short of it).
+            let (ball, r) = (d, r.max(d));
             steps = steps + (active & one);
             // Refining rays keep the new sample while it stays inside its own epsilon.
             let stay = refine & d.cmp_lt(eps(at));
             found = found | (refine & !stay);
             // (Did this step sample refining rays? Then their results are updated below.)
             let was = refining;
-            // A step longer than the last certified sample's radius is certified only if the two
-            // balls overlap; otherwise the ray falls back to the end of that ball.
+            // A step longer than the last certified sample's reach is certified only if the two
+            // reaches overlap (a reach holds backward too: its bounds do not depend on the sign of
+            // the direction); otherwise the ray falls back to the end of the last one.
+            // (Positions, not lengths: a plain step lands exactly on the frontier, whatever the
+            // rounding of `t − tp`.)
             let s = t - tp;
-            let bad = march & s.cmp_gt(dp) & (d + dp).cmp_lt(s);
+            let back = tp + dp;
+            let bad = march & t.cmp_gt(back) & (t - r).cmp_gt(back);
             let good = march & !bad;
             // Marching rays that hit start refining; the others step on.
             let hit = good & d.cmp_lt(eps(t));
@@ -1161,16 +1219,18 @@ impl Marcher<'_, '_> {
             // How fast the field fell over the last step (the sine of the angle to a plane it
             // approaches) picks the relaxation: on a plane, consecutive balls overlap for steps of
             // up to 2 / (1 + rate) times the distance. The first step (`s` = 0) is plain.
-            let fall = L::select(s.cmp_gt(zero), dp - d, inf);
+            let fall = L::select(s.cmp_gt(zero), dp - r, inf);
             let omega = L::select(
                 fall.cmp_lt(s * splat(RELAX[0].0)),
                 splat(RELAX[0].1),
                 L::select(fall.cmp_lt(s * splat(RELAX[1].0)), splat(RELAX[1].1), one),
             );
-            let back = tp + dp;
+            // A reach is already as long as the bounds allow: only ball steps relax.
+            let omega = L::select(r.cmp_gt(ball), one, omega);
+            graze = (on & fall.cmp_lt(s * splat(RELAX[1].0))).bitmask() != 0;
             tp = L::select(on, t, tp);
-            dp = L::select(on, d, dp);
-            t = L::select(on, t + omega * d, L::select(bad, back, t));
+            dp = L::select(on, r, dp);
+            t = L::select(on, t + omega * r, L::select(bad, back, t));
             // With no ray refining or hitting, the hit state keeps its values.
             let hits = hit.bitmask() != 0;
             if was || hits {
@@ -1185,6 +1245,7 @@ impl Marcher<'_, '_> {
             }
         }
         rays.found = found.bitmask();
+
         for (v, a) in [
             (steps, &mut rays.steps),
             (rt, &mut rays.rt),
@@ -1287,11 +1348,17 @@ impl Marcher<'_, '_> {
                 return;
             }
             self.lists.drop_passed(&mut span.list, span.t);
-            d = self.sample(quad.dir * span.t, &span.list).0;
-            steps += 1;
+            // The cone's radius plus the hit epsilon, now and per unit along the axis: the quad's
+            // rays are safe as far as the axis stays above that (the field is Lipschitz-1
+            // sideways), which is the reach. With a ball for a reach, that is the step
+            // `(d − r) / (1 + s)`, and the test below is `d > (1 + split)·r`.
             let r = span.t * s_hit + q.eps_min;
-            if steps < q.max_steps && d > r * (1.0 + q.split) {
-                span.t += (d - r) / (1.0 + s_hit);
+            let ray = Ray::new(V3::new(quad.dir.x, quad.dir.y, quad.dir.z), r, s_hit);
+            let reach;
+            (d, reach) = self.sample_reach(quad.dir * span.t, &ray, &span.list);
+            steps += 1;
+            if steps < q.max_steps && reach > q.split * r / (1.0 + s_hit) {
+                span.t += reach;
             } else {
                 break;
             }

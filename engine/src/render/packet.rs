@@ -11,6 +11,7 @@
 use super::shade::ShadeLane;
 use crate::field::{Field, FieldLane, Local};
 use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
+use crate::reach::Ray;
 
 /// Most pixels one packet traces.
 pub const MAX_LANES: usize = 16;
@@ -45,6 +46,15 @@ pub trait Packet:
     /// are all clear (those lanes hold no value then; with no bit set, the first four lanes are
     /// evaluated); returns the lanes evaluated too.
     fn scan_active(field: &Field, p: V3<Self>, list: &[Local], active: u32) -> (Self, Self, u64);
+    /// [`Field::scan_reach`] as [`Packet::scan_active`] skips halves: distance, object, reach (0
+    /// in lanes not evaluated) and the lanes evaluated.
+    fn reach_active(
+        field: &Field,
+        p: V3<Self>,
+        ray: &Ray<Self>,
+        list: &[Local],
+        active: u32,
+    ) -> (Self, Self, Self, u64);
 }
 
 /// [`Packet::scan_active`] and [`Packet::min_lane`] for a type of two halves of type `$h` (`$n`
@@ -78,6 +88,40 @@ macro_rules! halves {
                 ([d, none], [who, none])
             };
             (bytemuck::cast(d), bytemuck::cast(who), evaluated)
+        }
+
+        #[inline(always)]
+        fn reach_active(
+            field: &Field,
+            p: V3<$t>,
+            ray: &Ray<$t>,
+            list: &[Local],
+            active: u32,
+        ) -> ($t, $t, $t, u64) {
+            let mask = (1u32 << $n) - 1;
+            let (lo, hi) = (active & mask != 0, (active >> $n) & mask != 0);
+            if lo && hi {
+                let (d, who, r) = field.scan_reach(p, ray, list);
+                return (d, who, r, 2 * $n);
+            }
+            let half = |v: $t| -> [$h; 2] { bytemuck::cast(v) };
+            let k = usize::from(hi);
+            let p = V3::new(half(p.x)[k], half(p.y)[k], half(p.z)[k]);
+            let ray = ray.map(|v| half(v)[k]);
+            let (d, who, r, evaluated) = $h::reach_active(field, p, &ray, list, active >> (k * $n));
+            let none = $h::splat(f32::INFINITY);
+            let zero = $h::splat(0.0);
+            let (d, who, r) = if hi {
+                ([none, d], [none, who], [zero, r])
+            } else {
+                ([d, none], [who, none], [r, zero])
+            };
+            (
+                bytemuck::cast(d),
+                bytemuck::cast(who),
+                bytemuck::cast(r),
+                evaluated,
+            )
         }
     };
 }
@@ -119,6 +163,18 @@ impl Packet for f32x4 {
     fn scan_active(field: &Field, p: V3<f32x4>, list: &[Local], _: u32) -> (f32x4, f32x4, u64) {
         let (d, who) = field.scan(p, list);
         (d, who, 4)
+    }
+
+    #[inline(always)]
+    fn reach_active(
+        field: &Field,
+        p: V3<f32x4>,
+        ray: &Ray<f32x4>,
+        list: &[Local],
+        _: u32,
+    ) -> (f32x4, f32x4, f32x4, u64) {
+        let (d, who, r) = field.scan_reach(p, ray, list);
+        (d, who, r, 4)
     }
 
     #[inline(always)]

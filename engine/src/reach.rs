@@ -1,0 +1,364 @@
+//! Reach: how far along a ray a distance bound provably stays above a threshold, from one
+//! evaluation.
+//!
+//! Sphere tracing steps by the distance `f(p)` because the field is Lipschitz-1 in every
+//! direction. Along one direction `u` many fields change far more slowly: a plane with normal `n`
+//! at rate `|n·u|`, an infinite cylinder at rate `|u⊥|` (the part of `u` across its axis), a box's
+//! slab `|q_i| − h_i` at rate `|u_i|`. A ray that grazes a wall or runs along a tunnel can then
+//! advance to where the wall could first be met, not just by its distance to it.
+//!
+//! A **reach** `r` at a point `p`, for a [`Ray`] (direction `u`, threshold `c0 + c1·s`) and a
+//! polarity `σ = ±1`, certifies `σ·f(p + s·u) > c0 + c1·s` for every `s` in `[0, r)`. Leaves give
+//! lines (value minus rate times `s`); operators combine reaches without looking at the lines:
+//! `min(a, b)` stays above a threshold while both do (the lesser reach), `max(a, b)` while either
+//! does (the greater), and a difference `max(a, −b)` flips the polarity of `b`. Polarities are
+//! fixed per node when the tape is compiled. Smooth blends, repetitions and mirrors certify with
+//! their Lipschitz-1 ball, `(σ·v − c0) / (1 + c1)`, which is also every leaf's floor, so a reach
+//! is never shorter than the ball step of the same value.
+//!
+//! For a quad's cone, `c0` and `c1` hold the cone radius and the hit epsilon at the start and
+//! their growth per unit along the axis: the field is Lipschitz-1 sideways, so points of the cone
+//! stay above the hit epsilon while the axis stays above `c0 + c1·s`. Pixel rays use `c0 = c1 =
+//! 0` and land where a surface could first be (on a plane met at any angle, on it).
+
+use crate::primitive::{Lane, V3};
+
+/// The direction and threshold a reach is measured for (see the module docs): `dir` is a unit
+/// vector in the evaluation frame, and the field must stay above `c0 + c1·s` at distance `s`.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray<L> {
+    pub dir: V3<L>,
+    pub c0: L,
+    pub c1: L,
+    /// `1 / (1 + c1)` or a little less: the ball's reach per unit of distance above `c0`.
+    inv_ball: L,
+}
+
+impl<L: Lane> Ray<L> {
+    #[inline(always)]
+    pub fn new(dir: V3<L>, c0: L, c1: L) -> Ray<L> {
+        Ray {
+            dir,
+            c0,
+            c1,
+            inv_ball: (L::splat(1.0) + c1).recip_below(),
+        }
+    }
+
+    /// The same ray with the threshold starting at `c0` instead.
+    #[inline(always)]
+    pub fn with_c0(self, c0: L) -> Ray<L> {
+        Ray { c0, ..self }
+    }
+
+    /// The same ray on another lane type (lane for lane).
+    #[inline(always)]
+    pub fn map<M: Lane>(&self, f: impl Fn(L) -> M) -> Ray<M> {
+        Ray {
+            dir: V3::new(f(self.dir.x), f(self.dir.y), f(self.dir.z)),
+            c0: f(self.c0),
+            c1: f(self.c1),
+            inv_ball: f(self.inv_ball),
+        }
+    }
+}
+
+/// Reach of a line `a − rate·s` (`rate ≥ 0`) above the ray's threshold: `(a − c0) / (rate + c1)`
+/// (or a little less: a reciprocal from below), 0 where `a` is not above `c0` (or is NaN), and
+/// very large or infinite where neither line falls.
+#[inline(always)]
+pub fn line<L: Lane>(a: L, rate: L, ray: &Ray<L>) -> L {
+    let zero = L::splat(0.0);
+    let num = (a - ray.c0).max(zero);
+    num * (rate + ray.c1).max(L::splat(1e-30)).recip_below()
+}
+
+/// The reach every Lipschitz-1 bound `v` (signed by the polarity) has: its ball.
+#[inline(always)]
+pub fn ball<L: Lane>(v: L, neg: bool, ray: &Ray<L>) -> L {
+    (signed(v, neg) - ray.c0).max(L::splat(0.0)) * ray.inv_ball
+}
+
+/// `v` for polarity `+`, `−v` for `−`.
+#[inline(always)]
+pub fn signed<L: Lane>(v: L, neg: bool) -> L {
+    if neg {
+        -v
+    } else {
+        v
+    }
+}
+
+/// Reach of a box with half-extents `h` at local point `q` (a distance scale `sc` applied to its
+/// value `v`), for local direction `w` (the ray's direction in the box's frame, times `sc`).
+/// Outside, `f ≥ max_i sc·(|q_i| − h_i)`, each slab falling at rate `|w_i|` at most: the box is
+/// not met before every slab the point is outside of could be crossed. Inside (polarity `−`), the
+/// point stays inside while every slab holds it. Either way at least the ball.
+#[inline(always)]
+pub fn cuboid<L: Lane>(
+    q: V3<L>,
+    w: V3<L>,
+    h: glam::Vec3,
+    sc: f32,
+    v: L,
+    neg: bool,
+    ray: &Ray<L>,
+) -> L {
+    let k = L::splat;
+    let slab = |qi: L, hi: f32, wi: L| line(signed((qi.abs() - k(hi)) * k(sc), neg), wi.abs(), ray);
+    let (a, b, c) = (
+        slab(q.x, h.x, w.x),
+        slab(q.y, h.y, w.y),
+        slab(q.z, h.z, w.z),
+    );
+    let slabs = if neg {
+        a.min(b).min(c)
+    } else {
+        a.max(b).max(c)
+    };
+    slabs.max(ball(v, neg, ray))
+}
+
+/// Reach of a capped cylinder along Z (radius `r`, half-height `hh`), as [`cuboid`]: outside the
+/// infinite cylinder or beyond a cap plane; inside both.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn cylinder<L: Lane>(
+    q: V3<L>,
+    w: V3<L>,
+    r: f32,
+    hh: f32,
+    sc: f32,
+    v: L,
+    neg: bool,
+    ray: &Ray<L>,
+) -> L {
+    let k = L::splat;
+    let side = line(
+        signed((len2(q.x, q.y) - k(r)) * k(sc), neg),
+        len2(w.x, w.y),
+        ray,
+    );
+    let cap = line(signed((q.z.abs() - k(hh)) * k(sc), neg), w.z.abs(), ray);
+    let both = if neg { side.min(cap) } else { side.max(cap) };
+    both.max(ball(v, neg, ray))
+}
+
+/// Reach of an infinite cylinder along axis `axis` with value `v`: the field changes only across
+/// the axis, at rate `|w⊥|`.
+#[inline(always)]
+pub fn infinite_cylinder<L: Lane>(w: V3<L>, axis: usize, v: L, neg: bool, ray: &Ray<L>) -> L {
+    let (a, b) = match axis {
+        0 => (w.y, w.z),
+        1 => (w.x, w.z),
+        _ => (w.x, w.y),
+    };
+    line(signed(v, neg), len2(a, b), ray)
+}
+
+#[inline(always)]
+fn len2<L: Lane>(x: L, y: L) -> L {
+    (x * x + y * y).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tape;
+    use crate::Shape;
+    use glam::{DVec3, Vec3};
+    use proptest::prelude::*;
+
+    fn shapes() -> Vec<Shape> {
+        let b = Shape::cuboid(Vec3::new(1.0, 2.0, 0.5)).unwrap();
+        let c = Shape::infinite_cylinder(crate::shape::Axis::Y, 0.7).unwrap();
+        let s = Shape::sphere(0.8).unwrap();
+        let p = Shape::plane(Vec3::new(0.0, 0.6, 0.8), -0.3).unwrap();
+        vec![
+            b.clone(),
+            c.clone(),
+            p.clone(),
+            Shape::cylinder(0.6, 1.2)
+                .unwrap()
+                .rotate(Vec3::new(0.3, -0.7, 1.1), 37.0)
+                .unwrap(),
+            b.clone().subtract(&c),
+            b.clone().subtract(&c.clone().union(&s)),
+            b.clone().intersect(&s.clone().translate(DVec3::X).unwrap()),
+            s.clone()
+                .smooth_union(&b.clone().translate(DVec3::Y).unwrap(), 0.4)
+                .unwrap(),
+            b.clone()
+                .rotate(Vec3::new(0.3, -0.7, 1.1), 37.0)
+                .unwrap()
+                .scale(1.7)
+                .unwrap(),
+            b.clone()
+                .scale_xyz(Vec3::new(1.0, 2.5, 0.6))
+                .unwrap()
+                .subtract(&p),
+            Shape::round_box(Vec3::new(1.0, 0.6, 0.8), 0.3)
+                .unwrap()
+                .subtract(&Shape::round_box(Vec3::splat(0.5), 0.2).unwrap()),
+            c.subtract(&b.clone().subtract(&s)),
+        ]
+    }
+
+    fn unit(v: [f32; 3]) -> Option<Vec3> {
+        let v = Vec3::from_array(v);
+        (v.length() > 0.1).then(|| v.normalize())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// A reach is never contradicted along its ray: sampled points before it stay above the
+        /// threshold line, and it is never shorter than the ball step.
+        #[test]
+        fn reach_holds_along_the_ray(
+            which in 0usize..12,
+            p in prop::array::uniform3(-3.0f32..3.0),
+            u in prop::array::uniform3(-1.0f32..1.0),
+            c0 in 0.0f32..0.3,
+            c1 in 0.0f32..0.05,
+            origin in prop::array::uniform3(-5.0f64..5.0),
+        ) {
+            let Some(u) = unit(u) else { return Ok(()) };
+            let shape = &shapes()[which];
+            let t = tape::compile(shape, DVec3::from_array(origin)).unwrap();
+            let p = Vec3::from_array(p);
+            let ray = Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
+            let (v, r) = t.reach(p, &ray);
+            prop_assert_eq!(v.to_bits(), t.eval(p).to_bits());
+            // SIMD lanes: the same value bit for bit, the reach from a reciprocal from below.
+            let lanes = |rv: f32, rr: f32| {
+                prop_assert_eq!(rv.to_bits(), v.to_bits());
+                prop_assert!(rr <= r * (1.0 + 1e-6) && rr >= r * (1.0 - 1.0 / 512.0), "lane reach {rr}, scalar {r}");
+                Ok(())
+            };
+            let s8 = |x: f32| crate::primitive::f32x8::splat(x);
+            let (v8, r8) = t.reach_lanes(V3::new(s8(p.x), s8(p.y), s8(p.z)), &ray.map(s8));
+            lanes(v8.to_array()[3], r8.to_array()[3])?;
+            let s16 = |x: f32| crate::primitive::f32x16::splat(x);
+            let (v16, r16) = t.reach_lanes(V3::new(s16(p.x), s16(p.y), s16(p.z)), &ray.map(s16));
+            lanes(v16.to_array()[11], r16.to_array()[11])?;
+            prop_assert!(r >= 0.0 && !r.is_nan());
+            let ball = ((v - c0) / (1.0 + c1)).max(0.0);
+            prop_assert!(r >= ball * (1.0 - 1e-5), "reach {r} below ball {ball}");
+            let end = r.min(20.0);
+            for k in (0..200).filter(|_| r > 0.0) {
+                let s = end * k as f32 / 200.0;
+                let f = t.eval(p + u * s);
+                prop_assert!(
+                    f > c0 + c1 * s - 1e-4 * (1.0 + s),
+                    "shape {which}: f({s}) = {f} below {} within reach {r}", c0 + c1 * s
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn grazing_a_plane_reaches_it_in_one_step() {
+        let plane = Shape::plane(Vec3::Z, 0.0).unwrap();
+        let t = tape::compile(&plane, DVec3::ZERO).unwrap();
+        let u = Vec3::new(1.0, 0.0, -0.05).normalize();
+        let p = Vec3::new(0.0, 0.0, 1.0);
+        let ray = Ray::new(V3::new(u.x, u.y, u.z), 0.0, 0.0);
+        let (v, r) = t.reach(p, &ray);
+        assert_eq!(v, 1.0);
+        // The plane is met 1 / sin(angle) ≈ 20 units away; a ball step is 1.
+        let hit = p + u * r;
+        assert!(hit.z.abs() < 1e-4, "lands on the plane: {hit}");
+        assert!(r > 19.9);
+    }
+
+    #[test]
+    fn a_ray_along_a_drilled_tunnel_reaches_its_wall() {
+        // The seed demo's solid: a box with three tunnels; from the tunnel's axis toward its wall.
+        let tunnels = Shape::infinite_cylinder(crate::shape::Axis::X, 25.0)
+            .unwrap()
+            .union(&Shape::infinite_cylinder(crate::shape::Axis::Y, 25.0).unwrap())
+            .union(&Shape::infinite_cylinder(crate::shape::Axis::Z, 25.0).unwrap());
+        let solid = Shape::cuboid(Vec3::splat(40.0)).unwrap().subtract(&tunnels);
+        let t = tape::compile(&solid, DVec3::new(0.0, -200.0, 0.0)).unwrap();
+        let u = Vec3::new(0.12, 1.0, 0.05).normalize();
+        let ray = Ray::new(V3::new(u.x, u.y, u.z), 0.0, 0.0);
+        // At the tunnel's mouth, 160 units along the ray.
+        let p = u * (160.0 / u.y);
+        let (v, r) = t.reach(p, &ray);
+        let at = p + u * r + Vec3::new(0.0, -200.0, 0.0);
+        let radial = (at.x * at.x + at.z * at.z).sqrt();
+        assert!(r > 5.0 * v, "reach {r}, distance {v}");
+        assert!(radial <= 25.0 + 1e-3, "stays inside the tunnel: {radial}");
+    }
+}
+
+#[cfg(test)]
+mod field_tests {
+    use super::*;
+    use crate::{field::Field, Environment, Scene, Shape};
+    use glam::{DVec3, Vec3};
+    use proptest::prelude::*;
+
+    /// A floor and thin walls on it, as separate objects (the field's union of their reaches).
+    fn scene() -> Scene {
+        let mut shapes = vec![Shape::plane(Vec3::Z, 0.0).unwrap()];
+        for (k, y) in [4.0, 7.0, 11.0].iter().enumerate() {
+            let x = k as f64 * 1.3 - 2.6;
+            shapes.push(
+                Shape::cuboid(Vec3::new(0.6, 0.01, 0.08))
+                    .unwrap()
+                    .translate(DVec3::new(x, *y, 0.08))
+                    .unwrap(),
+            );
+        }
+        shapes.push(
+            Shape::sphere(0.5)
+                .unwrap()
+                .smooth_union(
+                    &Shape::cuboid(Vec3::splat(0.3))
+                        .unwrap()
+                        .translate(DVec3::X)
+                        .unwrap(),
+                    0.2,
+                )
+                .unwrap()
+                .translate(DVec3::new(1.0, 9.0, 0.6))
+                .unwrap(),
+        );
+        Scene::new(shapes, Environment::default()).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+
+        /// The field's reach over a list of objects holds along its ray, and its distance and
+        /// object are those of a plain scan.
+        #[test]
+        fn field_reach_holds_along_the_ray(
+            p in prop::array::uniform3(-3.0f32..3.0),
+            u in prop::array::uniform3(-1.0f32..1.0),
+            c0 in 0.0f32..0.1,
+            c1 in 0.0f32..0.02,
+        ) {
+            let u = Vec3::from_array(u);
+            if u.length() < 0.1 { return Ok(()) }
+            let u = u.normalize();
+            let scene = scene();
+            let field = Field::compile(&scene, DVec3::new(0.0, 0.0, 0.4), &[0, 1, 2, 3, 4]);
+            let list = field.all();
+            let p = Vec3::new(p[0], p[1] * 4.0 + 6.0, p[2] * 0.2 + 0.2);
+            let ray = Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
+            let (d, who, r) = field.scan_reach(V3::new(p.x, p.y, p.z), &ray, &list);
+            let (d0, who0) = field.nearest(p, &list);
+            prop_assert_eq!(d.to_bits(), d0.to_bits());
+            prop_assert_eq!(who, who0);
+            let end = r.min(30.0);
+            for k in (0..400).filter(|_| r > 0.0) {
+                let s = end * k as f32 / 400.0;
+                let f = field.distance(p + u * s, &list);
+                prop_assert!(f > c0 + c1 * s - 1e-4 * (1.0 + s), "f({s}) = {f} within reach {r}");
+            }
+        }
+    }
+}
