@@ -424,6 +424,15 @@ impl Pick {
     }
 }
 
+/// The pixels of a packet: tile index and pixel centre per ray, for the first `n` entries (the
+/// centres of the rest, spare lanes, repeat the last pixel's).
+struct Todo {
+    n: usize,
+    at: [usize; MAX_LANES],
+    xs: [f32; MAX_LANES],
+    ys: [f32; MAX_LANES],
+}
+
 /// One traced pixel.
 #[derive(Clone, Copy)]
 struct Hit {
@@ -973,42 +982,51 @@ impl Marcher<'_, '_> {
     /// traced together as one packet (one SIMD evaluation per step for all of them), or alone if
     /// there is only one.
     fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span) {
-        let mut todo = [(0usize, (0u32, 0u32)); MAX_LANES];
-        let mut n = 0;
+        let mut todo = Todo {
+            n: 0,
+            at: [0; MAX_LANES],
+            xs: [0.0; MAX_LANES],
+            ys: [0.0; MAX_LANES],
+        };
+        let mut last = (0, 0);
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
             if !self.gb.done.get(i) {
-                todo[n] = (i, (x, y));
-                n += 1;
+                let k = todo.n;
+                (todo.at[k], todo.xs[k], todo.ys[k]) = (i, x as f32 + 0.5, y as f32 + 0.5);
+                todo.n += 1;
+                last = (x, y);
             }
         }
-        match n {
+        // Spare lanes repeat the last pixel.
+        if let Some(k) = todo.n.checked_sub(1) {
+            let (x, y) = (todo.xs[k], todo.ys[k]);
+            todo.xs[k..].fill(x);
+            todo.ys[k..].fill(y);
+        }
+        match todo.n {
             0 => {}
             1 => {
-                let (x, y) = todo[0].1;
-                self.pixel(x, y, span);
+                self.pixel(last.0, last.1, span);
             }
-            2..=4 => self.packet::<f32x4>(&todo[..n], span),
-            5..=8 => self.packet::<f32x8>(&todo[..n], span),
-            _ => self.packet::<f32x16>(&todo[..n], span),
+            2..=4 => self.packet::<f32x4>(&todo, span),
+            5..=8 => self.packet::<f32x8>(&todo, span),
+            _ => self.packet::<f32x16>(&todo, span),
         }
     }
 
-    /// Trace the pixels `todo` (tile index, pixel; at most `L::N`) as one packet, then light and
-    /// store them: directions, normals and colours are computed on the lanes of `L`.
-    fn packet<L: Packet>(&mut self, todo: &[(usize, (u32, u32))], span: &Span) {
-        let n = todo.len();
+    /// Trace the pixels `todo` (at most `L::N`) as one packet, then light and store them:
+    /// directions, normals and colours are computed on the lanes of `L`.
+    fn packet<L: Packet>(&mut self, todo: &Todo, span: &Span) {
+        let n = todo.n;
         let mut rays = Rays {
             count: n,
             ..Rays::default()
         };
-        // Pixel centres (spare lanes repeat the last pixel).
-        let (mut xs, mut ys) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
-        for k in 0..L::N {
-            let (x, y) = todo[k.min(n - 1)].1;
-            (xs[k], ys[k]) = (x as f32 + 0.5, y as f32 + 0.5);
-        }
-        let dir = self.ctx.view.dir_lanes(L::load(&xs), L::load(&ys));
+        let dir = self
+            .ctx
+            .view
+            .dir_lanes(L::load(&todo.xs), L::load(&todo.ys));
         for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
             rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
@@ -1065,7 +1083,7 @@ impl Marcher<'_, '_> {
         let lit = |k: usize| Vec3::new(lr.as_ref()[k], lg.as_ref()[k], lb.as_ref()[k]);
         // Only patches read a traced pixel's point, normal and colour back.
         let lerp = self.ctx.method == Method::ConeLerp;
-        for (k, &(i, _)) in todo.iter().enumerate() {
+        for (k, &i) in todo.at[..n].iter().enumerate() {
             let hit = (rays.found & (1 << k) != 0).then(|| {
                 let t = rays.rt[k];
                 let (point, normal, color) = if lerp {
