@@ -57,9 +57,9 @@ pub trait Lane:
     fn any(m: Self::Mask) -> bool;
     /// The largest integer not above `self`, per lane (exact).
     fn floor(self) -> Self;
-    /// At most `1 / self` and within `2⁻¹⁰` of it, for `self` positive and finite (SIMD lanes
-    /// use the approximate reciprocal instruction, whose relative error is below `1.5·2⁻¹²`,
-    /// scaled down by `1 − 2⁻¹¹`; `f32` divides).
+    /// `1 / self` from below, within `2⁻¹⁰` of it, for `self` positive and finite: SIMD lanes use
+    /// the approximate reciprocal instruction (relative error below `1.5·2⁻¹²`) scaled down by
+    /// `1 − 2⁻¹¹`; `f32` divides (the correctly rounded quotient, within half an ulp).
     fn recip_below(self) -> Self;
 
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).

@@ -1263,7 +1263,6 @@ impl Marcher<'_, '_> {
             }
         }
         rays.found = found.bitmask();
-
         for (v, a) in [
             (steps, &mut rays.steps),
             (rt, &mut rays.rt),
