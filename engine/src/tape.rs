@@ -302,15 +302,16 @@ formulas! {
     };
 }
 
+/// The pending map's distance scale and translation, as they are and splatted to lanes, and its
+/// linear part splatted.
+fn map_lanes<L: TapeLane>(p: &Pending) -> (f32, Vec3, L, V3<L>, M3<L>) {
+    let (s, t) = (p.scale as f32, p.t.as_vec3());
+    (s, t, L::splat(s), V3::splat(t), M3::splat(p.m.as_mat3()))
+}
+
 /// Wrap a leaf formula with its transform and distance scale, specialised per case, for one lane type.
 fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
-    let s = p.scale as f32;
-    let t = p.t.as_vec3();
-    let (sl, tl, m) = (
-        L::splat(s),
-        V3::<L>::splat(t),
-        M3::<L>::splat(p.m.as_mat3()),
-    );
+    let (s, t, sl, tl, m) = map_lanes::<L>(p);
     let v = V3::new;
     match (p.pure_translation, t == Vec3::ZERO, s == 1.0) {
         (true, true, true) => Arc::new(move |x, y, z| f.at(v(x, y, z))),
@@ -326,13 +327,7 @@ fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
 /// the same map, specialised the same way). The ray's direction goes through the linear part of
 /// the map and the distance scale.
 fn leaf_reach<L: TapeLane, F: Formula>(f: F, p: &Pending, neg: bool) -> Reach<L> {
-    let s = p.scale as f32;
-    let t = p.t.as_vec3();
-    let (sl, tl, m) = (
-        L::splat(s),
-        V3::<L>::splat(t),
-        M3::<L>::splat(p.m.as_mat3()),
-    );
+    let (s, t, sl, tl, m) = map_lanes::<L>(p);
     let scaled = s != 1.0;
     let v = V3::new;
     let finish = move |f: &F, q: V3<L>, w: V3<L>, ray: &Ray<L>| {
