@@ -200,12 +200,20 @@ impl Field {
     /// threshold (the least of the objects' reaches). An object is skipped only where its box is
     /// beyond both the best distance and the best reach, which its box's ball then certifies.
     #[inline(always)]
+    ///
+    /// Without a ray, this is [`Field::scan`] with the distance again as the reach (its ball, the
+    /// reach of sphere tracing). (One loop for both, the ray optional inside it, measured
+    /// 1.05–1.10x frame time for `sphere` and `cone-lerp`, so the value-only scan keeps its own.)
     pub(crate) fn scan_reach<L: FieldLane>(
         &self,
         p: V3<L>,
-        ray: &Ray<L>,
+        ray: Option<&Ray<L>>,
         list: &[Local],
     ) -> (L, L::Who, L) {
+        let Some(ray) = ray else {
+            let (d, who) = self.scan(p, list);
+            return (d, who, d);
+        };
         let zero = L::splat(0.0);
         if let [i] = list {
             let i = *i as usize;

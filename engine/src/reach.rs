@@ -349,7 +349,7 @@ mod field_tests {
             let list = field.all();
             let p = Vec3::new(p[0], p[1] * 4.0 + 6.0, p[2] * 0.2 + 0.2);
             let ray = Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
-            let (d, who, r) = field.scan_reach(V3::new(p.x, p.y, p.z), &ray, &list);
+            let (d, who, r) = field.scan_reach(V3::new(p.x, p.y, p.z), Some(&ray), &list);
             let (d0, who0) = field.nearest(p, &list);
             prop_assert_eq!(d.to_bits(), d0.to_bits());
             prop_assert_eq!(who, who0);

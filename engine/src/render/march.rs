@@ -759,10 +759,11 @@ impl Marcher<'_, '_> {
         list: &std::ops::Range<usize>,
     ) -> (f32, f32) {
         self.stats.evals += 1;
-        let (d, _, r) =
-            self.ctx
-                .field
-                .scan_reach(V3::new(p.x, p.y, p.z), ray, &self.lists.arena[list.clone()]);
+        let (d, _, r) = self.ctx.field.scan_reach(
+            V3::new(p.x, p.y, p.z),
+            Some(ray),
+            &self.lists.arena[list.clone()],
+        );
         (d, r)
     }
 
@@ -1122,14 +1123,7 @@ impl Marcher<'_, '_> {
         active: u32,
     ) -> (L, L, L) {
         let list = &self.lists.arena[list.clone()];
-        let field = self.ctx.field;
-        let (d, who, r, lanes) = match ray {
-            Some(ray) => L::reach_active(field, p, ray, list, active),
-            None => {
-                let (d, who, lanes) = L::scan_active(field, p, list, active);
-                (d, who, d, lanes)
-            }
-        };
+        let (d, who, r, lanes) = L::scan_active(self.ctx.field, p, ray, list, active);
         self.stats.evals += lanes;
         (d, who, r)
     }
@@ -1215,7 +1209,7 @@ impl Marcher<'_, '_> {
             // The step: the reach, or the sphere-tracing step where that is longer (a hit can
             // only be seen at a sample, and a ball step samples inside the epsilon band
             // where a reach stops short of it).
-            let (ball, r) = (d, r.max(d));
+            let r = r.max(d);
             steps = steps + (active & one);
             // Refining rays keep the new sample while it stays inside its own epsilon.
             let stay = refine & d.cmp_lt(eps(at));
@@ -1244,7 +1238,7 @@ impl Marcher<'_, '_> {
                 L::select(fall.cmp_lt(s * splat(RELAX[1].0)), splat(RELAX[1].1), one),
             );
             // A reach is already as long as the bounds allow: only ball steps relax.
-            let omega = L::select(r.cmp_gt(ball), one, omega);
+            let omega = L::select(r.cmp_gt(d), one, omega);
             graze = (on & fall.cmp_lt(s * splat(RELAX[1].0))).bitmask() != 0;
             tp = L::select(on, t, tp);
             dp = L::select(on, r, dp);
@@ -1358,6 +1352,8 @@ impl Marcher<'_, '_> {
         let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
         let mut steps = 0;
         let mut d;
+        // The axis, and the growth of the threshold along it (its start is set per step).
+        let ray = Ray::new(V3::new(quad.dir.x, quad.dir.y, quad.dir.z), 0.0, s_hit);
         loop {
             if span.t > span.t_far {
                 self.stats.steps += steps as u64;
@@ -1370,9 +1366,8 @@ impl Marcher<'_, '_> {
             // sideways), which is the reach. With a ball for a reach, that is the step
             // `(d − r) / (1 + s)`, and the test below is `d > (1 + split)·r`.
             let r = span.t * s_hit + q.eps_min;
-            let ray = Ray::new(V3::new(quad.dir.x, quad.dir.y, quad.dir.z), r, s_hit);
             let reach;
-            (d, reach) = self.sample_reach(quad.dir * span.t, &ray, &span.list);
+            (d, reach) = self.sample_reach(quad.dir * span.t, &ray.with_c0(r), &span.list);
             steps += 1;
             if steps < q.max_steps && reach > q.split * r / (1.0 + s_hit) {
                 span.t += reach;

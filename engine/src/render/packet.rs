@@ -42,16 +42,14 @@ pub trait Packet:
     fn min_lane(self) -> f32;
     /// `self == o` per lane.
     fn cmp_eq(self, o: Self) -> Self;
-    /// [`Field::scan`] at the lanes of `p`, skipping each half of the lanes whose bits in `active`
-    /// are all clear (those lanes hold no value then; with no bit set, the first four lanes are
-    /// evaluated); returns the lanes evaluated too.
-    fn scan_active(field: &Field, p: V3<Self>, list: &[Local], active: u32) -> (Self, Self, u64);
-    /// [`Field::scan_reach`] as [`Packet::scan_active`] skips halves: distance, object, reach (0
-    /// in lanes not evaluated) and the lanes evaluated.
-    fn reach_active(
+    /// [`Field::scan_reach`] at the lanes of `p` (with `ray`, the reach too; else the distance
+    /// again), skipping each half of the lanes whose bits in `active` are all clear (those lanes
+    /// hold no value then, and reach 0; with no bit set, the first four lanes are evaluated):
+    /// distance, object, reach and the lanes evaluated.
+    fn scan_active(
         field: &Field,
         p: V3<Self>,
-        ray: &Ray<Self>,
+        ray: Option<&Ray<Self>>,
         list: &[Local],
         active: u32,
     ) -> (Self, Self, Self, u64);
@@ -70,31 +68,10 @@ macro_rules! halves {
         }
 
         #[inline(always)]
-        fn scan_active(field: &Field, p: V3<$t>, list: &[Local], active: u32) -> ($t, $t, u64) {
-            let mask = (1u32 << $n) - 1;
-            let (lo, hi) = (active & mask != 0, (active >> $n) & mask != 0);
-            if lo && hi {
-                let (d, who) = field.scan(p, list);
-                return (d, who, 2 * $n);
-            }
-            let half = |v: $t| -> [$h; 2] { bytemuck::cast(v) };
-            let k = usize::from(hi);
-            let p = V3::new(half(p.x)[k], half(p.y)[k], half(p.z)[k]);
-            let (d, who, evaluated) = $h::scan_active(field, p, list, active >> (k * $n));
-            let none = $h::splat(f32::INFINITY);
-            let (d, who) = if hi {
-                ([none, d], [none, who])
-            } else {
-                ([d, none], [who, none])
-            };
-            (bytemuck::cast(d), bytemuck::cast(who), evaluated)
-        }
-
-        #[inline(always)]
-        fn reach_active(
+        fn scan_active(
             field: &Field,
             p: V3<$t>,
-            ray: &Ray<$t>,
+            ray: Option<&Ray<$t>>,
             list: &[Local],
             active: u32,
         ) -> ($t, $t, $t, u64) {
@@ -107,8 +84,9 @@ macro_rules! halves {
             let half = |v: $t| -> [$h; 2] { bytemuck::cast(v) };
             let k = usize::from(hi);
             let p = V3::new(half(p.x)[k], half(p.y)[k], half(p.z)[k]);
-            let ray = ray.map(|v| half(v)[k]);
-            let (d, who, r, evaluated) = $h::reach_active(field, p, &ray, list, active >> (k * $n));
+            let ray = ray.map(|r| r.map(|v| half(v)[k]));
+            let (d, who, r, evaluated) =
+                $h::scan_active(field, p, ray.as_ref(), list, active >> (k * $n));
             let none = $h::splat(f32::INFINITY);
             let zero = $h::splat(0.0);
             let (d, who, r) = if hi {
@@ -160,16 +138,10 @@ impl Packet for f32x4 {
     packet_common!(f32x4, 4);
 
     #[inline(always)]
-    fn scan_active(field: &Field, p: V3<f32x4>, list: &[Local], _: u32) -> (f32x4, f32x4, u64) {
-        let (d, who) = field.scan(p, list);
-        (d, who, 4)
-    }
-
-    #[inline(always)]
-    fn reach_active(
+    fn scan_active(
         field: &Field,
         p: V3<f32x4>,
-        ray: &Ray<f32x4>,
+        ray: Option<&Ray<f32x4>>,
         list: &[Local],
         _: u32,
     ) -> (f32x4, f32x4, f32x4, u64) {
@@ -219,23 +191,29 @@ mod tests {
             L::load(&a)
         };
         let p = V3::new(coord(0), coord(1), coord(2));
-        let (want, want_who) = field.scan(p, list);
-        let all = (1u32 << L::N) - 1;
-        for active in (1..=all)
-            .step_by(7)
-            .chain([1, 1 << (L::N - 1), 0b11 << 3, all])
-        {
-            let (d, who, lanes) = L::scan_active(field, p, list, active);
-            assert_eq!(lanes, evaluated(active, L::N as u32), "{active:#b}");
-            for k in (0..L::N).filter(|k| active >> k & 1 != 0) {
-                let (got, exp) = (d.lanes().as_ref()[k], want.lanes().as_ref()[k]);
-                assert_eq!(
-                    got.to_bits(),
-                    exp.to_bits(),
-                    "{} lanes, {active:#b}, lane {k}",
-                    L::N
-                );
-                assert_eq!(who.lanes().as_ref()[k], want_who.lanes().as_ref()[k]);
+        let u = glam::Vec3::new(0.3, -0.8, 0.5).normalize();
+        let ray = Ray::new(
+            V3::new(L::splat(u.x), L::splat(u.y), L::splat(u.z)),
+            L::splat(0.01),
+            L::splat(0.001),
+        );
+        // Without a ray (the distance alone) and with one (distance and reach).
+        for ray in [None, Some(&ray)] {
+            let (want, want_who, want_r) = field.scan_reach(p, ray, list);
+            let all = (1u32 << L::N) - 1;
+            for active in (1..=all)
+                .step_by(7)
+                .chain([1, 1 << (L::N - 1), 0b11 << 3, all])
+            {
+                let (d, who, r, lanes) = L::scan_active(field, p, ray, list, active);
+                assert_eq!(lanes, evaluated(active, L::N as u32), "{active:#b}");
+                for k in (0..L::N).filter(|k| active >> k & 1 != 0) {
+                    let lane = |v: L| v.lanes().as_ref()[k].to_bits();
+                    let at = format!("{} lanes, {active:#b}, lane {k}", L::N);
+                    assert_eq!(lane(d), lane(want), "{at}");
+                    assert_eq!(lane(who), lane(want_who), "{at}");
+                    assert_eq!(lane(r), lane(want_r), "{at}");
+                }
             }
         }
     }
