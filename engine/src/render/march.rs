@@ -53,7 +53,7 @@
 //! per bound). A quad's march always steps by its cone's reach, which is the ball step `(d − r) /
 //! (1 + s)` where no directional bound helps. Rays along the seed demo's tunnels land on the wall
 //! instead of creeping toward it: seed demo `cone-lerp` 0.494 → 0.387 evaluations per pixel, `cone`
-//! 1.888 → 1.682, closer to `sphere` (48.1 → 48.4 dB, 48.8 → 48.3 dB); `proc:1` `cone` 4.99 → 4.94.
+//! 1.888 → 1.682, against `sphere` 48.1 → 48.4 dB and 48.8 → 48.3 dB; `proc:1` `cone` 4.99 → 4.94.
 //!
 //! **Ray ranges.** Every object's field is at least the signed distance to its box, so a ray can
 //! only hit where it comes within its hit epsilon of one of its list's boxes. Before a ray (or a
