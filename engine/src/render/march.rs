@@ -88,7 +88,6 @@ use crate::camera::View;
 use crate::field::{Field, Local};
 use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
 use crate::reach::Ray;
-use crate::shape::Material;
 use glam::Vec3;
 use wide::i32x8;
 
@@ -1034,8 +1033,11 @@ impl Marcher<'_, '_> {
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
         // Normals of the rays that hit, of the object each hit alone (three tapes instead of three
-        // scans of the list), per object in as few lanes as hold its rays.
+        // scans of the list), per object in as few lanes as hold its rays; and each ray's material.
+        let objects = &self.ctx.field.objects;
         let mut normal = [[0.0; MAX_LANES]; 3];
+        let mut color = [[0.0; MAX_LANES]; 3];
+        let mut emissive = [0.0; MAX_LANES];
         let mut left = rays.found;
         while left != 0 {
             let who = rays.rwho[left.trailing_zeros() as usize];
@@ -1049,6 +1051,14 @@ impl Marcher<'_, '_> {
             }
             left &= !set;
             let who = who as Local;
+            let m = objects[who as usize].material;
+            let mut bits = set;
+            while bits != 0 {
+                let k = bits.trailing_zeros() as usize;
+                (color[0][k], color[1][k], color[2][k]) = (m.color.x, m.color.y, m.color.z);
+                emissive[k] = m.emissive;
+                bits &= bits - 1;
+            }
             match set.count_ones() {
                 9.. => self.normals_lanes::<f32x16>(&rays, set, who, &mut normal),
                 5..=8 => self.normals_lanes::<f32x8>(&rays, set, who, &mut normal),
@@ -1056,21 +1066,6 @@ impl Marcher<'_, '_> {
             }
         }
         // Light every lane (misses are ignored), with each lane's material.
-        let objects = &self.ctx.field.objects;
-        let mut color = [[0.0; MAX_LANES]; 3];
-        let mut emissive = [0.0; MAX_LANES];
-        let mut last = (NO_HIT, Material::default());
-        for k in 0..n {
-            if rays.found & (1 << k) != 0 {
-                let who = rays.rwho[k] as Local;
-                if who != last.0 {
-                    last = (who, objects[who as usize].material);
-                }
-                let m = &last.1;
-                (color[0][k], color[1][k], color[2][k]) = (m.color.x, m.color.y, m.color.z);
-                emissive[k] = m.emissive;
-            }
-        }
         let v3 =
             |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
         let lit = self.ctx.shader.surface_lanes(
@@ -1080,35 +1075,42 @@ impl Marcher<'_, '_> {
             L::load(&rays.rt),
         );
         let rgba = pack_lanes(lit);
-        let (lr, lg, lb) = (lit.x.lanes(), lit.y.lanes(), lit.z.lanes());
-        let lit = |k: usize| Vec3::new(lr.as_ref()[k], lg.as_ref()[k], lb.as_ref()[k]);
+        let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
+        // Store the results, with the frame's switches read once rather than per pixel.
+        let ctx = self.ctx;
         // Only patches read a traced pixel's point, normal and colour back.
-        let lerp = self.ctx.method == Method::ConeLerp;
+        let (lerp, aux, counters) = (ctx.method == Method::ConeLerp, ctx.aux, ctx.counters);
+        let (sky, list_len) = (self.sky, span.list.len().min(u16::MAX as usize) as u16);
+        let g = &mut *self.gb;
+        let mut steps = 0;
         for (k, &i) in todo.at[..n].iter().enumerate() {
-            let hit = (rays.found & (1 << k) != 0).then(|| {
-                let t = rays.rt[k];
-                let (point, normal, color) = if lerp {
-                    (
-                        Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]) * t,
-                        Vec3::new(normal[0][k], normal[1][k], normal[2][k]),
-                        lit(k),
-                    )
-                } else {
-                    (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO)
-                };
-                Hit {
-                    t,
-                    who: rays.rwho[k] as Local,
-                    point,
-                    normal,
-                    color,
+            g.done.set(i);
+            let ray_steps = rays.steps[k] as u32;
+            steps += ray_steps as u64;
+            if counters {
+                g.steps[i] = (span.steps + ray_steps).min(u16::MAX as u32) as u16;
+                g.objects[i] = list_len;
+            }
+            if rays.found & (1 << k) == 0 {
+                (g.t[i], g.who[i], g.rgba[i]) = (f32::INFINITY, NO_HIT, sky);
+                if aux {
+                    g.object[i] = Frame::MISS;
                 }
-            });
-            let steps = rays.steps[k] as u32;
-            self.stats.steps += steps as u64;
-            let px = if hit.is_some() { rgba[k] } else { self.sky };
-            self.store(i, hit, px, span.steps + steps, span.list.len());
+                continue;
+            }
+            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
+            (g.t[i], g.who[i], g.rgba[i]) = (t, who, rgba[k]);
+            if lerp {
+                let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
+                g.point[i] = dir * t;
+                g.normal[i] = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
+                g.color[i] = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
+            }
+            if aux {
+                g.object[i] = ctx.field.objects[who as usize].scene_id;
+            }
         }
+        self.stats.steps += steps;
     }
 
     /// Evaluate the field at one point per lane, and with `ray` its reach along it (else the
