@@ -60,7 +60,11 @@ fn main() {
 }
 RS
 echo "building the demo's renderer and ours..." >&2
-cargo build --release -q --manifest-path "$work/Cargo.toml" --target-dir "$work/target" 2>/dev/null
+# (The demo's own code compiles with warnings; show the log only if it fails.)
+if ! cargo build --release -q --manifest-path "$work/Cargo.toml" --target-dir "$work/target" 2>"$work/build.log"; then
+  cat "$work/build.log" >&2
+  exit 1
+fi
 cargo build --release -q -p game
 python3 - "$work/target/release/seed-demo-bench" target/release/game "$rounds" <<'PY'
 import json, statistics, subprocess, sys, tempfile
