@@ -443,6 +443,70 @@ struct Hit {
     color: Vec3,
 }
 
+/// How traced pixels are recorded in a tile's G-buffer, with the frame's switches read once per
+/// packet (or pixel) rather than per pixel (seed demo `cone` 0.95x frame time).
+#[derive(Clone, Copy)]
+struct Recorder<'a> {
+    field: &'a Field,
+    /// Only patches (`cone-lerp`) read a traced pixel's point, normal and colour back.
+    lerp: bool,
+    aux: bool,
+    counters: bool,
+    /// What a miss shows, packed.
+    sky: u32,
+    /// The span's steps before its pixels' own, and its objects (for the debug views).
+    span_steps: u32,
+    objects: u16,
+}
+
+impl<'a> Recorder<'a> {
+    fn new(ctx: &FrameCtx<'a>, sky: u32, span: &Span) -> Recorder<'a> {
+        Recorder {
+            field: ctx.field,
+            lerp: ctx.method == Method::ConeLerp,
+            aux: ctx.aux,
+            counters: ctx.counters,
+            sky,
+            span_steps: span.steps,
+            objects: span.list.len().min(u16::MAX as usize) as u16,
+        }
+    }
+
+    /// Record pixel `i`'s trace: its hit distance and object (`rgba` is its colour; a miss shows
+    /// the sky) and the steps it took. `surface` gives a hit's point, normal and colour, asked
+    /// for only where patches will read them.
+    #[inline(always)]
+    fn record(
+        &self,
+        g: &mut GBuffer,
+        i: usize,
+        hit: Option<(f32, Local)>,
+        rgba: u32,
+        steps: u32,
+        surface: impl FnOnce() -> (Vec3, Vec3, Vec3),
+    ) {
+        g.done.set(i);
+        if self.counters {
+            g.steps[i] = (self.span_steps + steps).min(u16::MAX as u32) as u16;
+            g.objects[i] = self.objects;
+        }
+        let Some((t, who)) = hit else {
+            (g.t[i], g.who[i], g.rgba[i]) = (f32::INFINITY, NO_HIT, self.sky);
+            if self.aux {
+                g.object[i] = Frame::MISS;
+            }
+            return;
+        };
+        (g.t[i], g.who[i], g.rgba[i]) = (t, who, rgba);
+        if self.lerp {
+            (g.point[i], g.normal[i], g.color[i]) = surface();
+        }
+        if self.aux {
+            g.object[i] = self.field.objects[who as usize].scene_id;
+        }
+    }
+}
+
 /// A screen rectangle of pixels with the cone around its rays.
 #[derive(Clone, Copy)]
 struct Quad {
@@ -918,40 +982,6 @@ impl Marcher<'_, '_> {
         self.gb.done.get(i).then(|| self.traced(i))
     }
 
-    /// Record pixel `i`'s trace: its hit (or miss), final colour, steps and objects considered.
-    #[inline(always)]
-    fn store(&mut self, i: usize, hit: Option<Hit>, rgba: u32, steps: u32, objects: usize) {
-        let g = &mut *self.gb;
-        g.done.set(i);
-        if self.ctx.counters {
-            g.steps[i] = steps.min(u16::MAX as u32) as u16;
-            g.objects[i] = objects.min(u16::MAX as usize) as u16;
-        }
-        match hit {
-            Some(h) => {
-                g.t[i] = h.t;
-                g.who[i] = h.who;
-                if self.ctx.method == Method::ConeLerp {
-                    // Only patches read a traced pixel back.
-                    g.point[i] = h.point;
-                    g.normal[i] = h.normal;
-                    g.color[i] = h.color;
-                }
-                if self.ctx.aux {
-                    g.object[i] = self.ctx.field.objects[h.who as usize].scene_id;
-                }
-            }
-            None => {
-                g.t[i] = f32::INFINITY;
-                g.who[i] = NO_HIT;
-                if self.ctx.aux {
-                    g.object[i] = Frame::MISS;
-                }
-            }
-        }
-        g.rgba[i] = rgba;
-    }
-
     /// Trace pixel `(x, y)` from its span (or return its cached result) and store it.
     fn pixel(&mut self, x: u32, y: u32, span: &Span) -> Option<Hit> {
         let i = self.gb.index(x - self.x0, y - self.y0);
@@ -974,7 +1004,10 @@ impl Marcher<'_, '_> {
             }
         });
         let rgba = hit.map_or(self.sky, |h| pack(h.color));
-        self.store(i, hit, rgba, span.steps + steps, list.len());
+        let surface = || hit.map_or(Default::default(), |h| (h.point, h.normal, h.color));
+        let at = hit.map(|h| (h.t, h.who));
+        let rec = Recorder::new(self.ctx, self.sky, span);
+        rec.record(self.gb, i, at, rgba, steps, surface);
         hit
     }
 
@@ -1076,39 +1109,21 @@ impl Marcher<'_, '_> {
         );
         let rgba = pack_lanes(lit);
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
-        // Store the results, with the frame's switches read once rather than per pixel.
-        let ctx = self.ctx;
-        // Only patches read a traced pixel's point, normal and colour back.
-        let (lerp, aux, counters) = (ctx.method == Method::ConeLerp, ctx.aux, ctx.counters);
-        let (sky, list_len) = (self.sky, span.list.len().min(u16::MAX as usize) as u16);
+        let rec = Recorder::new(self.ctx, self.sky, span);
         let g = &mut *self.gb;
         let mut steps = 0;
         for (k, &i) in todo.at[..n].iter().enumerate() {
-            g.done.set(i);
+            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
+            let hit = (rays.found & (1 << k) != 0).then_some((t, who));
+            let surface = || {
+                let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
+                let normal = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
+                let color = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
+                (dir * t, normal, color)
+            };
             let ray_steps = rays.steps[k] as u32;
             steps += ray_steps as u64;
-            if counters {
-                g.steps[i] = (span.steps + ray_steps).min(u16::MAX as u32) as u16;
-                g.objects[i] = list_len;
-            }
-            if rays.found & (1 << k) == 0 {
-                (g.t[i], g.who[i], g.rgba[i]) = (f32::INFINITY, NO_HIT, sky);
-                if aux {
-                    g.object[i] = Frame::MISS;
-                }
-                continue;
-            }
-            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
-            (g.t[i], g.who[i], g.rgba[i]) = (t, who, rgba[k]);
-            if lerp {
-                let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
-                g.point[i] = dir * t;
-                g.normal[i] = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
-                g.color[i] = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
-            }
-            if aux {
-                g.object[i] = ctx.field.objects[who as usize].scene_id;
-            }
+            rec.record(g, i, hit, rgba[k], ray_steps, surface);
         }
         self.stats.steps += steps;
     }
