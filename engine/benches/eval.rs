@@ -1,6 +1,7 @@
 //! Evaluator benchmark on the seed demo's shape (a box minus three cylinders), at points around it:
 //! four scalar `Tape::eval` calls against one `Tape::eval4`, four `eval4` against one `Tape::eval16`,
-//! and the cost of compiling it.
+//! the same formula written out by hand on `f32x16` (no closure tree: the floor the tape's calls
+//! are measured against; it must give the same values), and the cost of compiling it.
 //!
 //! `cargo bench -p engine --bench eval`.
 
@@ -66,6 +67,38 @@ fn bench(c: &mut Criterion) {
             let mut acc = f32x16::splat(0.0);
             for [x, y, z] in &lanes16 {
                 acc += tape.eval16(std::hint::black_box(*x), *y, *z);
+            }
+            acc.reduce_add()
+        })
+    });
+    // The seed shape by hand, on whole sixteen-lane registers, relative to the same origin.
+    let seed16 = |x: f32x16, y: f32x16, z: f32x16| {
+        let (y, k) = (y - f32x16::splat(200.0), f32x16::splat);
+        let (qx, qy, qz) = (x.abs() - k(40.0), y.abs() - k(40.0), z.abs() - k(40.0));
+        let zero = k(0.0);
+        let (ox, oy, oz) = (qx.max(zero), qy.max(zero), qz.max(zero));
+        let cuboid = (ox * ox + oy * oy + oz * oz).sqrt() + qx.max(qy).max(qz).min(zero);
+        let cylinder = |a: f32x16, b: f32x16| (a * a + b * b).sqrt() - k(25.0);
+        let tunnels = cylinder(y, z).min(cylinder(x, z)).min(cylinder(x, y));
+        cuboid.max(-tunnels)
+    };
+    for [x, y, z] in &lanes16 {
+        let (tape16, hand) = (tape.eval16(*x, *y, *z), seed16(*x, *y, *z));
+        let err = (tape16 - hand)
+            .abs()
+            .to_array()
+            .into_iter()
+            .fold(0.0, f32::max);
+        assert!(
+            err <= 1e-3,
+            "the hand-written formula is the seed shape (off by {err})"
+        );
+    }
+    group.bench_function("by hand, f32x16 (256 packets)", |b| {
+        b.iter(|| {
+            let mut acc = f32x16::splat(0.0);
+            for [x, y, z] in &lanes16 {
+                acc += seed16(std::hint::black_box(*x), *y, *z);
             }
             acc.reduce_add()
         })
