@@ -444,7 +444,8 @@ struct Hit {
 }
 
 /// How traced pixels are recorded in a tile's G-buffer, with the frame's switches read once per
-/// packet (or pixel) rather than per pixel (seed demo `cone` 0.95x frame time).
+/// packet (or pixel) rather than per pixel. With packets looking up each object's material once
+/// rather than per pixel, seed demo `cone` measured 0.95x frame time (one series, 2 threads).
 #[derive(Clone, Copy)]
 struct Recorder<'a> {
     field: &'a Field,
