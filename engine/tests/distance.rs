@@ -798,3 +798,105 @@ fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
         .join()
         .unwrap();
 }
+
+/// Operators evaluate leaf operands inline, from the formulas as data, rather than through their
+/// closures: under a union with a far sphere (a second leaf, so the union takes the inline path)
+/// every basic primitive, under every kind of map, gives exactly its own closure's value and reach,
+/// in `f32` and in sixteen lanes, and so does each as the cut of a difference.
+#[test]
+fn inline_leaves_equal_their_closures_bit_for_bit() {
+    use engine::reach::Ray;
+    let v = Vec3::new;
+    let basics = [
+        ("sphere", Shape::sphere(0.9).unwrap()),
+        ("box", Shape::cuboid(v(1.0, 0.5, 0.8)).unwrap()),
+        (
+            "round box",
+            Shape::round_box(v(1.0, 0.5, 0.8), 0.2).unwrap(),
+        ),
+        (
+            "capsule",
+            Shape::capsule(v(-0.5, 0.1, 0.0), v(0.6, 0.3, 0.2), 0.3).unwrap(),
+        ),
+        ("cylinder", Shape::cylinder(0.6, 0.9).unwrap()),
+        ("x tube", Shape::infinite_cylinder(Axis::X, 0.4).unwrap()),
+        ("y tube", Shape::infinite_cylinder(Axis::Y, 0.4).unwrap()),
+        ("z tube", Shape::infinite_cylinder(Axis::Z, 0.4).unwrap()),
+        ("torus", Shape::torus(0.8, 0.2).unwrap()),
+        ("cone", Shape::cone(0.7, 0.5, 0.1).unwrap()),
+    ];
+    let maps: [(&str, fn(&Shape) -> Shape); 4] = [
+        ("as is", |s| s.clone()),
+        ("moved", |s| {
+            s.translate(DVec3::new(0.3, -0.2, 0.5)).unwrap()
+        }),
+        ("rotated", |s| {
+            s.rotate(Vec3::new(0.3, 1.0, 0.2), 35.0)
+                .unwrap()
+                .translate(DVec3::new(0.1, 0.2, 0.0))
+                .unwrap()
+        }),
+        ("scaled", |s| s.scale(1.7).unwrap()),
+    ];
+    let far = Shape::sphere(1.0)
+        .unwrap()
+        .translate(DVec3::new(1e5, 0.0, 0.0))
+        .unwrap();
+    let big = Shape::cuboid(Vec3::splat(1e4)).unwrap();
+    let mut rng = Rng(5);
+    for (name, basic) in &basics {
+        for (how, map) in &maps {
+            let leaf = map(basic);
+            let alone = compile(&leaf, DVec3::ZERO).unwrap();
+            let joined = compile(&leaf.union(&far), DVec3::ZERO).unwrap();
+            let cut = compile(&big.subtract(&leaf.union(&far)), DVec3::ZERO).unwrap();
+            let carved = compile(&big.subtract(&leaf), DVec3::ZERO).unwrap();
+            for _ in 0..200 {
+                let p = rng.point(2.0);
+                let dir = rng.point(1.0).normalize_or(Vec3::X);
+                let ray = Ray::new(V3::new(dir.x, dir.y, dir.z), 0.01, 0.002);
+                let what = format!("{name} {how} at {p}");
+                assert_eq!(joined.eval(p).to_bits(), alone.eval(p).to_bits(), "{what}");
+                assert_eq!(cut.eval(p).to_bits(), carved.eval(p).to_bits(), "{what}");
+                let ((a, ra), (b, rb)) = (joined.reach(p, &ray), alone.reach(p, &ray));
+                assert_eq!(
+                    (a.to_bits(), ra.to_bits()),
+                    (b.to_bits(), rb.to_bits()),
+                    "{what}"
+                );
+                let ((a, ra), (b, rb)) = (cut.reach(p, &ray), carved.reach(p, &ray));
+                assert_eq!(
+                    (a.to_bits(), ra.to_bits()),
+                    (b.to_bits(), rb.to_bits()),
+                    "{what}"
+                );
+            }
+            for _ in 0..50 {
+                let ps = [0; 4].map(|_| packet(&mut rng, 0.3));
+                let [x, y, z] = lanes16(&ps);
+                let (a, b) = (joined.eval16(x, y, z), alone.eval16(x, y, z));
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+                let dir = V3::new(
+                    f32x16::splat(0.6),
+                    f32x16::splat(-0.48),
+                    f32x16::splat(0.64),
+                );
+                let ray = Ray::new(dir, f32x16::splat(0.01), f32x16::splat(0.002));
+                let p = V3::new(x, y, z);
+                let (a, ra) = joined.reach_lanes(p, &ray);
+                let (b, rb) = alone.reach_lanes(p, &ray);
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+                assert_eq!(
+                    ra.to_array().map(f32::to_bits),
+                    rb.to_array().map(f32::to_bits)
+                );
+            }
+        }
+    }
+}
