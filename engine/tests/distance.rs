@@ -825,7 +825,8 @@ fn inline_leaves_equal_their_closures_bit_for_bit() {
         ("torus", Shape::torus(0.8, 0.2).unwrap()),
         ("cone", Shape::cone(0.7, 0.5, 0.1).unwrap()),
     ];
-    let maps: [(&str, fn(&Shape) -> Shape); 4] = [
+    type Map = fn(&Shape) -> Shape;
+    let maps: [(&str, Map); 4] = [
         ("as is", |s| s.clone()),
         ("moved", |s| {
             s.translate(DVec3::new(0.3, -0.2, 0.5)).unwrap()
