@@ -1,7 +1,8 @@
 //! Evaluator benchmark on the seed demo's shape (a box minus three cylinders), at points around it:
 //! four scalar `Tape::eval` calls against one `Tape::eval4`, four `eval4` against one `Tape::eval16`,
 //! the same formula written out by hand on `f32x16` (no closure tree: the floor the tape's calls
-//! are measured against; it must give the same values), and the cost of compiling it.
+//! are measured against; it must give the same values), and the cost of compiling it; and the
+//! colonnade's repeated columns, sixteen lanes and one point at a time.
 //!
 //! `cargo bench -p engine --bench eval`.
 
@@ -105,6 +106,62 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("compile (every lane type)", |b| {
         b.iter(|| compile(&seed, origin).unwrap())
+    });
+    group.finish();
+
+    // The colonnade's columns: a smooth-blended column repeated in a 14 x 2 grid (a repetition's
+    // cell search and neighbour bounds around one child), at points in the hall between them.
+    let shaft = Shape::cylinder(0.45, 3.0)
+        .unwrap()
+        .translate(DVec3::new(0.0, 0.0, 3.0))
+        .unwrap();
+    let base = Shape::round_box(Vec3::new(0.7, 0.7, 0.2), 0.05)
+        .unwrap()
+        .translate(DVec3::new(0.0, 0.0, 0.2))
+        .unwrap();
+    let capital = Shape::round_box(Vec3::new(0.75, 0.75, 0.2), 0.05)
+        .unwrap()
+        .translate(DVec3::new(0.0, 0.0, 5.8))
+        .unwrap();
+    let column = shaft
+        .smooth_union(&base, 0.15)
+        .unwrap()
+        .smooth_union(&capital, 0.15)
+        .unwrap();
+    let columns = column
+        .repeat(Vec3::new(4.0, 12.0, 1.0), [14, 2, 1])
+        .unwrap();
+    let origin = DVec3::new(-20.0, -2.0, 1.7);
+    let tape = compile(&columns, origin).unwrap();
+    let hall: Vec<[f32x16; 3]> = (0..256)
+        .map(|_| {
+            let c = Vec3::new(next() * 25.0 + 20.0, next() * 7.0 + 2.0, next() * 3.0 + 1.5);
+            let ps: [Vec3; 16] =
+                std::array::from_fn(|_| c + Vec3::new(next(), next(), next()) * 0.3);
+            [0, 1, 2].map(|a| f32x16::new(ps.map(|p| p[a])))
+        })
+        .collect();
+    let mut group = c.benchmark_group("colonnade_columns_256_packets");
+    group.bench_function("eval16", |b| {
+        b.iter(|| {
+            let mut acc = f32x16::splat(0.0);
+            for [x, y, z] in &hall {
+                acc += tape.eval16(std::hint::black_box(*x), *y, *z);
+            }
+            acc.reduce_add()
+        })
+    });
+    group.bench_function("eval, per lane", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for [x, y, z] in &hall {
+                let (x, y, z) = (x.to_array(), y.to_array(), z.to_array());
+                for k in 0..16 {
+                    acc += tape.eval(std::hint::black_box(Vec3::new(x[k], y[k], z[k])));
+                }
+            }
+            acc
+        })
     });
     group.finish();
 }

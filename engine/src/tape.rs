@@ -1072,6 +1072,20 @@ impl Repeat {
             L::select(real, g, inf)
         };
         let mut best = value([0, 0, 0]);
+        if self.reach == [0; 3] {
+            // Copies fit their cells: every other copy's box is at least as far as the box of a
+            // neighbour along some axis, along that axis. Where the own copy is no farther than
+            // that in every lane, no other copy can lower it (nor, on the boundary, a copy whose
+            // box holds the point: its value there is not negative) and the bound is the own
+            // copy's value.
+            let mut beyond = inf;
+            for i in (0..3).filter(|&i| self.count[i] > 1) {
+                beyond = beyond.min(gap(i, -1)).min(gap(i, 1));
+            }
+            if L::all(best.cmp_le(beyond)) {
+                return best;
+            }
+        }
         // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1, or 0 along an axis
         // with a single copy, which has no neighbours).
         const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
@@ -1091,6 +1105,8 @@ impl Repeat {
             }
         }
         let finite = |v: L| v.cmp_lt(inf);
+        // The nearest other copy's box the point is outside of, squared: one square root for all.
+        let mut d2_min = inf;
         for ox in -w[0]..=w[0] {
             let gx = g2[0][idx(ox)];
             if !L::any(finite(gx)) {
@@ -1112,12 +1128,13 @@ impl Repeat {
                     if L::any(inside) {
                         best = L::select(inside, best.min(value([ox, oy, oz])), best);
                     }
-                    let near =
-                        fin & d2.cmp_gt(k(0.0)) & d2.cmp_lt(best * best) & best.cmp_gt(k(0.0));
-                    best = L::select(near, best.min(d2.sqrt()), best);
+                    d2_min = L::select(d2.cmp_gt(k(0.0)), d2_min.min(d2), d2_min);
                 }
             }
         }
+        // (Inside a copy, `best` is not positive and no box distance can lower it.)
+        let near = finite(d2_min) & best.cmp_gt(k(0.0));
+        best = L::select(near, best.min(d2_min.sqrt()), best);
         // Copies beyond the window along some axis: their boxes do not reach the point.
         for (i, &wi) in w.iter().enumerate() {
             for o in [-wi - 1, wi + 1] {
