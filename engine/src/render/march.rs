@@ -199,6 +199,11 @@ impl GBuffer {
         }
     }
 
+    /// Was it made for tiles of `side` pixels a side?
+    pub fn fits(&self, side: usize) -> bool {
+        self.side == side + 1
+    }
+
     #[inline]
     pub fn index(&self, x: u32, y: u32) -> usize {
         y as usize * self.side + x as usize

@@ -273,6 +273,26 @@ impl std::ops::AddAssign for TileStats {
     }
 }
 
+thread_local! {
+    /// Each thread's G-buffer, kept from band to band and frame to frame (allocated again only
+    /// when the tile size changes).
+    static GBUFFER: std::cell::RefCell<Option<march::GBuffer>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Run `f` with this thread's G-buffer for tiles of `tile` pixels a side. (It is taken out while
+/// `f` runs, so a nested call on the same thread would get a fresh one rather than share it.)
+fn with_gbuffer<R>(tile: usize, f: impl FnOnce(&mut march::GBuffer) -> R) -> R {
+    GBUFFER.with(|slot| {
+        let mut gb = slot
+            .take()
+            .filter(|g| g.fits(tile))
+            .unwrap_or_else(|| march::GBuffer::new(tile));
+        let r = f(&mut gb);
+        slot.replace(Some(gb));
+        r
+    })
+}
+
 /// Tiles per group along a band: each group narrows the frame's objects once for its cone, and its
 /// tiles narrow from that shorter list.
 const GROUP_TILES: u32 = 4;
@@ -353,37 +373,38 @@ pub fn render(
             let y0 = (band * tile) as u32;
             let rows = (rgba.len() / 4 / w as usize) as u32;
             let mut stats = TileStats::default();
-            let mut gb = march::GBuffer::new(tile);
             let group_px = GROUP_TILES * tile as u32;
             // One clock reading per stage boundary: each tile's march (after the group's candidates,
             // which count as march too) starts where the previous stage ended.
             let mut t0 = Instant::now();
-            for gx in (0..w).step_by(group_px as usize) {
-                // The objects this group's cone can see, once for all of its tiles.
-                let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
-                for x0 in (gx..(gx + group_px).min(w)).step_by(tile) {
-                    let tw = (w - x0).min(tile as u32);
-                    let ts = ctx.march_tile(x0, y0, tw, rows, &candidates, &mut gb);
-                    let t1 = Instant::now();
-                    let out = shade::TileOut {
-                        x0,
-                        w: tw,
-                        rows,
-                        width: w,
-                        rgba: &mut *rgba,
-                        depth: &mut *depth,
-                        object: &mut *object,
-                    };
-                    shader.resolve_tile(&gb, out);
-                    let t2 = Instant::now();
-                    stats += TileStats {
-                        march_ns: (t1 - t0).as_nanos() as u64,
-                        shade_ns: (t2 - t1).as_nanos() as u64,
-                        ..ts
-                    };
-                    t0 = t2;
+            with_gbuffer(tile, |gb| {
+                for gx in (0..w).step_by(group_px as usize) {
+                    // The objects this group's cone can see, once for all of its tiles.
+                    let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
+                    for x0 in (gx..(gx + group_px).min(w)).step_by(tile) {
+                        let tw = (w - x0).min(tile as u32);
+                        let ts = ctx.march_tile(x0, y0, tw, rows, &candidates, gb);
+                        let t1 = Instant::now();
+                        let out = shade::TileOut {
+                            x0,
+                            w: tw,
+                            rows,
+                            width: w,
+                            rgba: &mut *rgba,
+                            depth: &mut *depth,
+                            object: &mut *object,
+                        };
+                        shader.resolve_tile(gb, out);
+                        let t2 = Instant::now();
+                        stats += TileStats {
+                            march_ns: (t1 - t0).as_nanos() as u64,
+                            shade_ns: (t2 - t1).as_nanos() as u64,
+                            ..ts
+                        };
+                        t0 = t2;
+                    }
                 }
-            }
+            });
             stats
         })
         .collect();
