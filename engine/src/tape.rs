@@ -4,13 +4,16 @@
 //! rotation and scale above a leaf is folded in `f64` into one affine map stored in that leaf, so a 1-unit
 //! object a million units away is evaluated with `f32` coordinates of the size of its distance to the
 //! camera, and a leaf costs one closure call plus its formula. Scale factors are folded into leaves and
-//! blend radii. An operator evaluates the operands that are leaves without children inline, from the
-//! same formulas as data (`Inline`), and calls closures only for the others: the seed demo's
-//! shape (a box minus a union of three cylinders, whose union joins the difference's cut) is one
-//! closure call instead of six (`eval16` 26 → 19 µs per 256 sixteen-lane evaluations against 14 µs
-//! written out by hand; seed demo `cone` and `cone-lerp` 0.92–0.93x frame time, images identical). Chains of differences (`a - b - c`) become one difference with a union, chains of
-//! unions/intersections are flattened, and the remaining nesting depth is limited so evaluation can
-//! never overflow a thread's stack.
+//! blend radii. Chains of differences (`a - b - c`) become one difference with a union (a union cut
+//! away joins that union: `a - (b | c)` is `a - b - c`), chains of unions/intersections are
+//! flattened, and the remaining nesting depth is limited so evaluation can never overflow a
+//! thread's stack.
+//!
+//! An operator evaluates its operands that are leaves without children inline, from the same
+//! formulas kept as data (`Inline`), and calls closures only for the others: the seed demo's shape
+//! (a box minus three cylinders) is one closure call instead of six (`eval16` 26 → 19 µs per 256
+//! sixteen-lane evaluations, against 14 µs for the formula written out by hand; seed demo `cone`
+//! and `cone-lerp` 0.92–0.93x frame time, images identical).
 //!
 //! One traversal builds four closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
