@@ -308,28 +308,37 @@ fn non_uniform_scale_never_overestimates() {
 
 #[test]
 fn repetition_is_a_bound_and_exact_near_its_copies() {
-    let child = Shape::sphere(0.5).unwrap();
-    let rep = child.repeat(Vec3::new(3.0, 3.0, 1.0), [4, 3, 1]).unwrap();
-    let centres: Vec<Vec3> = (0..4)
-        .flat_map(|i| {
-            (0..3).map(move |j| Vec3::new((i as f32 - 1.5) * 3.0, (j as f32 - 1.0) * 3.0, 0.0))
-        })
-        .collect();
-    let mut rng = Rng(5);
-    let tape = compile(&rep, DVec3::ZERO).unwrap();
-    for _ in 0..20_000 {
-        let p = rng.point(9.0);
-        let truth = centres
-            .iter()
-            .map(|c| (p - *c).length() - 0.5)
-            .fold(f32::INFINITY, f32::min);
-        let f = tape.eval(p);
-        assert!(
-            f <= truth + 1e-4,
-            "repeat {f} above true distance {truth} at {p}"
-        );
-        if truth < 0.4 {
-            close(f, truth); // near a copy it is exact
+    // A sphere at the centre of its cell, and one off centre (its box still within the cell, so
+    // copies fit their cells, but nearer to one neighbour's cell than to the other's).
+    for (r, off) in [(0.5, Vec3::ZERO), (0.4, Vec3::new(1.0, -0.9, 0.2))] {
+        let child = Shape::sphere(r).unwrap().translate(off.as_dvec3()).unwrap();
+        let rep = child.repeat(Vec3::new(3.0, 3.0, 1.0), [4, 3, 1]).unwrap();
+        let centres: Vec<Vec3> = (0..4)
+            .flat_map(|i| {
+                (0..3).map(move |j| {
+                    Vec3::new((i as f32 - 1.5) * 3.0, (j as f32 - 1.0) * 3.0, 0.0) + off
+                })
+            })
+            .collect();
+        let mut rng = Rng(5);
+        let tape = compile(&rep, DVec3::ZERO).unwrap();
+        for _ in 0..20_000 {
+            let p = rng.point(9.0);
+            let (truth, nearest) = centres.iter().map(|c| ((p - *c).length() - r, *c)).fold(
+                (f32::INFINITY, Vec3::ZERO),
+                |a, b| if b.0 < a.0 { b } else { a },
+            );
+            let f = tape.eval(p);
+            assert!(
+                f <= truth + 1e-4,
+                "repeat {f} above true distance {truth} at {p} (offset {off})"
+            );
+            // Exact inside the nearest copy's box (where rays hit), and near a copy centred in
+            // its cell.
+            let in_box = ((p - nearest).abs() - Vec3::splat(r)).max_element() <= 0.0;
+            if in_box || (off == Vec3::ZERO && truth < 0.4) {
+                close(f, truth);
+            }
         }
     }
     assert!(Shape::plane(Vec3::Z, 0.0)
