@@ -386,14 +386,10 @@ impl Inline {
     /// The value and reach, with exactly the operations of [`leaf_reach`]'s closure.
     #[inline(always)]
     fn reach<L: TapeLane>(&self, x: L, y: L, z: L, ray: &Ray<L>) -> (L, L) {
-        let p = V3::new(x, y, z);
-        let (q, w) = match self.map {
-            Map::Identity => (p, ray.dir),
-            Map::Translate(t) => (p + V3::splat(t), ray.dir),
-            Map::Affine(m, t) => {
-                let m = M3::splat(m);
-                (m * p + V3::splat(t), m * ray.dir)
-            }
+        let q = self.local(x, y, z);
+        let w = match self.map {
+            Map::Affine(m, _) => M3::splat(m) * ray.dir,
+            _ => ray.dir,
         };
         on_basic!(&self.formula, f => {
             let (d, w, s) = match self.scale {
@@ -404,15 +400,20 @@ impl Inline {
         })
     }
 
+    /// The point in the leaf's frame.
     #[inline(always)]
-    fn at<L: TapeLane>(&self, x: L, y: L, z: L) -> L {
+    fn local<L: TapeLane>(&self, x: L, y: L, z: L) -> V3<L> {
         let p = V3::new(x, y, z);
-        let q = match self.map {
+        match self.map {
             Map::Identity => p,
             Map::Translate(t) => p + V3::splat(t),
             Map::Affine(m, t) => M3::splat(m) * p + V3::splat(t),
-        };
-        let d = on_basic!(&self.formula, f => f.at(q));
+        }
+    }
+
+    #[inline(always)]
+    fn at<L: TapeLane>(&self, x: L, y: L, z: L) -> L {
+        let d = on_basic!(&self.formula, f => f.at(self.local(x, y, z)));
         match self.scale {
             None => d,
             Some(s) => d * L::splat(s),
@@ -621,14 +622,8 @@ impl Op {
                     let (a, b) = (a.f, min_all(b));
                     return Arc::new(move |x, y, z| a(x, y, z).max(-b(x, y, z)));
                 }
-                // Leaves inline: `min_all`'s order, in one closure.
-                Arc::new(move |x, y, z| {
-                    let mut m = b[0].at(x, y, z);
-                    for c in &b[1..] {
-                        m = m.min(c.at(x, y, z));
-                    }
-                    a.at(x, y, z).max(-m)
-                })
+                // Leaves inline, the cut in `min_all`'s order, in one closure.
+                Arc::new(move |x, y, z| a.at(x, y, z).max(-fold(&b, x, y, z, L::min)))
             }
             Op::SmoothMin(r) => {
                 let [a, b] = two(cs);
@@ -777,16 +772,20 @@ fn two<T>(cs: Vec<T>) -> [T; 2] {
     cs.try_into().ok().expect("two operands")
 }
 
+/// The operands' values at one point, joined in order by `join` (leaves evaluated inline).
+#[inline(always)]
+fn fold<L: TapeLane>(cs: &[Operand<L>], x: L, y: L, z: L, join: impl Fn(L, L) -> L) -> L {
+    let mut m = cs[0].at(x, y, z);
+    for c in &cs[1..] {
+        m = join(m, c.at(x, y, z));
+    }
+    m
+}
+
 /// The union of `cs`, folded in order; operands that are leaves are evaluated inline.
 fn min_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return Arc::new(move |x, y, z| {
-            let mut m = cs[0].at(x, y, z);
-            for c in &cs[1..] {
-                m = m.min(c.at(x, y, z));
-            }
-            m
-        });
+        return Arc::new(move |x, y, z| fold(&cs, x, y, z, L::min));
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
@@ -809,13 +808,7 @@ fn min_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
 /// The intersection of `cs`, as [`min_all`].
 fn max_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return Arc::new(move |x, y, z| {
-            let mut m = cs[0].at(x, y, z);
-            for c in &cs[1..] {
-                m = m.max(c.at(x, y, z));
-            }
-            m
-        });
+        return Arc::new(move |x, y, z| fold(&cs, x, y, z, L::max));
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
