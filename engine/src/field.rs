@@ -40,6 +40,8 @@ pub struct FieldObject {
     pub material: Material,
     /// Index of the object in the scene.
     pub scene_id: u32,
+    /// The object's solid inside a box, in world coordinates (see [`crate::outline`]).
+    pub outline: std::sync::Arc<crate::outline::Outline>,
 }
 
 /// A compiled field over a subset of a scene's objects, relative to `origin`.
@@ -88,6 +90,7 @@ impl Field {
                     tight: crate::bounds::distance_above_bounds(&o.shape),
                     material: o.material,
                     scene_id: id,
+                    outline: o.outline.clone(),
                 }
             })
             .collect::<Vec<FieldObject>>();

@@ -20,6 +20,7 @@ pub mod bounds;
 pub mod bvh;
 pub mod camera;
 pub mod field;
+pub mod outline;
 pub mod primitive;
 pub mod query;
 pub mod reach;

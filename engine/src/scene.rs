@@ -23,6 +23,8 @@ pub struct Object {
     pub material: Material,
     /// World-space box around the whole solid.
     pub bounds: Aabb,
+    /// What the solid is inside a given box (for certifying interpolated patches).
+    pub outline: std::sync::Arc<crate::outline::Outline>,
 }
 
 /// Directional light plus ambient term: `colour × (ambient + diffuse · max(0, n · sun))`.
@@ -155,6 +157,7 @@ pub fn split_object(
             continue; // e.g. an intersection of disjoint boxes: nothing to draw.
         }
         out.push(Object {
+            outline: std::sync::Arc::new(crate::outline::Outline::new(&shape)),
             shape,
             material,
             bounds,

@@ -444,3 +444,77 @@ fn rays_along_a_tunnel_reach_its_wall_in_few_steps() {
         );
     }
 }
+
+/// Proved patches (larger than `patch_max`, certified by the objects' outlines): on a floor seen at
+/// a grazing angle under fog they are as close to per-pixel tracing as the smaller patches are
+/// (each pixel is fogged at its own depth where interpolating the fog would be off), interpolate more pixels
+/// for under half the evaluations, and never hide a small object on the floor, which a 32-pixel
+/// patch whose corners all hit the floor would.
+#[test]
+fn proved_patches_are_exact_and_never_hide_an_object() {
+    use engine::{Environment, Fog, Shape};
+    let floor = Shape::cuboid(Vec3::new(60.0, 60.0, 0.5))
+        .unwrap()
+        .translate(DVec3::new(0.0, 0.0, -0.5))
+        .unwrap();
+    let bead = Shape::sphere(0.15)
+        .unwrap()
+        .translate(DVec3::new(1.3, 9.0, 0.3))
+        .unwrap();
+    let mut env = Environment {
+        fog: Some(Fog {
+            color: Vec3::ZERO,
+            density: 0.05,
+        }),
+        ..Environment::default()
+    };
+    let cam = Camera::look_at(DVec3::new(0.0, -5.0, 1.5), DVec3::new(1.0, 9.0, 0.3), 60.0);
+    let (w, h) = (320, 180);
+    let mut frames = Vec::new();
+    for proved in [64, 0] {
+        env.quality.proved_patch_max = proved;
+        let scene = Scene::new([floor.clone(), bead.clone()], env.clone()).unwrap();
+        frames.push(draw(&scene, &cam, Method::ConeLerp, w, h, 2));
+    }
+    // The reference: per-pixel tracing with the same settings.
+    let scene = Scene::new([floor, bead], env).unwrap();
+    let (sphere, _) = draw(&scene, &cam, Method::Sphere, w, h, 2);
+    let [(proved, ps), (plain, qs)] = [frames[0].clone(), frames[1].clone()];
+    assert!(
+        ps.interpolated_pixels > qs.interpolated_pixels,
+        "{} vs {} interpolated",
+        ps.interpolated_pixels,
+        qs.interpolated_pixels
+    );
+    assert!(
+        ps.evals * 2 < qs.evals,
+        "{} vs {} evaluations",
+        ps.evals,
+        qs.evals
+    );
+    // Against per-pixel tracing, on the pixels where all three see the floor: the largest and
+    // the mean error per channel.
+    let floor: Vec<usize> = (0..(w * h) as usize)
+        .filter(|&i| [&proved, &plain, &sphere].iter().all(|g| g.object[i] == 0))
+        .flat_map(|i| (0..3).map(move |c| 4 * i + c))
+        .collect();
+    let error = |f: &Frame| {
+        let d = floor.iter().map(|&i| f.rgba[i].abs_diff(sphere.rgba[i]));
+        let worst = d.clone().max().unwrap();
+        (worst, d.map(f64::from).sum::<f64>() / floor.len() as f64)
+    };
+    let ((wp, mp), (wq, mq)) = (error(&proved), error(&plain));
+    assert!(
+        wp <= 2 && mp <= mq,
+        "proved patches are off by {wp} levels ({mp:.3} on average), smaller ones by {wq} ({mq:.3})"
+    );
+    let bead_px = |f: &Frame| f.object.iter().filter(|&&o| o == 1).count();
+    let reference = bead_px(&sphere);
+    assert!(reference > 10, "the bead covers {reference} pixels");
+    assert_eq!(bead_px(&proved), bead_px(&plain));
+    assert!(
+        bead_px(&proved) * 10 >= reference * 9,
+        "{} of {reference}",
+        bead_px(&proved)
+    );
+}

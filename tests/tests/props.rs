@@ -4,6 +4,7 @@
 //! per-pixel ray of the quad would hit; cone-rendered depth is never behind sphere-rendered depth.
 
 use engine::field::Field;
+use engine::outline::{Outline, Solid};
 use engine::{tape, Camera, Environment, Frame, Method, Quality, Scene, Shape};
 use glam::{DVec3, Vec3};
 use proptest::prelude::*;
@@ -52,6 +53,20 @@ fn shape() -> impl Strategy<Value = Shape> {
             (inner, any::<[bool; 3]>()).prop_map(|(a, m)| a.mirror(m)),
         ]
     })
+}
+
+/// Shapes for the outline property: the random trees, some of them repeated.
+fn outlined() -> impl Strategy<Value = Shape> {
+    prop_oneof![
+        3 => shape(),
+        1 => (shape(), v3(0.5..4.0), (1u32..4, 1u32..3, 1u32..3)).prop_filter_map(
+            "infinite or too dense to repeat",
+            |(s, spacing, n)| s
+                .repeat(spacing, [n.0, n.1, n.2])
+                .ok()
+                .filter(|r| tape::compile(r, DVec3::ZERO).is_ok())
+        ),
+    ]
 }
 
 /// Pairs of points: anywhere in the box, and close pairs (where a kink would show).
@@ -141,6 +156,43 @@ proptest! {
         let b = engine::bounds::shape_bounds(&child);
         let spacing = (b.hi - b.lo).as_vec3() * gap;
         check_repeat(&child, spacing, [count.0, count.1, count.2], &pts, false)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1024, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// What an outline claims about a box holds on a grid of points in it (the solid is where the
+    /// distance is not positive): an absent solid has no point there, and the midpoint of two
+    /// points of a convex one is in it too.
+    #[test]
+    fn outlines_tell_the_truth(s in outlined(), c in v3(-4.0..4.0), h in v3(0.05..3.0)) {
+        let t = tape::compile(&s, DVec3::ZERO).unwrap();
+        let region = engine::bounds::Aabb::centred(c.as_dvec3(), h.as_dvec3());
+        let n = 6;
+        let grid: Vec<Vec3> = (0..n * n * n)
+            .map(|i| {
+                let f = |k: usize| (k as f32 / (n - 1) as f32) * 2.0 - 1.0;
+                c + h * Vec3::new(f(i % n), f(i / n % n), f(i / (n * n)))
+            })
+            .collect();
+        match Outline::new(&s).solid_in(&region) {
+            Solid::Absent => {
+                for p in &grid {
+                    prop_assert!(t.eval(*p) > -1e-4, "solid at {p} in {region:?}: {s:?}");
+                }
+            }
+            Solid::Convex => {
+                let inside: Vec<Vec3> = grid.into_iter().filter(|p| t.eval(*p) < -1e-3).collect();
+                for (i, a) in inside.iter().enumerate() {
+                    for b in &inside[i + 1..] {
+                        let m = (*a + *b) * 0.5;
+                        prop_assert!(t.eval(m) <= 1e-3, "{m}, between {a} and {b}, is outside: {s:?}");
+                    }
+                }
+            }
+            Solid::Unknown => {}
+        }
     }
 }
 

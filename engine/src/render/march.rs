@@ -83,9 +83,10 @@
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
 use super::{Frame, Method, Quality, TileStats};
-use crate::bounds::CullCone;
+use crate::bounds::{Aabb, Aabb32, CullCone};
 use crate::camera::View;
 use crate::field::{Field, Local};
+use crate::outline::Solid;
 use crate::primitive::{f32x16, f32x4, f32x8, Lane, V3};
 use crate::reach::Ray;
 use glam::Vec3;
@@ -324,6 +325,30 @@ fn lerp_rows(
     }
 }
 
+/// Shade the pixels `rgba` of one row of a flat face as traced pixels would be: the ray of pixel
+/// `k` is `d0 + k·dx` (unnormalised) and its depth `|d0 + k·dx| / (g0 + k·dg)` (see
+/// [`Marcher::fill_patch`]), clamped to `range`; its colour is the face's lit colour `lit` seen
+/// through the fog at that depth. Eight pixels at a time.
+fn fog_plane_row(
+    shader: &Shader,
+    rgba: &mut [u32],
+    (d0, dx): (Vec3, Vec3),
+    (g0, dg): (f32, f32),
+    lit: Vec3,
+    (near, far): (f32, f32),
+) {
+    let s = f32x8::splat;
+    let (q0, q1, q2) = (d0.length_squared(), 2.0 * d0.dot(dx), dx.length_squared());
+    let lit = V3::new(s(lit.x), s(lit.y), s(lit.z));
+    for (j, out) in rgba.chunks_mut(8).enumerate() {
+        let k = <f32x8 as Packet>::load(&IOTA) + s(8.0 * j as f32);
+        let len = (s(q0) + k * (s(q1) + k * s(q2))).sqrt();
+        let t = (len / (s(g0) + s(dg) * k)).max(s(near)).min(s(far));
+        let px = pack_lanes(shader.fogged_lanes(lit, t));
+        out.copy_from_slice(&px[..out.len()]);
+    }
+}
+
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
 /// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
 /// `pixel_size · eps_scale` (plus `eps_min`, added separately).
@@ -447,6 +472,45 @@ struct Hit {
     normal: Vec3,
     color: Vec3,
 }
+
+/// The traced corners of a patch that passed its tests: pixels and tile indices, the object hit,
+/// the first corner's normal and the mean one, the first hit point, the hit distances, and the
+/// tolerance of the plane test.
+struct Corners {
+    corners: [(u32, u32); 4],
+    at: [usize; 4],
+    who: Local,
+    n0: Vec3,
+    n: Vec3,
+    p0: Vec3,
+    ts: [f32; 4],
+    tol: f32,
+}
+
+/// The box around the cone of unit axis `dir` and radius `a·s + pad` at `a` along it, for `a` in
+/// `[near, far]` (the box of its two end discs).
+fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
+    // A disc of radius ρ around `c`, perpendicular to `dir`, reaches `ρ·√(1 − dir_i²)` along axis i.
+    let spread = (Vec3::ONE - dir * dir)
+        .max(Vec3::ZERO)
+        .to_array()
+        .map(f32::sqrt);
+    let spread = Vec3::from_array(spread);
+    let disc = |a: f32| {
+        let r = spread * (a * s + pad);
+        (dir * a - r, dir * a + r)
+    };
+    let ((l0, h0), (l1, h1)) = (disc(near), disc(far));
+    Aabb32 {
+        lo: l0.min(l1),
+        hi: h0.max(h1),
+    }
+}
+
+/// Proved patches' corner normals agree to this dot product (about 0.8°) and their hit points lie
+/// on one plane within twice the hit epsilon plus this fraction of the diagonal: one flat face.
+const PROVED_NORMAL_DOT: f32 = 0.9999;
+const PROVED_SLACK: f32 = 1e-3;
 
 /// How traced pixels are recorded in a tile's G-buffer, with the frame's switches read once per
 /// packet (or pixel) rather than per pixel. With packets looking up each object's material once
@@ -655,6 +719,17 @@ impl FrameCtx<'_> {
         self.method == Method::ConeLerp
             && quad.w.min(quad.h) >= 2
             && quad.w.max(quad.h) <= self.quality.patch_max
+    }
+
+    /// Does `quad` try to be a proved patch (`cone-lerp` with patches, larger than `patch_max` and
+    /// at most `proved_patch_max` pixels a side)?
+    fn provable(&self, quad: &Quad) -> bool {
+        let q = &self.quality;
+        self.method == Method::ConeLerp
+            && q.patch_max >= 2
+            && quad.w.min(quad.h) >= 2
+            && quad.w.max(quad.h) > q.patch_max
+            && quad.w.max(quad.h) <= q.proved_patch_max
     }
 
     /// The objects the pixels `x0..x0+w, y0..y0+h` can see.
@@ -1419,6 +1494,9 @@ impl Marcher<'_, '_> {
         if lerp && self.patch(&quad, &span) {
             return;
         }
+        if self.ctx.provable(&quad) && self.proved_patch(&quad, &span) {
+            return;
+        }
         if quad.w <= 4 && quad.h <= 4 {
             // Up to sixteen pixels: one wide packet (its lanes step together, like the quads below
             // would, but with one SIMD evaluation per step for all of them).
@@ -1512,8 +1590,16 @@ impl Marcher<'_, '_> {
         self.trace_pixels(&px[..n], span);
     }
 
-    /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
-    fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
+    /// The corners of a patch of `quad`, traced (from `span`) and tested: they hit one object, their
+    /// normals agree with the first one's to `normal_dot`, and their hit points lie on the plane
+    /// of their mean normal within `2·eps + slack·|diagonal|` (no step or thin object between).
+    fn patch_corners(
+        &mut self,
+        quad: &Quad,
+        span: &Span,
+        normal_dot: f32,
+        slack: f32,
+    ) -> Option<Corners> {
         let corners = quad.corners();
         // Traced pixels are cached, so when a test fails the children reuse these results.
         self.trace_pixels(&corners, span);
@@ -1522,32 +1608,47 @@ impl Marcher<'_, '_> {
         let g = &*self.gb;
         let who = g.who[at[0]];
         if who == NO_HIT || at.iter().any(|&i| g.who[i] != who) {
-            return false;
+            return None;
         }
-        let q = self.ctx.quality;
-        let view = self.ctx.view;
         let normals = at.map(|i| g.normal[i]);
         let n0 = normals[0];
-        if normals.iter().any(|m| m.dot(n0) < q.patch_normal_dot) {
-            return false;
+        if normals.iter().any(|m| m.dot(n0) < normal_dot) {
+            return None;
         }
-        // All four hit points on one plane (within a pixel footprint): no step or thin object between.
         let pts = at.map(|i| g.point[i]);
         let ts = at.map(|i| g.t[i]);
         let n = (normals[0] + normals[1] + normals[2] + normals[3]).normalize_or_zero();
         let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
-        let tol = 2.0 * self.eps(t_max) + 0.02 * (pts[3] - pts[0]).length();
+        let tol = 2.0 * self.eps(t_max) + slack * (pts[3] - pts[0]).length();
         if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
-            return false;
+            return None;
         }
+        Some(Corners {
+            corners,
+            at,
+            who,
+            n0,
+            n,
+            p0: pts[0],
+            ts,
+            tol,
+        })
+    }
+
+    /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
+    fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
+        let q = self.ctx.quality;
+        let Some(c) = self.patch_corners(quad, span, q.patch_normal_dot, 0.02) else {
+            return false;
+        };
         // Patches with interior pixels also trace their centre pixel: it must hit the same object on
         // the same plane (this catches a thin object or a hole in the middle).
         let centre = quad.centre();
         if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
-                Some(c) if c.who == who => {
-                    if (c.point - pts[0]).dot(n).abs() > tol
-                        || c.normal.dot(n0) < q.patch_normal_dot
+                Some(h) if h.who == c.who => {
+                    if (h.point - c.p0).dot(c.n).abs() > c.tol
+                        || h.normal.dot(c.n0) < q.patch_normal_dot
                     {
                         return false;
                     }
@@ -1555,10 +1656,81 @@ impl Marcher<'_, '_> {
                 _ => return false,
             }
         }
+        self.fill_patch(quad, span, &c, centre, None);
+        true
+    }
+
+    /// Try to shade a quad larger than a patch by interpolation, where that is provably exact: its
+    /// corners hit one flat face (normals within [`PROVED_NORMAL_DOT`], points on one plane), and
+    /// inside the box around its cone from its start to just past the farthest corner the hit
+    /// object's solid is one convex solid and every other object of its list is absent
+    /// ([`crate::outline`]). Then every ray of the quad lies between the corner rays, so it meets the
+    /// convex hull of the corner hits, which is on that face; no surface is in front of it (the
+    /// cone is empty up to its start, and the face's plane supports the convex solid), so the ray
+    /// hits the face there: at the plane's depth, with the corners' (equal) colour.
+    fn proved_patch(&mut self, quad: &Quad, span: &Span) -> bool {
+        let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
+            return false;
+        };
+        // (A camera inside a solid sees it at distance 0: no face in front of it.)
+        if c.ts.iter().any(|&t| t <= 0.0) {
+            return false;
+        }
+        let t_max = c.ts.iter().fold(0.0, |a, &t| f32::max(a, t));
+        let q = self.ctx.quality;
+        let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
+        // A pixel ray at distance `t` is at least `t / √(1 + s²)` along the axis; hits are within
+        // their epsilon of the surface.
+        let near = span.t / (1.0 + quad.s * quad.s).sqrt();
+        let far = t_max + 2.0 * self.eps(t_max);
+        let region = cone_box(quad.dir, s_hit, q.eps_min, near, far);
+        let field = self.ctx.field;
+        let world = Aabb {
+            lo: region.lo.as_dvec3() + field.origin,
+            hi: region.hi.as_dvec3() + field.origin,
+        };
+        // `f32` rounding of the camera-relative coordinates.
+        let world =
+            world.expand(1e-6 * (region.lo.abs().max(region.hi.abs()).max_element() as f64));
+        let objects = &self.lists.arena[span.list.clone()];
+        let absent = |i: Local| {
+            let b = &field.culling[i as usize];
+            b.lo.cmpgt(region.hi).any()
+                || b.hi.cmplt(region.lo).any()
+                || field.objects[i as usize].outline.solid_in(&world) == Solid::Absent
+        };
+        if field.objects[c.who as usize].outline.solid_in(&world) != Solid::Convex
+            || objects.iter().any(|&i| i != c.who && !absent(i))
+        {
+            return false;
+        }
+        self.fill_patch(quad, span, &c, None, Some(near));
+        true
+    }
+
+    /// Interpolate `quad` from its tested corners `c` (and its traced `centre`, which keeps its
+    /// own result). A proved patch (of a flat face) passes the nearest depth a pixel can have,
+    /// `proved`. Its depths are interpolated perspective-correctly: on a plane `p·n = c` a ray
+    /// `D` (unnormalised) meets it at `t = c·|D| / (D·n)`, so `|D| / t` is an affine function of
+    /// the pixel, and bilinear interpolation of its corner values is exact (and needs no normal,
+    /// whose error would grow as `1 / (D·n)` at grazing angles). Under fog, whose colour depends
+    /// on the depth, each pixel is lit at its depth with the mean normal where interpolating the
+    /// colour would be off.
+    fn fill_patch(
+        &mut self,
+        quad: &Quad,
+        span: &Span,
+        c: &Corners,
+        centre: Option<(u32, u32)>,
+        proved: Option<f32>,
+    ) {
+        let view = self.ctx.view;
+        let (at, ts, n, who) = (c.at, c.ts, c.n, c.who);
+        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
         // Fill row by row. Along a row the bilinear weights are linear in the column `k`, and for the
         // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each pixel
         // costs a few multiply-adds and a square root (the loop vectorises).
-        let plane_d = pts[0].dot(n);
+        let plane_d = c.p0.dot(n);
         let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
         let (fw, fh) = (
             (quad.w - 1 + quad.apron) as f32,
@@ -1570,7 +1742,7 @@ impl Marcher<'_, '_> {
         let mut keep = [(0usize, 0.0f32, 0u32, 0u16); 5];
         let mut kept = 0;
         let inside = |&(x, y): &(u32, u32)| x < quad.x0 + quad.w && y < quad.y0 + quad.h;
-        for (x, y) in corners.into_iter().chain(centre).filter(inside) {
+        for (x, y) in c.corners.into_iter().chain(centre).filter(inside) {
             let i = self.gb.index(x - self.x0, y - self.y0);
             let g = &*self.gb;
             keep[kept] = (i, g.t[i], g.rgba[i], g.steps[i]);
@@ -1585,16 +1757,60 @@ impl Marcher<'_, '_> {
         let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
         let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
         let stride = self.gb.side;
-        lerp_rows(
-            &mut self.gb.rgba,
-            i0,
-            stride,
-            w,
-            quad.h as usize,
-            fixed,
-            inv_w,
-            inv_h,
-        );
+        // `|D| / t` at the corners, and bilinearly between (for proved patches).
+        let ray_at =
+            |u: f32, v: f32| view.ray(quad.x0 as f32 + 0.5 + u * fw, quad.y0 as f32 + 0.5 + v * fh);
+        let corner_uv = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+        let inv: [f32; 4] = std::array::from_fn(|i| {
+            let (u, v) = corner_uv[i];
+            ray_at(u, v).length() / ts[i]
+        });
+        let bilerp = |a: &[f32], u: f32, v: f32| {
+            (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
+        };
+        // A proved patch under fog whose interpolated fog is off by half a level somewhere (checked
+        // at its centre and edge midpoints) is shaded per pixel.
+        let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, fog)| {
+            let m = self.ctx.field.objects[who as usize].material;
+            let v = |c: Vec3| V3::new(c.x, c.y, c.z);
+            let lit = self.ctx.shader.lit_lanes(v(m.color), m.emissive, v(n));
+            let lit = Vec3::new(lit.x, lit.y, lit.z);
+            let weight = |t: f32| super::shade::exp(-fog.density * t);
+            let corner = ts.map(weight);
+            let spread = (lit - fog.color).abs().max_element();
+            let off = [(0.5, 0.5), (0.5, 0.0), (0.5, 1.0), (0.0, 0.5), (1.0, 0.5)]
+                .iter()
+                .any(|&(u, v): &(f32, f32)| {
+                    let t = (ray_at(u, v).length() / bilerp(&inv, u, v)).clamp(near, t_max);
+                    (weight(t) - bilerp(&corner, u, v)).abs() * spread * 255.0 > 0.5
+                });
+            off.then_some((near, lit))
+        });
+        match shaded {
+            Some((near, lit)) => {
+                for y in quad.y0..quad.y0 + quad.h {
+                    let i = self.gb.index(quad.x0 - self.x0, y - self.y0);
+                    let v = (y - quad.y0) as f32 * inv_h;
+                    let g = (
+                        bilerp(&inv, 0.0, v),
+                        (bilerp(&inv, 1.0, v) - bilerp(&inv, 0.0, v)) * inv_w,
+                    );
+                    let rgba = &mut self.gb.rgba[i..i + w];
+                    let range = (near, t_max);
+                    fog_plane_row(self.ctx.shader, rgba, (ray_at(0.0, v), dx), g, lit, range);
+                }
+            }
+            None => lerp_rows(
+                &mut self.gb.rgba,
+                i0,
+                stride,
+                w,
+                quad.h as usize,
+                fixed,
+                inv_w,
+                inv_h,
+            ),
+        }
         for y in quad.y0..quad.y0 + quad.h {
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
@@ -1614,6 +1830,7 @@ impl Marcher<'_, '_> {
             let tr = ts[1] + (ts[3] - ts[1]) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
             let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
+            let (g0, g1) = (bilerp(&inv, 0.0, v), bilerp(&inv, 1.0, v));
             for (k, t) in g.t[row].iter_mut().enumerate() {
                 let k = k as f32;
                 let lerp_t = tl + (tr - tl) * (k / fw);
@@ -1624,10 +1841,13 @@ impl Marcher<'_, '_> {
                 let along = an + bn * k;
                 let len = (q0 + k * (q1 + k * q2)).sqrt();
                 let plane_t = plane_d * len / along;
-                *t = if plane_t.is_finite() && along.abs() > 1e-6 * len {
-                    plane_t.clamp(t_lo, t_max).min(lerp_t)
-                } else {
-                    lerp_t
+                let exact = plane_t.is_finite() && along.abs() > 1e-6 * len;
+                *t = match proved {
+                    // A proved patch is flat: every ray meets its plane between its start and the
+                    // farthest corner.
+                    Some(near) => (len / (g0 + (g1 - g0) * (k / fw))).clamp(near, t_max),
+                    None if exact => plane_t.clamp(t_lo, t_max).min(lerp_t),
+                    None => lerp_t,
                 };
             }
         }
@@ -1636,6 +1856,5 @@ impl Marcher<'_, '_> {
             (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
         }
         self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
-        true
     }
 }

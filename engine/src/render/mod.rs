@@ -91,6 +91,11 @@ pub struct Quality {
     pub patch_max: u32,
     /// Corner normals of an interpolated patch must agree to this dot product.
     pub patch_normal_dot: f32,
+    /// Largest side (pixels) of a *proved* patch (`cone-lerp`, with `patch_max` at least 2): a quad
+    /// larger than `patch_max` is interpolated when its four corners hit one flat face and the
+    /// scene's solid around its rays is provably that one convex solid (see [`crate::outline`]),
+    /// so every pixel between sees that face. 0 disables.
+    pub proved_patch_max: u32,
     /// A quad keeps advancing while `d > (1 + split) · cone radius + eps`; larger splits earlier.
     pub split: f32,
     /// Normal probe offset in pixel footprints (at least `eps_min`).
@@ -109,6 +114,7 @@ impl Default for Quality {
             relax_omega: 0.6,
             patch_max: 8,
             patch_normal_dot: 0.9,
+            proved_patch_max: 64,
             split: 0.5,
             normal_scale: 0.5,
             tile: 32,
@@ -129,6 +135,7 @@ impl Quality {
             relax_omega: f(self.relax_omega, 0.0, 0.99, d.relax_omega),
             patch_max: self.patch_max.min(64),
             patch_normal_dot: f(self.patch_normal_dot, -1.0, 1.0, d.patch_normal_dot),
+            proved_patch_max: self.proved_patch_max.min(256),
             split: f(self.split, 0.0, 100.0, d.split),
             normal_scale: f(self.normal_scale, 1e-3, 100.0, d.normal_scale),
             tile: self.tile.clamp(1, 256),

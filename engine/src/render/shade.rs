@@ -142,6 +142,11 @@ impl<'a> Shader<'a> {
         }
     }
 
+    /// The fog, if the scene has one and it shows (so a surface's colour depends on its depth).
+    pub fn fog(&self) -> Option<Fog> {
+        self.fog.filter(|_| self.debug != DebugView::Normals)
+    }
+
     /// Colour of a traced surface point of object `who` with normal `n` at ray distance `t` (or the
     /// normal as a colour, in the normals debug view).
     #[inline]
@@ -156,6 +161,12 @@ impl<'a> Shader<'a> {
     /// the same operations in the same order, so every lane equals the scalar colour bit for bit.
     #[inline(always)]
     pub fn surface_lanes<L: ShadeLane>(&self, color: V3<L>, emissive: L, n: V3<L>, t: L) -> V3<L> {
+        self.fogged_lanes(self.lit_lanes(color, emissive, n), t)
+    }
+
+    /// The lit colour of a surface before fog (or the normal as a colour, in the normals view).
+    #[inline(always)]
+    pub fn lit_lanes<L: ShadeLane>(&self, color: V3<L>, emissive: L, n: V3<L>) -> V3<L> {
         let k = L::splat;
         if self.debug == DebugView::Normals {
             return V3::new(
@@ -167,9 +178,15 @@ impl<'a> Shader<'a> {
         let l = &self.lighting;
         let sun = V3::new(k(l.sun.x), k(l.sun.y), k(l.sun.z));
         let b = (k(l.ambient) + k(l.diffuse) * n.dot(sun).max(k(0.0))).min(k(1.0));
-        let c = color * (b + emissive);
+        color * (b + emissive)
+    }
+
+    /// A lit colour `c` seen at ray distance `t`, through the fog (if any; not in the normals view).
+    #[inline(always)]
+    pub fn fogged_lanes<L: ShadeLane>(&self, c: V3<L>, t: L) -> V3<L> {
+        let k = L::splat;
         match self.fog {
-            Some(f) => {
+            Some(f) if self.debug != DebugView::Normals => {
                 // `c.lerp(fog, s)` as glam spells it: c·(1 − s) + fog·s.
                 let e = exp(-k(f.density) * t);
                 let s = k(1.0) - e;
@@ -180,7 +197,7 @@ impl<'a> Shader<'a> {
                     c.z * w + k(fc.z) * s,
                 )
             }
-            None => c,
+            _ => c,
         }
     }
 
