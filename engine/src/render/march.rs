@@ -1521,11 +1521,17 @@ impl Marcher<'_, '_> {
         for &child in &children[..n] {
             // A child patch with all its corners traced needs neither a list nor a march of its own
             // to be tested.
-            if self.ctx.patch_sized(&child)
-                && self.patch_traced(&child)
-                && self.patch(&child, &span)
-            {
-                continue;
+            if self.ctx.patch_sized(&child) && self.patch_traced(&child) {
+                if self.patch(&child, &span) {
+                    continue;
+                }
+                if child.w <= 4 && child.h <= 4 {
+                    // A failed patch of at most sixteen pixels traces them as one packet from
+                    // this span, without a list or a march of its own (`proc:1` 0.95x frame time,
+                    // seed demo 1.00x, 10 x 6 and 10 x 10 frames alternating).
+                    self.quad_pixels(&child, &span);
+                    continue;
+                }
             }
             if !narrow {
                 self.quad(child, span.clone());
