@@ -454,9 +454,11 @@ impl Pick {
 }
 
 /// The pixels of a packet: tile index and pixel centre per ray, for the first `n` entries (the
-/// centres of the rest, spare lanes, repeat the last pixel's).
+/// centres of the rest, spare lanes, repeat the last pixel's), and whether patch tests will read
+/// their hit points, normals and colours back.
 struct Todo {
     n: usize,
+    read_back: bool,
     at: [usize; MAX_LANES],
     xs: [f32; MAX_LANES],
     ys: [f32; MAX_LANES],
@@ -1095,9 +1097,10 @@ impl Marcher<'_, '_> {
     /// Resolve the pixels `px` (at most [`MAX_LANES`]) from one span: cached ones are kept, the others
     /// traced together as one packet (one SIMD evaluation per step for all of them), or alone if
     /// there is only one.
-    fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span) {
+    fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span, read_back: bool) {
         let mut todo = Todo {
             n: 0,
+            read_back,
             at: [0; MAX_LANES],
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
@@ -1190,7 +1193,8 @@ impl Marcher<'_, '_> {
         );
         let rgba = pack_lanes(lit);
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
-        let rec = Recorder::new(self.ctx, self.sky, span);
+        let mut rec = Recorder::new(self.ctx, self.sky, span);
+        rec.lerp &= todo.read_back;
         let g = &mut *self.gb;
         let mut steps = 0;
         for (k, &i) in todo.at[..n].iter().enumerate() {
@@ -1573,7 +1577,7 @@ impl Marcher<'_, '_> {
         debug_assert!(children
             .iter()
             .all(|c| c.corners().iter().all(|p| px[..9].contains(p))));
-        self.trace_pixels(&px[..n], span);
+        self.trace_pixels(&px[..n], span, true);
     }
 
     /// Are the corners (and centre) a patch of this quad tests all traced already?
@@ -1583,7 +1587,10 @@ impl Marcher<'_, '_> {
         done(a) && done(b) && done(c) && done(d) && quad.centre().is_none_or(done)
     }
 
-    /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet.
+    /// Trace the (at most [`MAX_LANES`]) pixels of a quad as one packet. They are final: no later
+    /// patch test reads them (the quads after this one in the recursion's order lie right of or
+    /// below it, and so do their corners and centres), so their hit points, normals and colours
+    /// are not stored.
     fn quad_pixels(&mut self, quad: &Quad, span: &Span) {
         let mut px = [(0, 0); MAX_LANES];
         let mut n = 0;
@@ -1593,7 +1600,7 @@ impl Marcher<'_, '_> {
                 n += 1;
             }
         }
-        self.trace_pixels(&px[..n], span);
+        self.trace_pixels(&px[..n], span, false);
     }
 
     /// The corners of a patch of `quad`, traced (from `span`) and tested: they hit one object, their
@@ -1608,7 +1615,7 @@ impl Marcher<'_, '_> {
     ) -> Option<Corners> {
         let corners = quad.corners();
         // Traced pixels are cached, so when a test fails the children reuse these results.
-        self.trace_pixels(&corners, span);
+        self.trace_pixels(&corners, span, true);
         // The corners' results, read straight from the G-buffer's arrays.
         let at = corners.map(|(x, y)| self.gb.index(x - self.x0, y - self.y0));
         let g = &*self.gb;
