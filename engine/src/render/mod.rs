@@ -281,21 +281,21 @@ impl std::ops::AddAssign for TileStats {
 }
 
 thread_local! {
-    /// Each thread's G-buffer, kept from band to band and frame to frame (allocated again only
-    /// when the tile size changes).
-    static GBUFFER: std::cell::RefCell<Option<march::GBuffer>> = const { std::cell::RefCell::new(None) };
+    /// Each thread's G-buffers (one per tile of a group), kept from band to band and frame to
+    /// frame (allocated again only when the tile size changes).
+    static GBUFFERS: std::cell::RefCell<Vec<march::GBuffer>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Run `f` with this thread's G-buffer for tiles of `tile` pixels a side. (It is taken out while
-/// `f` runs, so a nested call on the same thread would get a fresh one rather than share it.)
-fn with_gbuffer<R>(tile: usize, f: impl FnOnce(&mut march::GBuffer) -> R) -> R {
-    GBUFFER.with(|slot| {
-        let mut gb = slot
-            .take()
-            .filter(|g| g.fits(tile))
-            .unwrap_or_else(|| march::GBuffer::new(tile));
-        let r = f(&mut gb);
-        slot.replace(Some(gb));
+/// Run `f` with this thread's [`GROUP_TILES`] G-buffers for tiles of `tile` pixels a side. (They
+/// are taken out while `f` runs, so a nested call on the same thread would get fresh ones rather
+/// than share them.)
+fn with_gbuffers<R>(tile: usize, f: impl FnOnce(&mut [march::GBuffer]) -> R) -> R {
+    GBUFFERS.with(|slot| {
+        let mut gbs = slot.take();
+        gbs.retain(|g| g.fits(tile));
+        gbs.resize_with(GROUP_TILES as usize, || march::GBuffer::new(tile));
+        let r = f(&mut gbs);
+        slot.replace(gbs);
         r
     })
 }
@@ -381,20 +381,26 @@ pub fn render(
             let rows = (rgba.len() / 4 / w as usize) as u32;
             let mut stats = TileStats::default();
             let group_px = GROUP_TILES * tile as u32;
-            // One clock reading per stage boundary: each tile's march (after the group's candidates,
-            // which count as march too) starts where the previous stage ended.
+            // One clock reading per stage boundary: a group's tiles are all marched (after its
+            // candidates, which count as march too), then all written out (two readings per group
+            // rather than per tile: the clock cost 5 % of a seed demo frame of just the box).
             let mut t0 = Instant::now();
-            with_gbuffer(tile, |gb| {
+            with_gbuffers(tile, |gbs| {
                 for gx in (0..w).step_by(group_px as usize) {
                     // The objects this group's cone can see, once for all of its tiles.
                     let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
-                    for x0 in (gx..(gx + group_px).min(w)).step_by(tile) {
+                    let tiles = (gx..(gx + group_px).min(w))
+                        .step_by(tile)
+                        .zip(gbs.iter_mut());
+                    for (x0, gb) in tiles {
                         let tw = (w - x0).min(tile as u32);
-                        let ts = ctx.march_tile(x0, y0, tw, rows, &candidates, gb);
-                        let t1 = Instant::now();
+                        stats += ctx.march_tile(x0, y0, tw, rows, &candidates, gb);
+                    }
+                    let t1 = Instant::now();
+                    for (x0, gb) in (gx..(gx + group_px).min(w)).step_by(tile).zip(gbs.iter()) {
                         let out = shade::TileOut {
                             x0,
-                            w: tw,
+                            w: (w - x0).min(tile as u32),
                             rows,
                             width: w,
                             rgba: &mut *rgba,
@@ -402,14 +408,11 @@ pub fn render(
                             object: &mut *object,
                         };
                         shader.resolve_tile(gb, out);
-                        let t2 = Instant::now();
-                        stats += TileStats {
-                            march_ns: (t1 - t0).as_nanos() as u64,
-                            shade_ns: (t2 - t1).as_nanos() as u64,
-                            ..ts
-                        };
-                        t0 = t2;
                     }
+                    let t2 = Instant::now();
+                    stats.march_ns += (t1 - t0).as_nanos() as u64;
+                    stats.shade_ns += (t2 - t1).as_nanos() as u64;
+                    t0 = t2;
                 }
             });
             stats
