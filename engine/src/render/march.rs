@@ -1813,16 +1813,19 @@ impl Marcher<'_, '_> {
                     fog_plane_row(self.ctx.shader, rgba, (ray_at(0.0, v), dx), g, lit, range);
                 }
             }
-            None => lerp_rows(
-                &mut self.gb.rgba,
-                i0,
-                stride,
-                w,
-                quad.h as usize,
-                fixed,
-                inv_w,
-                inv_h,
-            ),
+            None => {
+                let px = at.map(|i| self.gb.rgba[i]);
+                if px.iter().all(|&p| p == px[0]) {
+                    // One colour (a flat face without fog, lit alike at every corner): rows of it.
+                    for y in 0..quad.h as usize {
+                        let i = i0 + y * stride;
+                        self.gb.rgba[i..i + w].fill(px[0]);
+                    }
+                } else {
+                    let (h, rgba) = (quad.h as usize, &mut self.gb.rgba);
+                    lerp_rows(rgba, i0, stride, w, h, fixed, inv_w, inv_h);
+                }
+            }
         }
         for y in quad.y0..quad.y0 + quad.h {
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
