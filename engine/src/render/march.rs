@@ -210,6 +210,23 @@ impl GBuffer {
         y as usize * self.side + x as usize
     }
 
+    /// The per-pixel arrays a trace records into, borrowed once (so a loop over a packet's pixels
+    /// keeps their addresses in registers instead of reloading them per pixel).
+    fn columns(&mut self) -> Columns<'_> {
+        Columns {
+            t: &mut self.t,
+            who: &mut self.who,
+            rgba: &mut self.rgba,
+            object: &mut self.object,
+            point: &mut self.point,
+            normal: &mut self.normal,
+            color: &mut self.color,
+            steps: &mut self.steps,
+            objects: &mut self.objects,
+            done: &mut self.done,
+        }
+    }
+
     /// Every pixel unresolved. (The per-pixel results are not cleared: every pixel of a tile is
     /// written exactly once, by a trace, a miss fill or a patch, before the tile is written out.)
     fn reset(&mut self) {
@@ -217,6 +234,20 @@ impl GBuffer {
         self.interpolated.fill(false);
         self.sky_only = false;
     }
+}
+
+/// A [`GBuffer`]'s arrays that traces record into (see [`GBuffer::columns`]).
+struct Columns<'g> {
+    t: &'g mut [f32],
+    who: &'g mut [Local],
+    rgba: &'g mut [u32],
+    object: &'g mut [u32],
+    point: &'g mut [Vec3],
+    normal: &'g mut [Vec3],
+    color: &'g mut [Vec3],
+    steps: &'g mut [u16],
+    objects: &'g mut [u16],
+    done: &'g mut Flags,
 }
 
 /// Frame-wide inputs of marching.
@@ -550,7 +581,7 @@ impl<'a> Recorder<'a> {
     #[inline(always)]
     fn record(
         &self,
-        g: &mut GBuffer,
+        g: &mut Columns,
         i: usize,
         hit: Option<(f32, Local)>,
         rgba: u32,
@@ -1090,7 +1121,7 @@ impl Marcher<'_, '_> {
         let surface = || hit.map_or(Default::default(), |h| (h.point, h.normal, h.color));
         let at = hit.map(|h| (h.t, h.who));
         let rec = Recorder::new(self.ctx, self.sky, span);
-        rec.record(self.gb, i, at, rgba, steps, surface);
+        rec.record(&mut self.gb.columns(), i, at, rgba, steps, surface);
         hit
     }
 
@@ -1195,7 +1226,7 @@ impl Marcher<'_, '_> {
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
         let mut rec = Recorder::new(self.ctx, self.sky, span);
         rec.lerp &= todo.read_back;
-        let g = &mut *self.gb;
+        let g = &mut self.gb.columns();
         let mut steps = 0;
         for (k, &i) in todo.at[..n].iter().enumerate() {
             let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
