@@ -78,7 +78,23 @@
 //! one-pixel *apron*, so those traces are valid, and neighbouring patches share them (about one new
 //! corner per patch instead of four). The corners and centres of a quad's patch-sized children are
 //! traced together as one packet before the children run, and a child whose tests then pass is
-//! interpolated without a list or a march of its own.
+//! interpolated without a list or a march of its own; one of at most 4x4 whose tests fail traces its
+//! pixels as one packet from the parent's span, without a march of its own either.
+//!
+//! **Proved patches** (`cone-lerp`). A quad larger than `patch_max`, up to `proved_patch_max` (a
+//! whole tile by default), traces only its four corners. If they hit one flat face (normals within
+//! 0.8°, points on one plane) and the objects' [outlines](crate::outline) show that, inside the box
+//! around the quad's cone from where its march stopped to just past the farthest corner, the hit
+//! object is one convex solid and every other object of its list is absent, then every pixel ray
+//! of the quad sees that face: it lies between the corner rays, so it meets the convex hull of the
+//! corner hits, which is on the face; the face's plane supports the convex solid, and the cone is
+//! empty before its start. The patch is then one colour (four equal corner colours fill it), its
+//! depths are interpolated perspective-correctly from the corners' (`|D| / t` is affine on a
+//! plane), and under fog, where interpolating the colour would be off by half a level at the
+//! patch's centre or edge midpoints, each pixel is fogged at its own depth. Seed demo `cone-lerp`
+//! 0.387 → 0.344 evaluations per pixel, 0.88–0.95x frame time; `proc:1` 0.828 → 0.661, 0.89x
+//! (1 thread) with the per-pixel fog, against 1.00x when fog had to be interpolated within a level
+//! to allow a patch.
 
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
