@@ -1727,7 +1727,8 @@ impl Marcher<'_, '_> {
     /// ([`crate::outline`]). Then every ray of the quad lies between the corner rays, so it meets the
     /// convex hull of the corner hits, which is on that face; no surface is in front of it (the
     /// cone is empty up to its start, and the face's plane supports the convex solid), so the ray
-    /// hits the face there: at the plane's depth, with the corners' (equal) colour.
+    /// hits the face there: at the plane's depth, with the face's colour (the corners', which
+    /// differ at most by their normals' rounding, interpolated).
     fn proved_patch(&mut self, quad: &Quad, span: &Span) -> bool {
         let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
             return false;
@@ -1817,14 +1818,17 @@ impl Marcher<'_, '_> {
         let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
         let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
         let stride = self.gb.side;
-        // `|D| / t` at the corners, and bilinearly between (for proved patches).
+        // For proved patches, `|D| / t` at the corners (interpolated bilinearly between them).
         let ray_at =
             |u: f32, v: f32| view.ray(quad.x0 as f32 + 0.5 + u * fw, quad.y0 as f32 + 0.5 + v * fh);
         let corner_uv = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
-        let inv: [f32; 4] = std::array::from_fn(|i| {
-            let (u, v) = corner_uv[i];
-            ray_at(u, v).length() / ts[i]
-        });
+        let inv: [f32; 4] = match proved {
+            Some(_) => std::array::from_fn(|i| {
+                let (u, v) = corner_uv[i];
+                ray_at(u, v).length() / ts[i]
+            }),
+            None => [0.0; 4],
+        };
         let bilerp = |a: &[f32], u: f32, v: f32| {
             (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
         };
