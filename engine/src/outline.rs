@@ -167,16 +167,17 @@ impl Outline {
     /// The union of the copies of `child` whose boxes meet `r`.
     fn copies(&self, spacing: DVec3, count: [u32; 3], child: usize, r: &Aabb) -> Solid {
         let cb = self.parts[child].bounds;
+        // Copy `j` sits at `(j − mid)·spacing`.
+        let mid = count.map(|n| (n as f64 - 1.0) * 0.5);
         let mut lo = [0i64; 3];
         let mut hi = [0i64; 3];
         for i in 0..3 {
-            let mid = (count[i] as f64 - 1.0) * 0.5;
             if count[i] <= 1 {
                 continue;
             }
-            // Copy `j` sits at `(j − mid)·spacing`; it meets `r` when its box overlaps.
-            let a = ((r.lo[i] - cb.hi[i]) / spacing[i] + mid).ceil();
-            let b = ((r.hi[i] - cb.lo[i]) / spacing[i] + mid).floor();
+            // The copies whose boxes overlap `r` along this axis.
+            let a = ((r.lo[i] - cb.hi[i]) / spacing[i] + mid[i]).ceil();
+            let b = ((r.hi[i] - cb.lo[i]) / spacing[i] + mid[i]).floor();
             lo[i] = a.max(0.0) as i64;
             hi[i] = b.min(count[i] as f64 - 1.0) as i64;
             if lo[i] > hi[i] {
@@ -192,7 +193,7 @@ impl Outline {
                 for jx in lo[0]..=hi[0] {
                     let j = [jx, jy, jz];
                     let o = DVec3::from_array(std::array::from_fn(|i| {
-                        (j[i] as f64 - (count[i] as f64 - 1.0) * 0.5) * spacing[i]
+                        (j[i] as f64 - mid[i]) * spacing[i]
                     }));
                     let local = Aabb {
                         lo: r.lo - o,

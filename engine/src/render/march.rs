@@ -93,8 +93,9 @@
 //! plane), and under fog, where interpolating the colour would be off by half a level at the
 //! patch's centre or edge midpoints, each pixel is fogged at its own depth. Seed demo `cone-lerp`
 //! 0.387 → 0.344 evaluations per pixel, 0.88–0.95x frame time; `proc:1` 0.828 → 0.661, 0.89x
-//! (1 thread) with the per-pixel fog, against 1.00x when fog had to be interpolated within a level
-//! to allow a patch.
+//! (1 thread; measured while depths still came from the plane of the mean normal, which the
+//! grazing-plane tests rejected) with the per-pixel fog, against 1.00x when fog had to be
+//! interpolated within a level to allow a patch.
 
 use super::packet::{Packet, MAX_LANES};
 use super::shade::{pack, pack_lanes, Shader};
@@ -1897,7 +1898,8 @@ impl Marcher<'_, '_> {
             let tr = ts[1] + (ts[3] - ts[1]) * v;
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
             let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
-            let (g0, g1) = (bilerp(&inv, 0.0, v), bilerp(&inv, 1.0, v));
+            // (Proved patches: `|D| / t` at this row's ends.)
+            let ends = proved.map(|near| (near, bilerp(&inv, 0.0, v), bilerp(&inv, 1.0, v)));
             for (k, t) in g.t[row].iter_mut().enumerate() {
                 let k = k as f32;
                 let lerp_t = tl + (tr - tl) * (k / fw);
@@ -1909,10 +1911,10 @@ impl Marcher<'_, '_> {
                 let len = (q0 + k * (q1 + k * q2)).sqrt();
                 let plane_t = plane_d * len / along;
                 let exact = plane_t.is_finite() && along.abs() > 1e-6 * len;
-                *t = match proved {
+                *t = match ends {
                     // A proved patch is flat: every ray meets its plane between its start and the
                     // farthest corner.
-                    Some(near) => (len / (g0 + (g1 - g0) * (k / fw))).clamp(near, t_max),
+                    Some((near, g0, g1)) => (len / (g0 + (g1 - g0) * (k / fw))).clamp(near, t_max),
                     None if exact => plane_t.clamp(t_lo, t_max).min(lerp_t),
                     None => lerp_t,
                 };
