@@ -1199,31 +1199,27 @@ impl Marcher<'_, '_> {
         self.trace_lanes::<L>(&mut rays, span);
         // Normals of the rays that hit, of the object each hit alone (three tapes instead of three
         // scans of the list), per object in as few lanes as hold its rays; and each ray's material.
+        // (Found lanes are found by one lane compare per object; a lane that is not found keeps
+        // `NO_HIT`, and its material is ignored.)
         let objects = &self.ctx.field.objects;
         let mut normal = [[0.0; MAX_LANES]; 3];
-        let mut color = [[0.0; MAX_LANES]; 3];
-        let mut emissive = [0.0; MAX_LANES];
+        let zero = L::splat(0.0);
+        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
+        let rwho = L::load(&rays.rwho);
         let mut left = rays.found;
         while left != 0 {
             let who = rays.rwho[left.trailing_zeros() as usize];
-            let (mut set, mut bits) = (0, left);
-            while bits != 0 {
-                let k = bits.trailing_zeros();
-                if rays.rwho[k as usize] == who {
-                    set |= 1 << k;
-                }
-                bits &= bits - 1;
-            }
+            let same = rwho.cmp_eq(L::splat(who));
+            let set = same.bitmask() & left;
             left &= !set;
             let who = who as Local;
             let m = objects[who as usize].material;
-            let mut bits = set;
-            while bits != 0 {
-                let k = bits.trailing_zeros() as usize;
-                (color[0][k], color[1][k], color[2][k]) = (m.color.x, m.color.y, m.color.z);
-                emissive[k] = m.emissive;
-                bits &= bits - 1;
-            }
+            color = V3::new(
+                L::select(same, L::splat(m.color.x), color.x),
+                L::select(same, L::splat(m.color.y), color.y),
+                L::select(same, L::splat(m.color.z), color.z),
+            );
+            emissive = L::select(same, L::splat(m.emissive), emissive);
             match set.count_ones() {
                 9.. => self.normals_lanes::<f32x16>(&rays, set, who, &mut normal),
                 5..=8 => self.normals_lanes::<f32x8>(&rays, set, who, &mut normal),
@@ -1231,14 +1227,12 @@ impl Marcher<'_, '_> {
             }
         }
         // Light every lane (misses are ignored), with each lane's material.
-        let v3 =
+        let lanes =
             |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
-        let lit = self.ctx.shader.surface_lanes(
-            v3(&color),
-            L::load(&emissive),
-            v3(&normal),
-            L::load(&rays.rt),
-        );
+        let lit = self
+            .ctx
+            .shader
+            .surface_lanes(color, emissive, lanes(&normal), L::load(&rays.rt));
         let rgba = pack_lanes(lit);
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
         let mut rec = Recorder::new(self.ctx, self.sky, span);
