@@ -229,17 +229,20 @@ impl GBuffer {
 
     /// The per-pixel arrays a trace records into, borrowed once (so a loop over a packet's pixels
     /// keeps their addresses in registers instead of reloading them per pixel).
+    ///
+    /// Every array is cut to one length, so that one bounds check on a pixel's index serves them all.
     fn columns(&mut self) -> Columns<'_> {
+        let n = self.t.len();
         Columns {
-            t: &mut self.t,
-            who: &mut self.who,
-            rgba: &mut self.rgba,
-            object: &mut self.object,
-            point: &mut self.point,
-            normal: &mut self.normal,
-            color: &mut self.color,
-            steps: &mut self.steps,
-            objects: &mut self.objects,
+            t: &mut self.t[..n],
+            who: &mut self.who[..n],
+            rgba: &mut self.rgba[..n],
+            object: &mut self.object[..n],
+            point: &mut self.point[..n],
+            normal: &mut self.normal[..n],
+            color: &mut self.color[..n],
+            steps: &mut self.steps[..n],
+            objects: &mut self.objects[..n],
             done: &mut self.done,
         }
     }
@@ -1239,6 +1242,7 @@ impl Marcher<'_, '_> {
         rec.lerp &= todo.read_back;
         let g = &mut self.gb.columns();
         let mut steps = 0;
+        let ray_steps = L::load(&rays.steps).trunc_lanes();
         for (k, &i) in todo.at[..n].iter().enumerate() {
             let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
             let hit = (rays.found & (1 << k) != 0).then_some((t, who));
@@ -1248,7 +1252,7 @@ impl Marcher<'_, '_> {
                 let color = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
                 (dir * t, normal, color)
             };
-            let ray_steps = rays.steps[k] as u32;
+            let ray_steps = ray_steps.as_ref()[k] as u32;
             steps += ray_steps as u64;
             rec.record(g, i, hit, rgba[k], ray_steps, surface);
         }
