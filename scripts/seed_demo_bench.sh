@@ -15,7 +15,7 @@
 #   are; only a read-only accessor for its evaluation counter is appended). Nothing of it is kept
 #   here: it is built in a temporary crate, with this repository's engine, under the demo's own
 #   release profile (opt-level 3, one codegen unit, LTO). The demo needs it (without it, 1.3x
-#   slower); our engine measures the same under it as under the workspace's profile.
+#   slower); our engine was not measurably faster or slower under it than under the workspace's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)

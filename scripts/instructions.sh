@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Instructions per frame of one level and method at one thread, counted by valgrind's callgrind:
+# the same count for the same binary and inputs whatever else the machine is doing, so a change's
+# effect can be judged without the host's speed phases (frame times here move by up to 2x within
+# seconds). The count is (3 frames − 1 frame) / 2, so loading and compiling the level cancel out.
+#
+# Usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]
+#   e.g. scripts/instructions.sh levels/seed_demo.rhai cone-lerp
+#        scripts/instructions.sh proc:1 cone /tmp/old-game --size 640x360
+# BINARY defaults to target/release/game (build it first: cargo build --release). Needs valgrind.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+level=${1:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
+method=${2:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
+bin=${3:-target/release/game}
+shift $(($# < 3 ? $# : 3))
+command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install valgrind)" >&2; exit 1; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+count() {
+  local frames=$1
+  shift
+  valgrind --tool=callgrind --callgrind-out-file="$work/out" "$bin" render "$level" --method "$method" \
+    --threads 1 --frames "$frames" "$@" 2>&1 >/dev/null | sed -n 's/.*refs: *\([0-9,]*\).*/\1/p' | tr -d ,
+}
+one=$(count 1 "$@")
+three=$(count 3 "$@")
+echo "$level $method: $(((three - one) / 2)) instructions per frame"
