@@ -178,6 +178,21 @@ impl Flags {
         self.0[i >> 6] |= 1 << (i & 63);
     }
 
+    /// The flags `i..i + n` as the low `n` bits (`n` at most 64).
+    #[inline]
+    fn run(&self, i: usize, n: usize) -> u64 {
+        let (word, bit) = (i >> 6, i & 63);
+        let ones = if n == 64 { !0 } else { (1u64 << n) - 1 };
+        let lo = self.0[word] >> bit;
+        // The bits past this word (when the run crosses into the next).
+        let hi = if bit + n > 64 {
+            self.0[word + 1] << (64 - bit)
+        } else {
+            0
+        };
+        (lo | hi) & ones
+    }
+
     /// Set the flags `i..i + n`.
     #[inline]
     fn set_run(&mut self, mut i: usize, mut n: usize) {
@@ -230,7 +245,7 @@ impl GBuffer {
     /// The per-pixel arrays a trace records into, borrowed once (so a loop over a packet's pixels
     /// keeps their addresses in registers instead of reloading them per pixel).
     ///
-    /// Every array is cut to one length, so that one bounds check on a pixel's index serves them all.
+    /// Every array is cut to one length, so one bounds check on a pixel's index serves them all.
     fn columns(&mut self) -> Columns<'_> {
         let n = self.t.len();
         Columns {
@@ -1166,7 +1181,14 @@ impl Marcher<'_, '_> {
                 last = (x, y);
             }
         }
-        // Spare lanes repeat the last pixel.
+        self.trace_todo(&mut todo, last, span);
+    }
+
+    /// Trace the pixels of `todo` (none resolved yet; `last` is the last one) as one packet of
+    /// the narrowest lanes that hold them, or alone if there is only one. Spare lanes repeat the
+    /// last pixel.
+    #[inline(always)]
+    fn trace_todo(&mut self, todo: &mut Todo, last: (u32, u32), span: &Span) {
         if let Some(k) = todo.n.checked_sub(1) {
             let (x, y) = (todo.xs[k], todo.ys[k]);
             todo.xs[k..].fill(x);
@@ -1177,9 +1199,9 @@ impl Marcher<'_, '_> {
             1 => {
                 self.pixel(last.0, last.1, span);
             }
-            2..=4 => self.packet::<f32x4>(&todo, span),
-            5..=8 => self.packet::<f32x8>(&todo, span),
-            _ => self.packet::<f32x16>(&todo, span),
+            2..=4 => self.packet::<f32x4>(todo, span),
+            5..=8 => self.packet::<f32x8>(todo, span),
+            _ => self.packet::<f32x16>(todo, span),
         }
     }
 
@@ -1202,8 +1224,8 @@ impl Marcher<'_, '_> {
         self.trace_lanes::<L>(&mut rays, span);
         // Normals of the rays that hit, of the object each hit alone (three tapes instead of three
         // scans of the list), per object in as few lanes as hold its rays; and each ray's material.
-        // (Found lanes are found by one lane compare per object; a lane that is not found keeps
-        // `NO_HIT`, and its material is ignored.)
+        // (One lane compare per object picks its rays; a lane that hit nothing keeps `NO_HIT`
+        // and no material, and its colour is not used.)
         let objects = &self.ctx.field.objects;
         let mut normal = [[0.0; MAX_LANES]; 3];
         let zero = L::splat(0.0);
@@ -1638,15 +1660,33 @@ impl Marcher<'_, '_> {
     /// below it, and so do their corners and centres), so their hit points, normals and colours
     /// are not stored.
     fn quad_pixels(&mut self, quad: &Quad, span: &Span) {
-        let mut px = [(0, 0); MAX_LANES];
-        let mut n = 0;
-        for y in quad.y0..quad.y0 + quad.h {
-            for x in quad.x0..quad.x0 + quad.w {
-                px[n] = (x, y);
-                n += 1;
+        let (w, h) = (quad.w as usize, quad.h as usize);
+        debug_assert!(w * h <= MAX_LANES, "a {w}x{h} quad is more than one packet");
+        let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
+        let stride = self.gb.side;
+        let mut todo = Todo {
+            n: 0,
+            read_back: false,
+            at: [0; MAX_LANES],
+            xs: [0.0; MAX_LANES],
+            ys: [0.0; MAX_LANES],
+        };
+        let (x0, y0) = (quad.x0 as f32 + 0.5, quad.y0 as f32 + 0.5);
+        let mut last = (0, 0);
+        // Row by row, the pixels not resolved yet (one read of their flags per row).
+        #[allow(clippy::needless_range_loop)] // (`r` also indexes the G-buffer's rows)
+        for r in 0..h {
+            let row = i0 + r * stride;
+            let done = self.gb.done.run(row, w);
+            for c in (0..w).filter(|&c| done >> c & 1 == 0) {
+                let k = todo.n;
+                todo.at[k] = row + c;
+                (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
+                todo.n += 1;
+                last = (quad.x0 + c as u32, quad.y0 + r as u32);
             }
         }
-        self.trace_pixels(&px[..n], span, false);
+        self.trace_todo(&mut todo, last, span);
     }
 
     /// The corners of a patch of `quad`, traced (from `span`) and tested: they hit one object, their
@@ -1923,5 +1963,28 @@ impl Marcher<'_, '_> {
             (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
         }
         self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Flags;
+
+    #[test]
+    fn a_run_of_flags_reads_as_its_bits_also_across_words() {
+        let mut f = Flags::new(200);
+        for i in (0..200).filter(|i| i % 3 == 0 || i % 7 == 1) {
+            f.set(i);
+        }
+        f.set_run(60, 9);
+        for i in 0..200 {
+            for n in [0, 1, 4, 5, 16, 33, 64]
+                .into_iter()
+                .filter(|&n| i + n <= 200)
+            {
+                let want = (0..n).fold(0u64, |a, k| a | (f.get(i + k) as u64) << k);
+                assert_eq!(f.run(i, n), want, "run({i}, {n})");
+            }
+        }
     }
 }
