@@ -1171,24 +1171,21 @@ impl Marcher<'_, '_> {
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
         };
-        let mut last = (0, 0);
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
             if !self.gb.done.get(i) {
                 let k = todo.n;
                 (todo.at[k], todo.xs[k], todo.ys[k]) = (i, x as f32 + 0.5, y as f32 + 0.5);
                 todo.n += 1;
-                last = (x, y);
             }
         }
-        self.trace_todo(&mut todo, last, span);
+        self.trace_todo(&mut todo, span);
     }
 
-    /// Trace the pixels of `todo` (none resolved yet; `last` is the last one) as one packet of
-    /// the narrowest lanes that hold them, or alone if there is only one. Spare lanes repeat the
-    /// last pixel.
+    /// Trace the pixels of `todo` (none resolved yet) as one packet of the narrowest lanes that
+    /// hold them, or alone if there is only one. Spare lanes repeat the last pixel.
     #[inline(always)]
-    fn trace_todo(&mut self, todo: &mut Todo, last: (u32, u32), span: &Span) {
+    fn trace_todo(&mut self, todo: &mut Todo, span: &Span) {
         if let Some(k) = todo.n.checked_sub(1) {
             let (x, y) = (todo.xs[k], todo.ys[k]);
             todo.xs[k..].fill(x);
@@ -1196,8 +1193,9 @@ impl Marcher<'_, '_> {
         }
         match todo.n {
             0 => {}
+            // (A pixel centre `x + 0.5` truncates to `x`.)
             1 => {
-                self.pixel(last.0, last.1, span);
+                self.pixel(todo.xs[0] as u32, todo.ys[0] as u32, span);
             }
             2..=4 => self.packet::<f32x4>(todo, span),
             5..=8 => self.packet::<f32x8>(todo, span),
@@ -1672,7 +1670,29 @@ impl Marcher<'_, '_> {
             ys: [0.0; MAX_LANES],
         };
         let (x0, y0) = (quad.x0 as f32 + 0.5, quad.y0 as f32 + 0.5);
-        let mut last = (0, 0);
+        if (w, h) == (4, 4) {
+            // A whole 4x4 quad (every packet of `cone` but at the image's edges), in lane order,
+            // then without its resolved pixels (a failed patch's corner and centre).
+            let done = (0..4).fold(0u32, |m, r| {
+                m | (self.gb.done.run(i0 + r * stride, 4) as u32) << (4 * r)
+            });
+            for k in 0..MAX_LANES {
+                let (r, c) = (k / 4, k % 4);
+                todo.at[k] = i0 + r * stride + c;
+                (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
+            }
+            todo.n = MAX_LANES;
+            if done != 0 {
+                todo.n = 0;
+                for k in (0..MAX_LANES).filter(|&k| done >> k & 1 == 0) {
+                    let n = todo.n;
+                    (todo.at[n], todo.xs[n], todo.ys[n]) = (todo.at[k], todo.xs[k], todo.ys[k]);
+                    todo.n += 1;
+                }
+            }
+            self.trace_todo(&mut todo, span);
+            return;
+        }
         // Row by row, the pixels not resolved yet (one read of their flags per row).
         #[allow(clippy::needless_range_loop)] // (`r` also indexes the G-buffer's rows)
         for r in 0..h {
@@ -1683,10 +1703,9 @@ impl Marcher<'_, '_> {
                 todo.at[k] = row + c;
                 (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
                 todo.n += 1;
-                last = (quad.x0 + c as u32, quad.y0 + r as u32);
             }
         }
-        self.trace_todo(&mut todo, last, span);
+        self.trace_todo(&mut todo, span);
     }
 
     /// The corners of a patch of `quad`, traced (from `span`) and tested: they hit one object, their
