@@ -610,6 +610,23 @@ impl<'a> Recorder<'a> {
         }
     }
 
+    /// Does [`Recorder::record`] store only a pixel's [values](Recorder::values) (an image-only
+    /// frame, no debug counters, no read-back for patches)?
+    #[inline(always)]
+    fn plain(&self) -> bool {
+        !(self.lerp || self.aux || self.counters)
+    }
+
+    /// A traced pixel's distance, object and colour (`rgba`), or a miss's: infinitely far, no
+    /// object, the sky.
+    #[inline(always)]
+    fn values(&self, hit: Option<(f32, Local)>, rgba: u32) -> (f32, Local, u32) {
+        match hit {
+            Some((t, who)) => (t, who, rgba),
+            None => (f32::INFINITY, NO_HIT, self.sky),
+        }
+    }
+
     /// Record pixel `i`'s trace: its hit distance and object (`rgba` is its colour; a miss shows
     /// the sky) and the steps it took. `surface` gives a hit's point, normal and colour, asked
     /// for only where patches will read them.
@@ -628,14 +645,13 @@ impl<'a> Recorder<'a> {
             g.steps[i] = (self.span_steps + steps).min(u16::MAX as u32) as u16;
             g.objects[i] = self.objects;
         }
-        let Some((t, who)) = hit else {
-            (g.t[i], g.who[i], g.rgba[i]) = (f32::INFINITY, NO_HIT, self.sky);
+        (g.t[i], g.who[i], g.rgba[i]) = self.values(hit, rgba);
+        let Some((_, who)) = hit else {
             if self.aux {
                 g.object[i] = Frame::MISS;
             }
             return;
         };
-        (g.t[i], g.who[i], g.rgba[i]) = (t, who, rgba);
         if self.lerp {
             (g.point[i], g.normal[i], g.color[i]) = surface();
         }
@@ -1260,9 +1276,23 @@ impl Marcher<'_, '_> {
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
         let mut rec = Recorder::new(self.ctx, self.sky, span);
         rec.lerp &= todo.read_back;
+        let ray_steps = L::load(&rays.steps).trunc_lanes();
+        if rec.plain() {
+            // What `record` stores then, without its per-pixel switches.
+            let g = &mut *self.gb;
+            for (k, &i) in todo.at[..n].iter().enumerate() {
+                let hit = (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
+                g.done.set(i);
+                (g.t[i], g.who[i], g.rgba[i]) = rec.values(hit, rgba[k]);
+            }
+            self.stats.steps += ray_steps.as_ref()[..n]
+                .iter()
+                .map(|&s| s as u64)
+                .sum::<u64>();
+            return;
+        }
         let g = &mut self.gb.columns();
         let mut steps = 0;
-        let ray_steps = L::load(&rays.steps).trunc_lanes();
         for (k, &i) in todo.at[..n].iter().enumerate() {
             let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
             let hit = (rays.found & (1 << k) != 0).then_some((t, who));
