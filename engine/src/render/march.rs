@@ -528,6 +528,9 @@ struct Todo {
     at: [usize; MAX_LANES],
     xs: [f32; MAX_LANES],
     ys: [f32; MAX_LANES],
+    /// `Some(stride)` where the pixels are a whole 4x4 quad in lane order (row by row, its rows
+    /// `stride` apart in the tile), so they can be stored a row at a time.
+    rows: Option<usize>,
 }
 
 /// One traced pixel.
@@ -1186,6 +1189,7 @@ impl Marcher<'_, '_> {
             at: [0; MAX_LANES],
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
+            rows: None,
         };
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
@@ -1278,12 +1282,33 @@ impl Marcher<'_, '_> {
         rec.lerp &= todo.read_back;
         let ray_steps = L::load(&rays.steps).trunc_lanes();
         if rec.plain() {
-            // What `record` stores then, without its per-pixel switches.
+            // What `record` stores then, without its per-pixel switches (a whole quad a row at a
+            // time).
             let g = &mut *self.gb;
-            for (k, &i) in todo.at[..n].iter().enumerate() {
-                let hit = (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
-                g.done.set(i);
-                (g.t[i], g.who[i], g.rgba[i]) = rec.values(hit, rgba[k]);
+            let hit =
+                |k: usize| (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
+            match todo.rows {
+                Some(stride) if n == MAX_LANES => {
+                    for r in 0..4 {
+                        let row = todo.at[0] + r * stride;
+                        g.done.set_run(row, 4);
+                        let (t, who, px) = (
+                            &mut g.t[row..row + 4],
+                            &mut g.who[row..row + 4],
+                            &mut g.rgba[row..row + 4],
+                        );
+                        for c in 0..4 {
+                            let k = 4 * r + c;
+                            (t[c], who[c], px[c]) = rec.values(hit(k), rgba[k]);
+                        }
+                    }
+                }
+                _ => {
+                    for (k, &i) in todo.at[..n].iter().enumerate() {
+                        g.done.set(i);
+                        (g.t[i], g.who[i], g.rgba[i]) = rec.values(hit(k), rgba[k]);
+                    }
+                }
             }
             self.stats.steps += ray_steps.as_ref()[..n]
                 .iter()
@@ -1698,6 +1723,7 @@ impl Marcher<'_, '_> {
             at: [0; MAX_LANES],
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
+            rows: None,
         };
         let (x0, y0) = (quad.x0 as f32 + 0.5, quad.y0 as f32 + 0.5);
         if (w, h) == (4, 4) {
@@ -1712,7 +1738,9 @@ impl Marcher<'_, '_> {
                 (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
             }
             todo.n = MAX_LANES;
+            todo.rows = Some(stride);
             if done != 0 {
+                todo.rows = None;
                 todo.n = 0;
                 for k in (0..MAX_LANES).filter(|&k| done >> k & 1 == 0) {
                     let n = todo.n;
