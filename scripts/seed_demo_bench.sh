@@ -30,6 +30,8 @@ trap 'rm -rf "$work"' EXIT
 mkdir -p "$work/src"
 cp "$demo/src/math.rs" "$demo/src/render.rs" "$work/src/"
 echo 'pub fn eval_count() -> u64 { unsafe { EVAL_COUNT } }' >>"$work/src/render.rs"
+# Our engine with the very dependency versions the workspace builds it with.
+cp Cargo.lock "$work/"
 cat >"$work/Cargo.toml" <<TOML
 [package]
 name = "seed-demo-bench"
