@@ -14,7 +14,7 @@
 #   DEMO_CHECKOUT: a clone of that repository (its src/render.rs and src/math.rs are used as they
 #   are; only a read-only accessor for its evaluation counter is appended). Nothing of it is kept
 #   here: it is built in a temporary crate, with this repository's engine, under the demo's own
-#   release profile (opt-level 3, one codegen unit, LTO). The demo needs it (without it, 1.3x
+#   release profile (opt-level 3, one codegen unit, LTO). The demo needs it (without it, 1.3–2x
 #   slower); our engine was not measurably faster or slower under it than under the workspace's.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1281,12 +1281,15 @@ impl Marcher<'_, '_> {
         let mut rec = Recorder::new(self.ctx, self.sky, span);
         rec.lerp &= todo.read_back;
         let ray_steps = L::load(&rays.steps).trunc_lanes();
+        let ray_steps = &ray_steps.as_ref()[..n];
+        self.stats.steps += ray_steps.iter().map(|&s| s as u64).sum::<u64>();
+        // Ray `k`'s hit: its distance and object.
+        let hit =
+            |k: usize| (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
         if rec.plain() {
             // What `record` stores then, without its per-pixel switches (a whole quad a row at a
             // time).
             let g = &mut *self.gb;
-            let hit =
-                |k: usize| (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
             match todo.rows {
                 Some(stride) if n == MAX_LANES => {
                     for r in 0..4 {
@@ -1310,28 +1313,18 @@ impl Marcher<'_, '_> {
                     }
                 }
             }
-            self.stats.steps += ray_steps.as_ref()[..n]
-                .iter()
-                .map(|&s| s as u64)
-                .sum::<u64>();
             return;
         }
         let g = &mut self.gb.columns();
-        let mut steps = 0;
         for (k, &i) in todo.at[..n].iter().enumerate() {
-            let (t, who) = (rays.rt[k], rays.rwho[k] as Local);
-            let hit = (rays.found & (1 << k) != 0).then_some((t, who));
             let surface = || {
                 let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
                 let normal = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
                 let color = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
-                (dir * t, normal, color)
+                (dir * rays.rt[k], normal, color)
             };
-            let ray_steps = ray_steps.as_ref()[k] as u32;
-            steps += ray_steps as u64;
-            rec.record(g, i, hit, rgba[k], ray_steps, surface);
+            rec.record(g, i, hit(k), rgba[k], ray_steps[k] as u32, surface);
         }
-        self.stats.steps += steps;
     }
 
     /// Evaluate the field at one point per lane, and with `ray` its reach along it (else the
@@ -1738,9 +1731,8 @@ impl Marcher<'_, '_> {
                 (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
             }
             todo.n = MAX_LANES;
-            todo.rows = Some(stride);
+            todo.rows = (done == 0).then_some(stride);
             if done != 0 {
-                todo.rows = None;
                 todo.n = 0;
                 for k in (0..MAX_LANES).filter(|&k| done >> k & 1 == 0) {
                     let n = todo.n;
