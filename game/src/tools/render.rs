@@ -132,6 +132,12 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         save_png(&frame, out)?;
     }
     if let Some(path) = &args.stats {
+        let stage = |f: fn(&Stats) -> f64| all.iter().map(f).collect::<Vec<_>>();
+        let (cull, march, shade) = (
+            stage(|s| s.cull_ms),
+            stage(|s| s.march_ms),
+            stage(|s| s.shade_ms),
+        );
         let json = serde_json::json!({
             "level": args.level,
             "method": args.method.name(),
@@ -141,9 +147,12 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             "frames": args.frames,
             "frame_ms": ms,
             "frame_ms_median": med,
-            "cull_ms_median": median(&all.iter().map(|s| s.cull_ms).collect::<Vec<_>>()),
-            "march_ms_median": median(&all.iter().map(|s| s.march_ms).collect::<Vec<_>>()),
-            "shade_ms_median": median(&all.iter().map(|s| s.shade_ms).collect::<Vec<_>>()),
+            "cull_ms": cull,
+            "march_ms": march,
+            "shade_ms": shade,
+            "cull_ms_median": median(&cull),
+            "march_ms_median": median(&march),
+            "shade_ms_median": median(&shade),
             "sdf_evals_per_pixel": last.evals_per_pixel(),
             "steps_per_pixel": last.steps_per_pixel(),
             "interpolated_fraction": last.interpolated_pixels as f64 / last.pixels as f64,
@@ -154,4 +163,58 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot write stats: {e}", path.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_json_holds_the_contract_keys_and_one_time_per_frame_and_stage() {
+        let dir = std::env::temp_dir().join(format!("render-stats-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let level = dir.join("ball.rhai");
+        std::fs::write(
+            &level,
+            "add(sphere(1.0));\ncamera(#{ pos: [0, -5, 0], look_at: [0, 0, 0], fov: 60 });\n",
+        )
+        .unwrap();
+        let stats = dir.join("s.json");
+        let args = RenderArgs {
+            level: level.display().to_string(),
+            method: Method::Cone,
+            size: (48, 27),
+            threads: Some(2),
+            frames: 3,
+            out: None,
+            stats: Some(stats.clone()),
+            debug: None,
+        };
+        run(&args).unwrap();
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(s["method"], "cone");
+        assert_eq!(
+            (s["width"].as_u64(), s["height"].as_u64()),
+            (Some(48), Some(27))
+        );
+        assert_eq!(
+            (s["threads"].as_u64(), s["frames"].as_u64()),
+            (Some(2), Some(3))
+        );
+        assert!(s["sdf_evals_per_pixel"].as_f64().unwrap() > 0.0);
+        for key in ["frame_ms", "cull_ms", "march_ms", "shade_ms"] {
+            let times: Vec<f64> = s[key]
+                .as_array()
+                .unwrap_or_else(|| panic!("{key} is not an array"))
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert_eq!(times.len(), 3, "{key}");
+            assert!(times.iter().all(|&t| t >= 0.0), "{key}: {times:?}");
+            let median = s[format!("{key}_median")].as_f64().unwrap();
+            assert_eq!(median, super::median(&times), "{key}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
