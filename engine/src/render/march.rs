@@ -116,7 +116,9 @@ const IOTA: [f32; MAX_LANES] = [
 const IOTA8: i32x8 = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
+/// (Packets take exactly this one: their refinement has no step count of its own.)
 const REFINE_STEPS: u32 = 1;
+const _: () = assert!(REFINE_STEPS == 1, "packets refine with one sample");
 const REFINE_TOLERANCE: f32 = 0.1;
 
 /// Over-relaxation of packet rays: where the field fell by less than `RELAX[k].0` of the last step,
@@ -1367,11 +1369,12 @@ impl Marcher<'_, '_> {
         let eps = |t: L| Lane::max(t * eps_k, eps_min);
         let (t, tfar) = self.clip(lanes, L::load(&rays.t), span.t_far, &span.list);
         let (mut t, mut steps) = (t, zero);
-        // Lane masks: still marching (every real ray at first), refining a hit, finished with one.
+        // Lane masks: still marching (every real ray at first), refining a hit (for its one
+        // refinement sample, see `REFINE_STEPS`), finished with one.
         let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
         let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
-        // The hit being refined: distance, field value, epsilon where first found, extra steps, object.
-        let (mut rt, mut rd, mut reps, mut rk) = (zero, zero, zero, zero);
+        // The hit (being refined): distance, field value, object.
+        let (mut rt, mut rd) = (zero, zero);
         let mut rwho = splat(NO_HIT as f32);
         let mut list = span.list.clone();
         // A reach certifies no hit along a ray: the field stays above (just under) the hit
@@ -1391,17 +1394,9 @@ impl Marcher<'_, '_> {
             // A marching ray past the far distance or out of steps misses (a relaxed ray once its
             // certified frontier, the end of its last certified ball, is past it).
             march = march & (tp + dp).cmp_le(tfar) & steps.cmp_lt(max_steps);
-            // A refinement ends when close enough, out of steps or refinements, or stuck.
+            // A refining ray samples one distance further (never back past where the rays
+            // started).
             let t2 = Lane::max(rt + rd, ts);
-            if refining {
-                let fin = refine
-                    & (rd.abs().cmp_le(reps * splat(REFINE_TOLERANCE))
-                        | steps.cmp_ge(max_steps)
-                        | rk.cmp_ge(splat(REFINE_STEPS as f32))
-                        | t2.cmp_eq(rt));
-                found = found | fin;
-                refine = refine & !fin;
-            }
             let active = march | refine;
             let bits = active.bitmask();
             if bits == 0 {
@@ -1427,9 +1422,10 @@ impl Marcher<'_, '_> {
             // where a reach stops short of it).
             let r = r.max(d);
             steps = steps + (active & one);
-            // Refining rays keep the new sample while it stays inside its own epsilon.
+            // Refining rays keep the new sample if it stays inside its own epsilon; either way
+            // their refinement is over.
             let stay = refine & d.cmp_lt(eps(at));
-            found = found | (refine & !stay);
+            found = found | refine;
             // (Did this step sample refining rays? Then their results are updated below.)
             let was = refining;
             // A step longer than the last certified sample's reach is certified only if the two
@@ -1464,12 +1460,17 @@ impl Marcher<'_, '_> {
             if was || hits {
                 rt = L::select(hit, t, L::select(stay, at, rt));
                 rd = L::select(hit | stay, d, rd);
-                reps = L::select(hit, eps(t), reps);
-                rk = L::select(hit, zero, L::select(stay, rk + one, rk));
                 rwho = L::select(hit | stay, who, rwho);
                 march = march & !hit;
-                refine = hit | stay;
-                refining = (hit | stay).bitmask() != 0;
+                // A new hit is refined unless it is close enough already, out of steps, or its
+                // refinement sample would not move.
+                let done = hit
+                    & (d.abs().cmp_le(eps(t) * splat(REFINE_TOLERANCE))
+                        | steps.cmp_ge(max_steps)
+                        | Lane::max(t + d, ts).cmp_eq(t));
+                found = found | done;
+                refine = hit & !done;
+                refining = refine.bitmask() != 0;
             }
         }
         rays.found = found.bitmask();
