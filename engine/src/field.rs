@@ -158,6 +158,13 @@ impl Field {
         (d, who.to_array().map(|w| w as Local))
     }
 
+    /// Object `i`'s box, `[centre, half-extent]` (an infinite half-extent for an unbounded
+    /// object): its field is at least the box's signed distance.
+    #[inline(always)]
+    pub(crate) fn bounding_box(&self, i: Local) -> [Vec3; 2] {
+        self.boxes[i as usize]
+    }
+
     /// [`Field::nearest`] at one point per lane, for any lane type: per lane, exactly the distance
     /// and object `nearest` gives at that point (objects as lanes, see [`FieldLane`]).
     #[inline(always)]

@@ -416,6 +416,48 @@ fn normals_are_those_of_the_object_hit() {
 }
 
 #[test]
+fn boxes_meeting_flush_show_one_face_across_their_joint() {
+    // Two wall segments side by side (a joint at x = 0, in mid-view): every pixel sees the wall's
+    // face, -Y, also those within the normal probes' offset of the joint (a probe past the end of
+    // the segment hit would bend the normal round its edge, a dark line down the wall).
+    let scene = engine::script::load_str(
+        "add(box(4, 0.25, 4).at(-4, 6, 0));\n\
+         add(box(4, 0.25, 4).at(4, 6, 0));\n\
+         camera(#{ pos: [0.01, 0, 0.3], look_at: [0.01, 6, 0.3], fov: 60 });",
+        "joint.rhai",
+    )
+    .expect("scene loads");
+    let cam = scene.env.camera;
+    let (w, h) = (320, 180);
+    for method in [Method::Sphere, Method::Cone, Method::ConeLerp] {
+        let (shaded, _) = draw(&scene, &cam, method, w, h, 1);
+        let normals = draw_view(&scene, &cam, method, engine::DebugView::Normals, w, h);
+        let mut bent = Vec::new();
+        for i in 0..(w * h) as usize {
+            assert_ne!(
+                shaded.object[i],
+                Frame::MISS,
+                "{method}: the wall fills the view"
+            );
+            let c = &normals.rgba[4 * i..4 * i + 3];
+            // -Y is (127, 0, 127) as a colour.
+            if c[0].abs_diff(127) > 1 || c[1] > 1 || c[2].abs_diff(127) > 1 {
+                bent.push((i as u32 % w, i as u32 / w));
+            }
+        }
+        let both = (0..(w * h) as usize).any(|i| shaded.object[i] == 0)
+            && (0..(w * h) as usize).any(|i| shaded.object[i] == 1);
+        assert!(both, "{method}: both segments in view");
+        assert!(
+            bent.is_empty(),
+            "{method}: {} pixels' normals bend, e.g. at {:?}",
+            bent.len(),
+            &bent[..bent.len().min(4)]
+        );
+    }
+}
+
+#[test]
 fn rays_along_a_tunnel_reach_its_wall_in_few_steps() {
     // From inside a long round tunnel, rays meet its wall at a few degrees: sphere tracing creeps
     // toward the wall by its shrinking distance, while a reach (the cylinder's field changes

@@ -417,6 +417,27 @@ fn fog_plane_row(
     }
 }
 
+/// Per axis, the offset of a normal's probe from a hit `p` on an object with bounding box `[c,
+/// half]` (centre, half-extent), for probe distance `h`: `+h` (a forward difference), or `−h` (a
+/// backward one) where the forward probe would leave the box and the backward one would not.
+///
+/// The probes evaluate the hit object alone, so a forward probe past the end of a box measures
+/// the field round its edge: the normal bends there, and where two boxes meet flush (wall
+/// segments side by side, a door's lintel beside the wall) every hit within `h` of the joint
+/// showed as a dark line. Inside the box the object's own surface continues.
+#[inline(always)]
+fn probe_offsets<L: Lane>(p: V3<L>, h: L, [c, half]: [Vec3; 2]) -> V3<L> {
+    let axis = |p: L, c: f32, half: f32| {
+        let (lo, hi) = (L::splat(c - half), L::splat(c + half));
+        L::select((p + h).cmp_gt(hi) & (p - h).cmp_ge(lo), -h, h)
+    };
+    V3::new(
+        axis(p.x, c.x, half.x),
+        axis(p.y, c.y, half.y),
+        axis(p.z, c.z, half.z),
+    )
+}
+
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
 /// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
 /// `pixel_size · eps_scale` (plus `eps_min`, added separately).
@@ -1107,22 +1128,29 @@ impl Marcher<'_, '_> {
         (None, steps)
     }
 
-    /// Forward-difference normal at `p`, a hit on object `who` whose field is `d0` there. The probes
-    /// evaluate that object alone (as a packet's do): the normal of the surface hit rather than of
-    /// another object of the list within the probe offset, and one tape instead of a scan of the
-    /// list (`proc:1` `cone` 0.92x frame time).
+    /// Finite-difference normal at `p`, a hit on object `who` whose field is `d0` there (offsets
+    /// from [`probe_offsets`]). The probes evaluate that object alone (as a packet's do): the
+    /// normal of the surface hit rather than of another object of the list within the probe
+    /// offset, and one tape instead of a scan of the list (`proc:1` `cone` 0.92x frame time).
     fn normal(&mut self, p: Vec3, d0: f32, t: f32, dir: Vec3, who: Local) -> Vec3 {
         let q = self.ctx.quality;
         let h = (t * self.ctx.view.pixel_size * q.normal_scale).max(q.eps_min);
         let one = [who];
-        let mut probe = |p: Vec3| {
-            self.stats.evals += 1;
-            self.ctx.field.nearest(p, &one).0 - d0
+        let field = self.ctx.field;
+        let off = probe_offsets(V3::new(p.x, p.y, p.z), h, field.bounding_box(who));
+        self.stats.evals += 3;
+        let probe = |q: Vec3, off: f32| {
+            let g = field.nearest(q, &one).0 - d0;
+            if off < 0.0 {
+                -g
+            } else {
+                g
+            }
         };
         let g = Vec3::new(
-            probe(p + Vec3::X * h),
-            probe(p + Vec3::Y * h),
-            probe(p + Vec3::Z * h),
+            probe(p + Vec3::X * off.x, off.x),
+            probe(p + Vec3::Y * off.y, off.y),
+            probe(p + Vec3::Z * off.z, off.z),
         );
         let n = g.normalize_or_zero();
         if n == Vec3::ZERO || !n.is_finite() {
@@ -1505,15 +1533,20 @@ impl Marcher<'_, '_> {
         let p = dir * t;
         let list = [who];
         let field = self.ctx.field;
-        let probe = |p: V3<L>| field.scan(p, &list).0 - d0;
+        let off = probe_offsets(p, h, field.bounding_box(who));
+        let zero = L::splat(0.0);
+        let probe = |q: V3<L>, off: L| {
+            let g = field.scan(q, &list).0 - d0;
+            L::select(off.cmp_lt(zero), -g, g)
+        };
         self.stats.evals += 3 * L::N as u64;
         let g = V3::new(
-            probe(V3::new(p.x + h, p.y, p.z)),
-            probe(V3::new(p.x, p.y + h, p.z)),
-            probe(V3::new(p.x, p.y, p.z + h)),
+            probe(V3::new(p.x + off.x, p.y, p.z), off.x),
+            probe(V3::new(p.x, p.y + off.y, p.z), off.y),
+            probe(V3::new(p.x, p.y, p.z + off.z), off.z),
         );
         // glam's `normalize_or_zero`, then the fallback of `normal` for a zero or broken gradient.
-        let (zero, inf) = (L::splat(0.0), L::splat(f32::INFINITY));
+        let inf = L::splat(f32::INFINITY);
         let rcp = L::splat(1.0) / g.length();
         let finite = |v: L| v.abs().cmp_lt(inf);
         let n = g * rcp;
