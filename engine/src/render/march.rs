@@ -1213,6 +1213,11 @@ impl Marcher<'_, '_> {
     /// traced together as one packet (one SIMD evaluation per step for all of them), or alone if
     /// there is only one.
     fn trace_pixels(&mut self, px: &[(u32, u32)], span: &Span, read_back: bool) {
+        // Most corner sets were traced already (by the parent's packet of its children's corners).
+        let (g, x0, y0) = (&*self.gb, self.x0, self.y0);
+        if px.iter().all(|&(x, y)| g.done.get(g.index(x - x0, y - y0))) {
+            return;
+        }
         let mut todo = Todo {
             n: 0,
             read_back,
