@@ -22,6 +22,7 @@ use crate::scene::Scene;
 use crate::shape::Material;
 use crate::tape::{self, Tape, TapeLane};
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 /// One compiled object.
 #[derive(Clone, Debug)]
@@ -68,9 +69,11 @@ pub const MAX_FIELD_OBJECTS: usize = u16::MAX as usize;
 impl Field {
     /// Compile the objects `ids` of `scene` relative to `origin` (at most [`MAX_FIELD_OBJECTS`]).
     pub fn compile(scene: &Scene, origin: DVec3, ids: &[u32]) -> Field {
-        let objects = ids
-            .iter()
-            .take(MAX_FIELD_OBJECTS)
+        // Objects compile independently, on the current rayon pool (a frame's only serial stage
+        // otherwise: `proc:1`, 418 objects, took 1.1–1.3 ms of a 14–16 ms two-thread frame).
+        let objects = ids[..ids.len().min(MAX_FIELD_OBJECTS)]
+            .par_iter()
+            .with_min_len(16)
             .map(|&id| {
                 let o = &scene.objects()[id as usize];
                 let bounds = o.bounds.relative_to(origin);
