@@ -842,15 +842,30 @@ impl FrameCtx<'_> {
             && quad.w.max(quad.h) <= q.proved_patch_max
     }
 
-    /// The objects the pixels `x0..x0+w, y0..y0+h` can see.
-    pub fn candidates(&self, x0: u32, y0: u32, w: u32, h: u32) -> Candidates {
+    /// The objects the pixels `x0..x0+w, y0..y0+h` can see: narrowed from `within`, the
+    /// candidates of a region holding those pixels, or else from every object of the field.
+    pub fn candidates(
+        &self,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        within: Option<&Candidates>,
+    ) -> Candidates {
         let mut lists = Lists::default();
-        lists.arena.extend(0..self.field.objects.len() as Local);
-        lists.exits.resize(lists.arena.len(), f32::INFINITY);
+        let parent = match within {
+            Some(c) => {
+                lists.arena.extend_from_slice(&c.list);
+                lists.exits.extend_from_slice(&c.exits);
+                (c.t, c.t_far)
+            }
+            None => {
+                lists.arena.extend(0..self.field.objects.len() as Local);
+                lists.exits.resize(lists.arena.len(), f32::INFINITY);
+                (0.0, self.quality.max_distance)
+            }
+        };
         let all = Span {
-            t: 0.0,
+            t: parent.0,
             list: 0..lists.arena.len(),
-            t_far: self.quality.max_distance,
+            t_far: parent.1,
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
         };

@@ -5,7 +5,8 @@
 //! 1. **cull** — objects outside the view frustum are dropped and the rest compiled into a [`Field`]
 //!    relative to the camera (so precision follows the camera, not the world origin);
 //! 2. **march** — the image is cut into bands of tiles processed in parallel by rayon; each tile keeps
-//!    only the objects its cone can reach and is marched by the chosen [`Method`] into a small G-buffer
+//!    only the objects its cone can reach (narrowed from its group's list, which is narrowed from its
+//!    region's) and is marched by the chosen [`Method`] into a small G-buffer
 //!    (depth, object, colour, step count). Traced pixels are lit as they are found and patches
 //!    interpolate their corners' colours, so lighting is part of this stage;
 //! 3. **shade** — the tile's G-buffer written into the frame (three row copies), or a debug view.
@@ -21,6 +22,7 @@ mod shade;
 use crate::camera::Camera;
 use crate::field::Field;
 use crate::scene::Scene;
+use packet::MAX_LANES;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -300,9 +302,13 @@ fn with_gbuffers<R>(tile: usize, f: impl FnOnce(&mut [march::GBuffer]) -> R) -> 
     })
 }
 
-/// Tiles per group along a band: each group narrows the frame's objects once for its cone, and its
-/// tiles narrow from that shorter list.
+/// Tiles per group along a band: each group narrows its region's objects once for its cone, and
+/// its tiles narrow from that shorter list.
 const GROUP_TILES: u32 = 4;
+
+/// Groups per region, across and down (bands): each region narrows the frame's objects once for
+/// its cone, and its groups narrow from that list.
+const REGION_GROUPS: (usize, usize) = (2, 4);
 
 /// Render `scene` from `camera` into `frame` (its size is the image size), on the current rayon pool.
 pub fn render(
@@ -365,6 +371,22 @@ pub fn render(
         }
     }
     let count = (h as usize).div_ceil(tile);
+    // The objects each region of groups can see, found by the first group to need them (the
+    // same list whichever thread that is): groups narrow from their region's list, not from
+    // every visible object (`proc:1`, 418 objects: 0.978x instructions per frame). With at most
+    // one cone test's worth of objects there are no regions.
+    let region_px = (
+        GROUP_TILES as usize * tile * REGION_GROUPS.0,
+        tile * REGION_GROUPS.1,
+    );
+    let regions_x = (w as usize).div_ceil(region_px.0) as u32;
+    let regions = if field.objects.len() > MAX_LANES {
+        regions_x as usize * (h as usize).div_ceil(region_px.1)
+    } else {
+        0
+    };
+    let regions: Vec<std::sync::OnceLock<march::Candidates>> =
+        (0..regions).map(|_| std::sync::OnceLock::new()).collect();
     let depth_bands = bands(&mut frame.depth, band_px, count);
     let object_bands = bands(&mut frame.object, band_px, count);
     let per_band: Vec<TileStats> = frame
@@ -388,7 +410,16 @@ pub fn render(
             with_gbuffers(tile, |gbs| {
                 for gx in (0..w).step_by(group_px as usize) {
                     // The objects this group's cone can see, once for all of its tiles.
-                    let candidates = ctx.candidates(gx, y0, (w - gx).min(group_px), rows);
+                    let (rw, rh) = (region_px.0 as u32, region_px.1 as u32);
+                    let (rx, ry) = (gx / rw, y0 / rh);
+                    let region = regions.get((ry * regions_x + rx) as usize).map(|r| {
+                        r.get_or_init(|| {
+                            let (x, y) = (rx * rw, ry * rh);
+                            ctx.candidates((x, y, (w - x).min(rw), (h - y).min(rh)), None)
+                        })
+                    });
+                    let group = (gx, y0, (w - gx).min(group_px), rows);
+                    let candidates = ctx.candidates(group, region);
                     let tiles = (gx..(gx + group_px).min(w))
                         .step_by(tile)
                         .zip(gbs.iter_mut());
