@@ -869,10 +869,12 @@ impl FrameCtx<'_> {
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
         };
+        // (Narrowed again for each tile before any march: no need for exit order yet.)
         let span = lists.narrow(
             self,
             &all,
             &Quad::new(&self.view, x0, y0, w, h, self.apron()),
+            false,
         );
         Candidates {
             list: lists.arena[span.list.clone()].to_vec(),
@@ -913,7 +915,7 @@ impl FrameCtx<'_> {
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
         };
-        let span = m.lists.narrow(self, &group, &tile);
+        let span = m.lists.narrow(self, &group, &tile, true);
         if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
             // Every ray misses (no debug view counts them): the tile is all sky.
             m.gb.sky_only = true;
@@ -948,7 +950,9 @@ impl Lists {
 
     /// The span of `quad` inside `parent`: appends to the arena the parent's objects whose box the
     /// quad's cone meets beyond `parent.t`, and tightens the start and far distances (ray distances).
-    fn narrow(&mut self, ctx: &FrameCtx, parent: &Span, quad: &Quad) -> Span {
+    /// With `sort`, the list is in exit order (as [`Lists::drop_passed`] needs); lists that are only
+    /// narrowed again (regions' and groups') keep their parent's order.
+    fn narrow(&mut self, ctx: &FrameCtx, parent: &Span, quad: &Quad, sort: bool) -> Span {
         let (dir, s) = (quad.dir, quad.s);
         let (t0, t1) = (parent.t, parent.t_far);
         let inv = dir.recip();
@@ -985,7 +989,9 @@ impl Lists {
                 }
             }
         }
-        sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        if sort {
+            sorted.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        }
         self.arena.extend(sorted.iter().map(|&(_, i)| i));
         self.exits.extend(sorted.iter().map(|&(exit, _)| exit));
         self.sort = sorted;
@@ -1710,7 +1716,7 @@ impl Marcher<'_, '_> {
                 continue;
             }
             let start = self.lists.arena.len();
-            let child_span = self.lists.narrow(self.ctx, &span, &child);
+            let child_span = self.lists.narrow(self.ctx, &span, &child, true);
             self.quad(child, child_span);
             self.lists.arena.truncate(start);
             self.lists.exits.truncate(start);
