@@ -1067,18 +1067,42 @@ impl Repeat {
                 .max(k(0.0));
             L::select(real, g, inf)
         };
+        // Per axis, the gaps to the boxes of the own copy's neighbours and its own, and the least
+        // of them, squared: no copy's box is nearer along that axis (those farther on are farther
+        // still), so that much of any copy's squared distance is known without looking at it.
+        let near: [[L; 3]; 3] = std::array::from_fn(|i| {
+            let g = gap(i, 0);
+            if self.count[i] > 1 {
+                [gap(i, -1), g, gap(i, 1)]
+            } else {
+                [inf, g, inf]
+            }
+        });
+        let least2: [L; 3] = std::array::from_fn(|i| {
+            let g = near[i][0].min(near[i][1]).min(near[i][2]);
+            g * g
+        });
+        // At least the squared distance to the box of a copy whose gap along axis `i` is `g2_i`
+        // (squared): that and the least gaps along the other axes, summed in axis order as the
+        // distances below are (so never more than theirs).
+        let floor2 = |i: usize, g2_i: L| {
+            let t = |j: usize| if j == i { g2_i } else { least2[j] };
+            t(0) + t(1) + t(2)
+        };
         let mut best = value([0, 0, 0]);
         if self.reach == [0; 3] {
             // Copies fit their cells: every other copy's box is at least as far as the box of a
-            // neighbour along some axis, along that axis. Where the own copy is no farther than
-            // that in every lane, no other copy can lower it (nor, on the boundary, a copy whose
-            // box holds the point: its value there is not negative) and the bound is the own
-            // copy's value.
-            let mut beyond = inf;
+            // neighbour along some axis, along that axis, and no nearer than the nearest box
+            // along the others (rows of windows seen from across a street, or from the wall
+            // between two rows). Where the own copy is no farther than that in every lane, no
+            // other copy can lower it (nor, on the boundary, a copy whose box holds the point:
+            // its value there is not negative) and the bound is the own copy's value.
+            let mut beyond2 = inf;
             for i in (0..3).filter(|&i| self.count[i] > 1) {
-                beyond = beyond.min(gap(i, -1)).min(gap(i, 1));
+                let g = near[i][0].min(near[i][2]);
+                beyond2 = beyond2.min(floor2(i, g * g));
             }
-            if L::all(best.cmp_le(beyond)) {
+            if L::all(best.cmp_le(beyond2.sqrt())) {
                 return best;
             }
         }
@@ -1131,12 +1155,15 @@ impl Repeat {
         // (Inside a copy, `best` is not positive and no box distance can lower it.)
         let near = finite(d2_min) & best.cmp_gt(k(0.0));
         best = L::select(near, best.min(d2_min.sqrt()), best);
-        // Copies beyond the window along some axis: their boxes do not reach the point.
-        for (i, &wi) in w.iter().enumerate() {
-            for o in [-wi - 1, wi + 1] {
-                best = best.min(gap(i, o));
+        // Copies beyond the window along some axis (one-copy axes have none): their boxes do not
+        // reach the point. (One square root for all: it is monotone.)
+        let mut far2 = inf;
+        for i in (0..3).filter(|&i| self.count[i] > 1) {
+            for o in [-w[i] - 1, w[i] + 1] {
+                let g = gap(i, o);
+                far2 = far2.min(floor2(i, g * g));
             }
         }
-        best
+        best.min(far2.sqrt())
     }
 }
