@@ -1045,7 +1045,7 @@ impl Repeat {
         let pa = [p.x, p.y, p.z];
         let inf = k(f32::INFINITY);
         // The own cell per axis, as a float index in 0..count (the nearest copy's centre).
-        let own: [L; 3] = std::array::from_fn(|i| {
+        let own: [L; 3] = by_axis(|i| {
             let c = (pa[i] / k(self.spacing[i]) + k(self.mid[i]) + k(0.5)).floor();
             c.clamp(0.0, (self.count[i] - 1) as f32)
         });
@@ -1070,7 +1070,7 @@ impl Repeat {
         // Per axis, the gaps to the boxes of the own copy's neighbours and its own, and the least
         // of them, squared: no copy's box is nearer along that axis (those farther on are farther
         // still), so that much of any copy's squared distance is known without looking at it.
-        let near: [[L; 3]; 3] = std::array::from_fn(|i| {
+        let near: [[L; 3]; 3] = by_axis(|i| {
             let g = gap(i, 0);
             if self.count[i] > 1 {
                 [gap(i, -1), g, gap(i, 1)]
@@ -1078,7 +1078,7 @@ impl Repeat {
                 [inf, g, inf]
             }
         });
-        let least2: [L; 3] = std::array::from_fn(|i| {
+        let least2: [L; 3] = by_axis(|i| {
             let g = near[i][0].min(near[i][1]).min(near[i][2]);
             g * g
         });
@@ -1106,52 +1106,22 @@ impl Repeat {
                 return best;
             }
         }
-        // Squared per-axis gaps to the copies at offsets -w..=w (w = reach + 1, or 0 along an axis
-        // with a single copy, which has no neighbours).
-        const MAX_W: usize = MAX_REPEAT_OVERLAP as usize + 1;
-        let mut g2 = [[inf; 2 * MAX_W + 1]; 3];
-        let w: [i32; 3] = std::array::from_fn(|i| {
+        // Copies within `w` cells of the own one per axis (w = reach + 1, or 0 along an axis with
+        // a single copy, which has no neighbours).
+        let w = by_axis(|i| {
             if self.count[i] > 1 {
                 self.reach[i] + 1
             } else {
                 0
             }
         });
-        let idx = |o: i32| (o + MAX_W as i32) as usize;
-        for i in 0..3 {
-            for o in -w[i]..=w[i] {
-                let g = gap(i, o);
-                g2[i][idx(o)] = g * g;
-            }
-        }
+        let d2_min;
+        (best, d2_min) = if w.iter().all(|&w| w <= 1) {
+            near_copies::<L, 3>(w, &gap, &value, best)
+        } else {
+            near_copies::<L, { 2 * MAX_REPEAT_OVERLAP as usize + 3 }>(w, &gap, &value, best)
+        };
         let finite = |v: L| v.cmp_lt(inf);
-        // The nearest other copy's box the point is outside of, squared: one square root for all.
-        let mut d2_min = inf;
-        for ox in -w[0]..=w[0] {
-            let gx = g2[0][idx(ox)];
-            if !L::any(finite(gx)) {
-                continue;
-            }
-            for oy in -w[1]..=w[1] {
-                let gxy = gx + g2[1][idx(oy)];
-                if !L::any(finite(gxy)) {
-                    continue;
-                }
-                for oz in -w[2]..=w[2] {
-                    if ox == 0 && oy == 0 && oz == 0 {
-                        continue;
-                    }
-                    let d2 = gxy + g2[2][idx(oz)];
-                    let fin = finite(d2);
-                    // Where this copy's box contains the point, only its exact value will do.
-                    let inside = fin & d2.cmp_le(k(0.0));
-                    if L::any(inside) {
-                        best = L::select(inside, best.min(value([ox, oy, oz])), best);
-                    }
-                    d2_min = L::select(d2.cmp_gt(k(0.0)), d2_min.min(d2), d2_min);
-                }
-            }
-        }
         // (Inside a copy, `best` is not positive and no box distance can lower it.)
         let near = finite(d2_min) & best.cmp_gt(k(0.0));
         best = L::select(near, best.min(d2_min.sqrt()), best);
@@ -1166,4 +1136,63 @@ impl Repeat {
         }
         best.min(far2.sqrt())
     }
+}
+
+/// `[f(0), f(1), f(2)]`, spelt out (`std::array::from_fn` over wide lanes was left as a call
+/// per element: with the neighbour table's fill, 19 % of a colonnade frame).
+#[inline(always)]
+fn by_axis<T>(f: impl Fn(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
+}
+
+/// The copies of a repetition at offsets within `w` of the own copy per axis (`N` at least
+/// `2·max(w) + 1`), other than the own one: `best` lowered to the exact value of each whose box
+/// contains the point, and the least squared distance to the boxes of the others (infinite if
+/// none), from their per-axis gaps (`gap(axis, offset)`).
+#[inline(always)]
+fn near_copies<L: TapeLane, const N: usize>(
+    w: [i32; 3],
+    gap: &impl Fn(usize, i32) -> L,
+    value: &impl Fn([i32; 3]) -> L,
+    mut best: L,
+) -> (L, L) {
+    let (k, inf) = (L::splat, L::splat(f32::INFINITY));
+    // Squared per-axis gaps, offset `o` at index `o + N / 2`.
+    let mut g2 = [[inf; N]; 3];
+    let idx = |o: i32| (o + (N / 2) as i32) as usize;
+    for i in 0..3 {
+        for o in -w[i]..=w[i] {
+            let g = gap(i, o);
+            g2[i][idx(o)] = g * g;
+        }
+    }
+    let finite = |v: L| v.cmp_lt(inf);
+    // The nearest other copy's box the point is outside of, squared: one square root for all.
+    let mut d2_min = inf;
+    for ox in -w[0]..=w[0] {
+        let gx = g2[0][idx(ox)];
+        if !L::any(finite(gx)) {
+            continue;
+        }
+        for oy in -w[1]..=w[1] {
+            let gxy = gx + g2[1][idx(oy)];
+            if !L::any(finite(gxy)) {
+                continue;
+            }
+            for oz in -w[2]..=w[2] {
+                if ox == 0 && oy == 0 && oz == 0 {
+                    continue;
+                }
+                let d2 = gxy + g2[2][idx(oz)];
+                let fin = finite(d2);
+                // Where this copy's box contains the point, only its exact value will do.
+                let inside = fin & d2.cmp_le(k(0.0));
+                if L::any(inside) {
+                    best = L::select(inside, best.min(value([ox, oy, oz])), best);
+                }
+                d2_min = L::select(d2.cmp_gt(k(0.0)), d2_min.min(d2), d2_min);
+            }
+        }
+    }
+    (best, d2_min)
 }
