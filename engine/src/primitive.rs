@@ -302,8 +302,8 @@ pub struct M3<L> {
 impl<L: Lane> M3<L> {
     #[inline(always)]
     pub fn splat(m: Mat3) -> Self {
-        // (Spelt out: `array::map` over wide lanes was left as a call per column, 15 % of a
-        // colonnade frame where rotated leaves are evaluated inline.)
+        // (Spelt out: `array::map` over wide lanes can be left as a call per column, see
+        // `tape::by_axis`.)
         M3 {
             cols: [
                 V3::splat(m.x_axis),
