@@ -1956,11 +1956,6 @@ impl Marcher<'_, '_> {
         let view = self.ctx.view;
         let (at, ts, n, who) = (c.at, c.ts, c.n, c.who);
         let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
-        // Fill row by row. Along a row the bilinear weights are linear in the column `k`, and for the
-        // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each pixel
-        // costs a few multiply-adds and a square root (the loop vectorises).
-        let plane_d = c.p0.dot(n);
-        let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
         let (fw, fh) = (
             (quad.w - 1 + quad.apron) as f32,
             (quad.h - 1 + quad.apron) as f32,
@@ -1977,12 +1972,8 @@ impl Marcher<'_, '_> {
             keep[kept] = (i, g.t[i], g.rgba[i], g.steps[i]);
             kept += 1;
         }
-        let scene_id = self.ctx.field.objects[who as usize].scene_id;
         let dx = view.ray_dx();
-        let (bn, q2) = (dx.dot(n), dx.length_squared());
         let w = quad.w as usize;
-        // Corner colours in 16.16 fixed point of 0..=255 per channel (see `lerp_rows`).
-        let fixed = at.map(|i| self.gb.color[i].clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
         let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
         let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
         let stride = self.gb.side;
@@ -2041,24 +2032,69 @@ impl Marcher<'_, '_> {
                         self.gb.rgba[i..i + w].fill(px[0]);
                     }
                 } else {
-                    let (h, rgba) = (quad.h as usize, &mut self.gb.rgba);
-                    lerp_rows(rgba, i0, stride, w, h, fixed, inv_w, inv_h);
+                    // Corner colours in 16.16 fixed point of 0..=255 per channel.
+                    let g = &mut *self.gb;
+                    let fixed =
+                        at.map(|i| g.color[i].clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
+                    lerp_rows(
+                        &mut g.rgba,
+                        i0,
+                        stride,
+                        w,
+                        quad.h as usize,
+                        fixed,
+                        inv_w,
+                        inv_h,
+                    );
                 }
             }
         }
+        for y in 0..quad.h as usize {
+            let i = i0 + y * stride;
+            let (row, g) = (i..i + w, &mut *self.gb);
+            g.done.set_run(i, w);
+            if self.ctx.counters {
+                g.steps[row.clone()].fill(steps);
+                g.objects[row.clone()].fill(objects);
+                g.interpolated[row].fill(true);
+            }
+        }
+        if self.ctx.aux {
+            self.fill_patch_depths(quad, c, &inv, proved);
+        }
+        for &(i, t, px, st) in &keep[..kept] {
+            let g = &mut *self.gb;
+            (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
+        }
+        self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
+    }
+
+    /// The depths and objects of a patch [`Marcher::fill_patch`] fills (for a frame with depth and
+    /// object buffers), `inv` the corners' `|D| / t` of a proved patch.
+    fn fill_patch_depths(&mut self, quad: &Quad, c: &Corners, inv: &[f32; 4], proved: Option<f32>) {
+        let view = self.ctx.view;
+        let (ts, n) = (c.ts, c.n);
+        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
+        let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
+        let (fw, inv_h) = (
+            (quad.w - 1 + quad.apron) as f32,
+            1.0 / (quad.h - 1 + quad.apron) as f32,
+        );
+        let scene_id = self.ctx.field.objects[c.who as usize].scene_id;
+        // Row by row. Along a row the bilinear weights are linear in the column `k`, and for the
+        // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each
+        // pixel costs a few multiply-adds and a square root (the loop vectorises).
+        let plane_d = c.p0.dot(n);
+        let dx = view.ray_dx();
+        let (bn, q2) = (dx.dot(n), dx.length_squared());
+        let bilerp = |a: &[f32], u: f32, v: f32| {
+            (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
+        };
+        let w = quad.w as usize;
         for y in quad.y0..quad.y0 + quad.h {
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
             let row = i0..i0 + w;
             let g = &mut *self.gb;
-            g.done.set_run(i0, w);
-            if self.ctx.counters {
-                g.steps[row.clone()].fill(steps);
-                g.objects[row.clone()].fill(objects);
-                g.interpolated[row.clone()].fill(true);
-            }
-            if !self.ctx.aux {
-                continue;
-            }
             g.object[row.clone()].fill(scene_id);
             let v = (y - quad.y0) as f32 * inv_h;
             let tl = ts[0] + (ts[2] - ts[0]) * v;
@@ -2066,7 +2102,7 @@ impl Marcher<'_, '_> {
             let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
             let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
             // (Proved patches: `|D| / t` at this row's ends.)
-            let ends = proved.map(|near| (near, bilerp(&inv, 0.0, v), bilerp(&inv, 1.0, v)));
+            let ends = proved.map(|near| (near, bilerp(inv, 0.0, v), bilerp(inv, 1.0, v)));
             for (k, t) in g.t[row].iter_mut().enumerate() {
                 let k = k as f32;
                 let lerp_t = tl + (tr - tl) * (k / fw);
@@ -2087,11 +2123,6 @@ impl Marcher<'_, '_> {
                 };
             }
         }
-        for &(i, t, px, st) in &keep[..kept] {
-            let g = &mut *self.gb;
-            (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
-        }
-        self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
     }
 }
 
