@@ -1068,8 +1068,11 @@ impl Repeat {
             L::select(real, g, inf)
         };
         // Per axis, the gaps to the boxes of the own copy's neighbours and its own, and the least
-        // of them, squared: no copy's box is nearer along that axis (those farther on are farther
-        // still), so that much of any copy's squared distance is known without looking at it.
+        // of them, squared: where copies fit their cells along that axis, no copy's box is nearer
+        // along it (those farther on are farther still, as the point is in the own copy's cell or
+        // past the last one), so that much of any copy's squared distance is known without
+        // looking at it. (Where copies reach into other cells, a farther copy's box may be
+        // nearer: nothing is known.)
         let near: [[L; 3]; 3] = by_axis(|i| {
             let g = gap(i, 0);
             if self.count[i] > 1 {
@@ -1079,6 +1082,9 @@ impl Repeat {
             }
         });
         let least2: [L; 3] = by_axis(|i| {
+            if self.reach[i] > 0 {
+                return k(0.0);
+            }
             let g = near[i][0].min(near[i][1]).min(near[i][2]);
             g * g
         });

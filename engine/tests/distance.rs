@@ -308,9 +308,14 @@ fn non_uniform_scale_never_overestimates() {
 
 #[test]
 fn repetition_is_a_bound_and_exact_near_its_copies() {
-    // A sphere at the centre of its cell, and one off centre (its box still within the cell, so
-    // copies fit their cells, but nearer to one neighbour's cell than to the other's).
-    for (r, off) in [(0.5, Vec3::ZERO), (0.4, Vec3::new(1.0, -0.9, 0.2))] {
+    // A sphere at the centre of its cell, one off centre (its box still within the cell, so
+    // copies fit their cells, but nearer to one neighbour's cell than to the other's), and one
+    // outside its cell along x (copies reach into other cells there, not along y).
+    for (r, off) in [
+        (0.5, Vec3::ZERO),
+        (0.4, Vec3::new(1.0, -0.9, 0.2)),
+        (0.4, Vec3::new(4.0, 0.5, 0.2)),
+    ] {
         let child = Shape::sphere(r).unwrap().translate(off.as_dvec3()).unwrap();
         let rep = child.repeat(Vec3::new(3.0, 3.0, 1.0), [4, 3, 1]).unwrap();
         let centres: Vec<Vec3> = (0..4)
