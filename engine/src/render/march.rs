@@ -393,6 +393,13 @@ fn lerp_rows(
     }
 }
 
+/// Bilinear interpolation of corner values `a` (top-left, top-right, bottom-left, bottom-right)
+/// at `(u, v)` in the unit square.
+#[inline]
+fn bilerp(a: &[f32; 4], u: f32, v: f32) -> f32 {
+    (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
+}
+
 /// Shade the pixels `rgba` of one row of a flat face as traced pixels would be: the ray of pixel
 /// `k` is `d0 + k·dx` (unnormalised) and its depth `|d0 + k·dx| / (g0 + k·dg)` (see
 /// [`Marcher::fill_patch`]), clamped to `range`; its colour is the face's lit colour `lit` seen
@@ -1988,9 +1995,6 @@ impl Marcher<'_, '_> {
             }),
             None => [0.0; 4],
         };
-        let bilerp = |a: &[f32], u: f32, v: f32| {
-            (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
-        };
         // A proved patch under fog whose interpolated fog is off by half a level somewhere (checked
         // at its centre and edge midpoints) is shaded per pixel.
         let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, fog)| {
@@ -2087,9 +2091,6 @@ impl Marcher<'_, '_> {
         let plane_d = c.p0.dot(n);
         let dx = view.ray_dx();
         let (bn, q2) = (dx.dot(n), dx.length_squared());
-        let bilerp = |a: &[f32], u: f32, v: f32| {
-            (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
-        };
         let w = quad.w as usize;
         for y in quad.y0..quad.y0 + quad.h {
             let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
