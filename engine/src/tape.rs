@@ -1145,7 +1145,7 @@ impl Repeat {
 }
 
 /// `[f(0), f(1), f(2)]`, spelt out (`std::array::from_fn` over wide lanes was left as a call
-/// per element: with the neighbour table's fill, 19 % of a colonnade frame).
+/// per element: with the neighbour table's fill, about 19 % of a colonnade frame's instructions).
 #[inline(always)]
 fn by_axis<T>(f: impl Fn(usize) -> T) -> [T; 3] {
     [f(0), f(1), f(2)]

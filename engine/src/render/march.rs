@@ -575,8 +575,8 @@ struct Hit {
 }
 
 /// The traced corners of a patch that passed its tests: pixels and tile indices, the object hit,
-/// the first corner's normal and the mean one, the first hit point, the hit distances, and the
-/// tolerance of the plane test.
+/// the first corner's normal and the mean one, the first hit point, the hit distances and the
+/// farthest of them, and the tolerance of the plane test.
 struct Corners {
     corners: [(u32, u32); 4],
     at: [usize; 4],
@@ -585,6 +585,7 @@ struct Corners {
     n: Vec3,
     p0: Vec3,
     ts: [f32; 4],
+    t_max: f32,
     tol: f32,
 }
 
@@ -743,6 +744,16 @@ impl Quad {
     /// The centre pixel a patch of this size also traces (it has interior pixels from 4x4 up).
     fn centre(&self) -> Option<(u32, u32)> {
         (self.w >= 4 && self.h >= 4).then(|| (self.x0 + self.w / 2, self.y0 + self.h / 2))
+    }
+
+    /// The pixels from the first corner to the last, across and down, of the quad grown by its
+    /// apron (the span a patch's interpolation weights run over).
+    #[inline]
+    fn patch_extent(&self) -> (f32, f32) {
+        (
+            (self.w - 1 + self.apron) as f32,
+            (self.h - 1 + self.apron) as f32,
+        )
     }
 
     /// The corner pixels of the quad grown by its apron.
@@ -1866,6 +1877,7 @@ impl Marcher<'_, '_> {
             n,
             p0: pts[0],
             ts,
+            t_max,
             tol,
         })
     }
@@ -1912,7 +1924,7 @@ impl Marcher<'_, '_> {
         if c.ts.iter().any(|&t| t <= 0.0) {
             return false;
         }
-        let t_max = c.ts.iter().fold(0.0, |a, &t| f32::max(a, t));
+        let t_max = c.t_max;
         let q = self.ctx.quality;
         let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
         // A pixel ray at distance `t` is at least `t / √(1 + s²)` along the axis; hits are within
@@ -1961,12 +1973,8 @@ impl Marcher<'_, '_> {
         proved: Option<f32>,
     ) {
         let view = self.ctx.view;
-        let (at, ts, n, who) = (c.at, c.ts, c.n, c.who);
-        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
-        let (fw, fh) = (
-            (quad.w - 1 + quad.apron) as f32,
-            (quad.h - 1 + quad.apron) as f32,
-        );
+        let (at, ts, n, who, t_max) = (c.at, c.ts, c.n, c.who, c.t_max);
+        let (fw, fh) = quad.patch_extent();
         let steps = span.steps.min(u16::MAX as u32) as u16;
         let objects = span.list.len().min(u16::MAX as usize) as u16;
         // The traced pixels (corners, and the centre if traced) keep their own results.
@@ -2077,13 +2085,10 @@ impl Marcher<'_, '_> {
     /// object buffers), `inv` the corners' `|D| / t` of a proved patch.
     fn fill_patch_depths(&mut self, quad: &Quad, c: &Corners, inv: &[f32; 4], proved: Option<f32>) {
         let view = self.ctx.view;
-        let (ts, n) = (c.ts, c.n);
-        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
+        let (ts, n, t_max) = (c.ts, c.n, c.t_max);
         let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
-        let (fw, inv_h) = (
-            (quad.w - 1 + quad.apron) as f32,
-            1.0 / (quad.h - 1 + quad.apron) as f32,
-        );
+        let (fw, fh) = quad.patch_extent();
+        let inv_h = 1.0 / fh;
         let scene_id = self.ctx.field.objects[c.who as usize].scene_id;
         // Row by row. Along a row the bilinear weights are linear in the column `k`, and for the
         // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each

@@ -308,7 +308,7 @@ const GROUP_TILES: u32 = 4;
 
 /// Groups per region, across and down (bands): each region narrows the frame's objects once for
 /// its cone, and its groups narrow from that list.
-const REGION_GROUPS: (usize, usize) = (2, 4);
+const REGION_GROUPS: (u32, u32) = (2, 4);
 
 /// Render `scene` from `camera` into `frame` (its size is the image size), on the current rayon pool.
 pub fn render(
@@ -375,13 +375,13 @@ pub fn render(
     // same list whichever thread that is): groups narrow from their region's list, not from
     // every visible object (`proc:1`, 418 objects: 0.978x instructions per frame). With at most
     // one cone test's worth of objects there are no regions.
-    let region_px = (
-        GROUP_TILES as usize * tile * REGION_GROUPS.0,
-        tile * REGION_GROUPS.1,
+    let (rw, rh) = (
+        GROUP_TILES * q.tile * REGION_GROUPS.0,
+        q.tile * REGION_GROUPS.1,
     );
-    let regions_x = (w as usize).div_ceil(region_px.0) as u32;
+    let regions_x = w.div_ceil(rw);
     let regions = if field.objects.len() > MAX_LANES {
-        regions_x as usize * (h as usize).div_ceil(region_px.1)
+        (regions_x * h.div_ceil(rh)) as usize
     } else {
         0
     };
@@ -410,7 +410,6 @@ pub fn render(
             with_gbuffers(tile, |gbs| {
                 for gx in (0..w).step_by(group_px as usize) {
                     // The objects this group's cone can see, once for all of its tiles.
-                    let (rw, rh) = (region_px.0 as u32, region_px.1 as u32);
                     let (rx, ry) = (gx / rw, y0 / rh);
                     let region = regions.get((ry * regions_x + rx) as usize).map(|r| {
                         r.get_or_init(|| {
