@@ -560,3 +560,53 @@ fn proved_patches_are_exact_and_never_hide_an_object() {
         bead_px(&proved)
     );
 }
+
+#[test]
+fn sky_beside_a_silhouette_is_proved_by_cones_not_traced() {
+    // A box against the sky, seen head-on: its silhouette is the front face's outline. Sky pixels
+    // near it fail patch tests (their corners miss), and marching them as cones proves most of
+    // them misses; only a band about a patch wide beside the outline is traced ray by ray. (When
+    // such quads were traced as packets instead, 7 to 11 sky pixels were traced per outline pixel
+    // at these sizes.)
+    let scene = engine::script::load_str(
+        "add(box(40, 40, 40).color(1.0, 0.0, 0.0));\n\
+         camera(#{ pos: [0, -200, 0], look_at: [0, 0, 0], fov: 60 });",
+        "box.rhai",
+    )
+    .expect("scene loads");
+    for (w, h) in [(320, 180), (640, 360)] {
+        let mut frame = Frame::new(w, h);
+        let settings = RenderSettings {
+            method: Method::ConeLerp,
+            quality: scene.env.quality,
+            ..Default::default()
+        };
+        let stats = render(&scene, &scene.env.camera, &settings, &mut frame).expect("renders");
+        let miss = |x: i64, y: i64| {
+            x < 0
+                || y < 0
+                || x >= w as i64
+                || y >= h as i64
+                || frame.object[(y * w as i64 + x) as usize] == Frame::MISS
+        };
+        let hits = frame.object.iter().filter(|&&o| o != Frame::MISS).count() as u64;
+        // Hit pixels with a miss beside them.
+        let outline = (0..h as i64)
+            .flat_map(|y| (0..w as i64).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                !miss(x, y)
+                    && (miss(x - 1, y) || miss(x + 1, y) || miss(x, y - 1) || miss(x, y + 1))
+            })
+            .count() as u64;
+        // Every hit pixel is traced or interpolated, so the other traced pixels are misses.
+        let traced_misses = stats.traced_pixels - (hits - stats.interpolated_pixels);
+        assert!(
+            outline > 0 && stats.interpolated_pixels > 0,
+            "{w}x{h}: the box shows"
+        );
+        assert!(
+            traced_misses <= 6 * outline,
+            "{w}x{h}: {traced_misses} sky pixels traced beside an outline of {outline}"
+        );
+    }
+}

@@ -79,7 +79,11 @@
 //! corner per patch instead of four). The corners and centres of a quad's patch-sized children are
 //! traced together as one packet before the children run, and a child whose tests then pass is
 //! interpolated without a list or a march of its own; one of at most 4x4 whose tests fail traces its
-//! pixels as one packet from the parent's span, without a march of its own either.
+//! pixels as one packet from the parent's span, without a march of its own either, unless all its
+//! corners missed: a quad whose corners all miss is most often sky beside a silhouette, so it (and
+//! the children of a larger one) narrows its list and marches as a cone, which most often passes
+//! the silhouette and proves every ray a miss (seed demo `cone-lerp` 41.83M → 40.91M instructions
+//! per frame, 0.94x frame time; 1330 of its 3072 failed 4x4 patches per frame had no corner hit).
 //!
 //! **Proved patches** (`cone-lerp`). A quad larger than `patch_max`, up to `proved_patch_max` (a
 //! whole tile by default), traces only its four corners. If they hit one flat face (normals within
@@ -1230,6 +1234,7 @@ impl Marcher<'_, '_> {
         let start = span.start(V3::new(dir.x, dir.y, dir.z));
         let (hit, steps) = self.trace(dir, start, list, span.t_far);
         self.stats.steps += steps as u64;
+        self.stats.traced += 1;
         let hit = hit.map(|(t, d, who)| {
             let normal = self.normal(dir * t, d, t, dir, who);
             Hit {
@@ -1357,6 +1362,7 @@ impl Marcher<'_, '_> {
         let ray_steps = L::load(&rays.steps).trunc_lanes();
         let ray_steps = &ray_steps.as_ref()[..n];
         self.stats.steps += ray_steps.iter().map(|&s| s as u64).sum::<u64>();
+        self.stats.traced += n as u64;
         // Ray `k`'s hit: its distance and object.
         let hit =
             |k: usize| (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
@@ -1704,7 +1710,9 @@ impl Marcher<'_, '_> {
         // which reuse their parent's list.
         let narrow = quad.w * quad.h > NARROW_MIN_PIXELS;
         let (children, n) = quad.children(&view);
-        if self.ctx.method == Method::ConeLerp {
+        // A quad whose corners all missed is mostly sky beside a silhouette: its children march
+        // as cones (most then miss without a ray traced) rather than trace their corners first.
+        if self.ctx.method == Method::ConeLerp && !self.corners_miss(&quad) {
             self.trace_child_corners(&children[..n], &span);
         }
         if self.ctx.method == Method::Cone && quad.w <= 8 && quad.h <= 8 {
@@ -1721,10 +1729,13 @@ impl Marcher<'_, '_> {
                 if self.patch(&child, &span) {
                     continue;
                 }
-                if child.w <= 4 && child.h <= 4 {
+                if child.w <= 4 && child.h <= 4 && !self.corners_miss(&child) {
                     // A failed patch of at most sixteen pixels traces them as one packet from
                     // this span, without a list or a march of its own (`proc:1` 0.95x frame time,
-                    // seed demo 1.00x, 10 x 6 and 10 x 10 frames alternating).
+                    // seed demo 1.00x, 10 x 6 and 10 x 10 frames alternating). One whose corners
+                    // all missed narrows and marches below instead: its cone usually passes the
+                    // silhouette beside it (seed demo: 1330 of the 3072 failed 4x4 patches of a
+                    // frame had no corner hit).
                     self.quad_pixels(&child, &span);
                     continue;
                 }
@@ -1770,6 +1781,15 @@ impl Marcher<'_, '_> {
             .iter()
             .all(|c| c.corners().iter().all(|p| px[..9].contains(p))));
         self.trace_pixels(&px[..n], span, true);
+    }
+
+    /// Were the corners of a patch of this quad traced, and did they all miss?
+    fn corners_miss(&self, quad: &Quad) -> bool {
+        let g = &*self.gb;
+        quad.corners().iter().all(|&(x, y)| {
+            let i = g.index(x - self.x0, y - self.y0);
+            g.done.get(i) && g.who[i] == NO_HIT
+        })
     }
 
     /// Are the corners (and centre) a patch of this quad tests all traced already?

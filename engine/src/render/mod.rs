@@ -226,6 +226,9 @@ pub struct Stats {
     pub pixels: u64,
     /// Pixels shaded by patch interpolation.
     pub interpolated_pixels: u64,
+    /// Pixels whose own ray was traced (the rest were interpolated, or shown as sky because a
+    /// quad's cone met nothing).
+    pub traced_pixels: u64,
     /// Objects in the scene and in the view frustum.
     pub scene_objects: u32,
     pub visible_objects: u32,
@@ -268,6 +271,7 @@ struct TileStats {
     evals: u64,
     steps: u64,
     interpolated: u64,
+    traced: u64,
     march_ns: u64,
     shade_ns: u64,
 }
@@ -277,6 +281,7 @@ impl std::ops::AddAssign for TileStats {
         self.evals += o.evals;
         self.steps += o.steps;
         self.interpolated += o.interpolated;
+        self.traced += o.traced;
         self.march_ns += o.march_ns;
         self.shade_ns += o.shade_ns;
     }
@@ -458,6 +463,7 @@ pub fn render(
         steps: sum.steps,
         pixels: n as u64,
         interpolated_pixels: sum.interpolated,
+        traced_pixels: sum.traced,
         scene_objects: scene.objects().len() as u32,
         visible_objects: visible.len() as u32,
         cull_ms,

@@ -156,6 +156,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             "sdf_evals_per_pixel": last.evals_per_pixel(),
             "steps_per_pixel": last.steps_per_pixel(),
             "interpolated_fraction": last.interpolated_pixels as f64 / last.pixels as f64,
+            "traced_fraction": last.traced_pixels as f64 / last.pixels as f64,
             "visible_objects": last.visible_objects,
             "scene_objects": last.scene_objects,
         });
