@@ -21,7 +21,10 @@
 //!   region lies on (on both sides: each half separately, as a union);
 //! - transforms map the region into the child's frame (the box of its image);
 //! - sphere, box, rounded box, half-space, capsule, cylinder (capped or infinite) and capped cone
-//!   are convex; a torus is unknown.
+//!   are convex; a torus is unknown. A sphere or a cylinder is absent where the region's nearest
+//!   point to its centre (axis) is beyond its radius, even inside its box: so the corners of a
+//!   cylinder's square box, which a tunnel's mouth leaves solid (the seed demo's face around
+//!   it), are proved too.
 
 use crate::bounds::{distance_above_bounds, shape_bounds, Aabb};
 use crate::shape::{Node, Shape};
@@ -51,10 +54,44 @@ impl Solid {
 /// Most copies of a repetition examined in one region before giving up (unknown).
 const MAX_COPIES: i64 = 64;
 
+/// A convex primitive's solid, where a test tighter than its box is known.
+#[derive(Clone, Copy, Debug)]
+enum Round {
+    /// Only the box.
+    Boxed,
+    /// Within this radius of the origin.
+    Sphere(f64),
+    /// Within this radius of the coordinate axis (capped cylinders also within their box).
+    Axis(usize, f64),
+}
+
+impl Round {
+    /// Does no point of the region lie within the radius? (Its nearest point to the centre or
+    /// axis is farther.)
+    fn misses(self, r: &Aabb) -> bool {
+        let nearest = |i: usize| 0.0f64.clamp(r.lo[i], r.hi[i]);
+        let beyond = |d2: f64, radius: f64| d2 > radius * radius;
+        match self {
+            Round::Boxed => false,
+            Round::Sphere(radius) => {
+                let d2 = (0..3).map(|i| nearest(i).powi(2)).sum();
+                beyond(d2, radius)
+            }
+            Round::Axis(axis, radius) => {
+                let d2 = (0..3)
+                    .filter(|&i| i != axis)
+                    .map(|i| nearest(i).powi(2))
+                    .sum();
+                beyond(d2, radius)
+            }
+        }
+    }
+}
+
 /// How a node's solid derives from its children's.
 #[derive(Clone, Debug)]
 enum Kind {
-    Convex,
+    Convex(Round),
     Unknown,
     Union(Vec<usize>),
     Subtract(usize, usize),
@@ -115,7 +152,8 @@ impl Outline {
             p.tight && p.bounds.intersect(&r.expand(k)).is_empty()
         };
         match &part.kind {
-            Kind::Convex => Solid::Convex,
+            Kind::Convex(round) if round.misses(r) => Solid::Absent,
+            Kind::Convex(_) => Solid::Convex,
             Kind::Unknown => Solid::Unknown,
             Kind::Union(children) => {
                 let mut acc = Solid::Absent;
@@ -240,14 +278,14 @@ impl Outline {
 /// Append the parts of `shape` (children first) and return the index of its own.
 fn build(shape: &Shape, parts: &mut Vec<Part>) -> usize {
     let kind = match shape.node() {
-        Node::Sphere { .. }
-        | Node::Box { .. }
+        Node::Sphere { r } => Kind::Convex(Round::Sphere(*r as f64)),
+        Node::Cylinder { r, .. } => Kind::Convex(Round::Axis(2, *r as f64)),
+        Node::InfiniteCylinder { axis, r } => Kind::Convex(Round::Axis(axis.index(), *r as f64)),
+        Node::Box { .. }
         | Node::RoundBox { .. }
         | Node::Plane { .. }
         | Node::Capsule { .. }
-        | Node::Cylinder { .. }
-        | Node::InfiniteCylinder { .. }
-        | Node::Cone { .. } => Kind::Convex,
+        | Node::Cone { .. } => Kind::Convex(Round::Boxed),
         Node::Torus { .. } => Kind::Unknown,
         Node::Union(children) => Kind::Union(children.iter().map(|c| build(c, parts)).collect()),
         Node::Subtract(a, b) => Kind::Subtract(build(a, parts), build(b, parts)),
@@ -331,8 +369,53 @@ mod tests {
         assert_eq!(o.solid_in(&region([0.0, -40.0, 20.0], 2.0)), Solid::Unknown);
         // Above the mouth and outside every tunnel's box.
         assert_eq!(o.solid_in(&region([0.0, -40.0, 30.0], 2.0)), Solid::Convex);
+        // Beside the mouth's edge, inside the tunnel's box but clear of the tunnel itself (its
+        // nearest point is 21√2 ≈ 29.7 from the axis), and just not clear (24.9 from it).
+        assert_eq!(o.solid_in(&region([22.0, -40.0, 22.0], 1.0)), Solid::Convex);
+        assert_eq!(
+            o.solid_in(&region([18.6, -40.0, 18.6], 1.0)),
+            Solid::Unknown
+        );
         // In front of the box.
         assert_eq!(o.solid_in(&region([0.0, -60.0, 0.0], 5.0)), Solid::Absent);
+    }
+
+    #[test]
+    fn spheres_and_cylinders_are_absent_in_the_corners_of_their_boxes() {
+        let sphere = Outline::new(&Shape::sphere(1.0).unwrap());
+        // Nearest point (0.85, 0.85, 0.85): 1.47 from the centre.
+        assert_eq!(
+            sphere.solid_in(&region([0.9, 0.9, 0.9], 0.05)),
+            Solid::Absent
+        );
+        // Nearest point (0.55, 0.55, 0.55): 0.95 from it.
+        assert_eq!(
+            sphere.solid_in(&region([0.6, 0.6, 0.6], 0.05)),
+            Solid::Convex
+        );
+        // A capped cylinder along z: round across, its box along.
+        let capped = Outline::new(&Shape::cylinder(1.0, 2.0).unwrap());
+        assert_eq!(
+            capped.solid_in(&region([0.9, 0.9, 0.0], 0.05)),
+            Solid::Absent
+        );
+        assert_eq!(
+            capped.solid_in(&region([0.6, 0.6, 1.9], 0.05)),
+            Solid::Convex
+        );
+        assert_eq!(
+            capped.solid_in(&region([0.0, 0.0, 2.2], 0.1)),
+            Solid::Absent
+        );
+        let along_x = Outline::new(&Shape::infinite_cylinder(Axis::X, 1.0).unwrap());
+        assert_eq!(
+            along_x.solid_in(&region([50.0, 0.9, 0.9], 0.05)),
+            Solid::Absent
+        );
+        assert_eq!(
+            along_x.solid_in(&region([50.0, 0.0, 0.9], 0.05)),
+            Solid::Convex
+        );
     }
 
     #[test]
