@@ -120,7 +120,7 @@ const IOTA: [f32; MAX_LANES] = [
 const IOTA8: i32x8 = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
 
 /// Extra steps at most, and the fraction of the epsilon they aim for, when refining a hit.
-/// (Packets take exactly this one: their refinement has no step count of its own.)
+/// (Packets take exactly this one, for all their hits at once after their march.)
 const REFINE_STEPS: u32 = 1;
 const _: () = assert!(REFINE_STEPS == 1, "packets refine with one sample");
 const REFINE_TOLERANCE: f32 = 0.1;
@@ -1447,11 +1447,14 @@ impl Marcher<'_, '_> {
         let eps = |t: L| Lane::max(t * eps_k, eps_min);
         let (t, tfar) = self.clip(lanes, L::load(&rays.t), span.t_far, &span.list);
         let (mut t, mut steps) = (t, zero);
-        // Lane masks: still marching (every real ray at first), refining a hit (for its one
-        // refinement sample, see `REFINE_STEPS`), finished with one.
+        // Lane masks: still marching (every real ray at first), finished with a hit, and of those
+        // the hits still to take their refinement sample (see `REFINE_STEPS`), which they all
+        // take at once after the march: a packet does not march on for its last hits'
+        // refinement, nor carry refining lanes through its steps (seed demo `cone-lerp` 39.38M
+        // → 38.16M instructions per frame, same image; `proc:1` 0.981x, city block 0.985x).
         let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
         let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
-        // The hit (being refined): distance, field value, object.
+        // The hit: distance, field value, object.
         let (mut rt, mut rd) = (zero, zero);
         let mut rwho = splat(NO_HIT as f32);
         let mut list = span.list.clone();
@@ -1463,8 +1466,6 @@ impl Marcher<'_, '_> {
         // The last certified sample of each marching ray (distance, reach): the ray holds no hit
         // within its reach either way, up to its far end (its certified frontier).
         let (mut tp, mut dp) = (t, zero);
-        // Is any lane refining? (If not, and none hit, the refinement's selects are skipped.)
-        let mut refining = false;
         // Did the field fall slowly along some marching ray over its last step (it grazes a
         // surface)? Then the next step measures reaches, which cost more than the distance alone.
         let mut graze = false;
@@ -1472,26 +1473,21 @@ impl Marcher<'_, '_> {
             // A marching ray past the far distance or out of steps misses (a relaxed ray once its
             // certified frontier, the end of its last certified ball, is past it).
             march = march & (tp + dp).cmp_le(tfar) & steps.cmp_lt(max_steps);
-            // A refining ray samples one distance further (never back past where the rays
-            // started).
-            let t2 = Lane::max(rt + rd, ts);
-            let active = march | refine;
-            let bits = active.bitmask();
+            let bits = march.bitmask();
             if bits == 0 {
                 break;
             }
-            let at = L::select(march, t, L::select(refine, t2, inf));
             let at = if list.len() > 1 {
-                // Idle lanes sample where the nearest active ray is (so they never stop a box from
-                // pruning), and objects all active rays have passed are dropped (a marching ray
-                // has passed only its certified frontier: a relaxed step may fall back to it).
-                let lo = L::select(march, Lane::min(at, tp + dp), at).min_lane();
+                // Idle lanes sample where the nearest marching ray is (so they never stop a box
+                // from pruning), and objects all marching rays have passed are dropped (a ray has
+                // passed only its certified frontier: a relaxed step may fall back to it).
+                let lo = L::select(march, Lane::min(t, tp + dp), inf).min_lane();
                 self.lists.drop_passed(&mut list, lo);
-                L::select(active, at, splat(lo))
+                L::select(march, t, splat(lo))
             } else {
                 // One object: nothing to prune or drop (`t_far` ends the rays past it), so idle
                 // lanes just sample at their own distance.
-                L::select(active, at, t)
+                t
             };
             let reach = graze.then(|| ray.with_c0(eps(at) * below));
             let (d, who, r) = self.sample_active(lanes * at, reach.as_ref(), &list, bits);
@@ -1499,13 +1495,7 @@ impl Marcher<'_, '_> {
             // only be seen at a sample, and a ball step samples inside the epsilon band
             // where a reach stops short of it).
             let r = r.max(d);
-            steps = steps + (active & one);
-            // Refining rays keep the new sample if it stays inside its own epsilon; either way
-            // their refinement is over.
-            let stay = refine & d.cmp_lt(eps(at));
-            found = found | refine;
-            // (Did this step sample refining rays? Then their results are updated below.)
-            let was = refining;
+            steps = steps + (march & one);
             // A step longer than the last certified sample's reach is certified only if the two
             // reaches overlap (a reach holds backward too: its bounds do not depend on the sign of
             // the direction); otherwise the ray falls back to the end of the last one.
@@ -1515,7 +1505,7 @@ impl Marcher<'_, '_> {
             let back = tp + dp;
             let bad = march & t.cmp_gt(back) & (t - r).cmp_gt(back);
             let good = march & !bad;
-            // Marching rays that hit start refining; the others step on.
+            // Marching rays that hit are done; the others step on.
             let hit = good & d.cmp_lt(eps(t));
             let on = good & !hit;
             // How fast the field fell over the last step (the sine of the angle to a plane it
@@ -1533,23 +1523,40 @@ impl Marcher<'_, '_> {
             tp = L::select(on, t, tp);
             dp = L::select(on, r, dp);
             t = L::select(on, t + omega * r, L::select(bad, back, t));
-            // With no ray refining or hitting, the hit state keeps its values.
-            let hits = hit.bitmask() != 0;
-            if was || hits {
-                rt = L::select(hit, t, L::select(stay, at, rt));
-                rd = L::select(hit | stay, d, rd);
-                rwho = L::select(hit | stay, who, rwho);
+            // With no ray hitting, the hit state keeps its values.
+            if hit.bitmask() != 0 {
+                rt = L::select(hit, t, rt);
+                rd = L::select(hit, d, rd);
+                rwho = L::select(hit, who, rwho);
                 march = march & !hit;
-                // A new hit is refined unless it is close enough already, out of steps, or its
-                // refinement sample would not move.
-                let done = hit
-                    & (d.abs().cmp_le(eps(t) * splat(REFINE_TOLERANCE))
-                        | steps.cmp_ge(max_steps)
-                        | Lane::max(t + d, ts).cmp_eq(t));
-                found = found | done;
-                refine = hit & !done;
-                refining = refine.bitmask() != 0;
+                found = found | hit;
+                // A hit is refined unless it is close enough already, out of steps, or its
+                // refinement sample would not move; the sample counts as a step now.
+                let done = d.abs().cmp_le(eps(t) * splat(REFINE_TOLERANCE))
+                    | steps.cmp_ge(max_steps)
+                    | Lane::max(t + d, ts).cmp_eq(t);
+                let more = hit & !done;
+                refine = refine | more;
+                steps = steps + (more & one);
             }
+        }
+        // The hits' refinement samples, all at once: one sphere step on (never back past where
+        // the rays started), kept (with the object found there) where it stays within its
+        // epsilon.
+        let bits = refine.bitmask();
+        if bits != 0 {
+            let at = Lane::max(rt + rd, ts);
+            // Without the objects every refining ray has passed (their idle lanes sample where
+            // the nearest refining ray does).
+            let lo = L::select(refine, at, inf).min_lane();
+            let mut list = span.list.clone();
+            self.lists.drop_passed(&mut list, lo);
+            let at = L::select(refine, at, splat(lo));
+            let (d, who, _) = self.sample_active(lanes * at, None, &list, bits);
+            let stay = refine & d.cmp_lt(eps(at));
+            rt = L::select(stay, at, rt);
+            rd = L::select(stay, d, rd);
+            rwho = L::select(stay, who, rwho);
         }
         rays.found = found.bitmask();
         for (v, a) in [
@@ -1578,13 +1585,13 @@ impl Marcher<'_, '_> {
         let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
         let (t, d0) = (get(&rays.rt), get(&rays.rd));
-        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
         let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
-        let p = dir * t;
         let list = [who];
         let field = self.ctx.field;
-        let off = probe_offsets(p, h, field.bounding_box(who));
         let zero = L::splat(0.0);
+        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
+        let p = dir * t;
+        let off = probe_offsets(p, h, field.bounding_box(who));
         let probe = |q: V3<L>, off: L| {
             let g = field.scan(q, &list).0 - d0;
             L::select(off.cmp_lt(zero), -g, g)
