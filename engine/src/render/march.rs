@@ -345,6 +345,19 @@ fn cone_test(
     (a, b, hit.to_bitmask())
 }
 
+/// `row.fill(v)`, with the quads' usual widths spelt out (a fill of unknown length is a loop with
+/// a remainder; these are a few vector stores).
+#[inline(always)]
+fn fill<T: Copy>(row: &mut [T], v: T) {
+    match row.len() {
+        4 => row.copy_from_slice(&[v; 4]),
+        8 => row.copy_from_slice(&[v; 8]),
+        16 => row.copy_from_slice(&[v; 16]),
+        32 => row.copy_from_slice(&[v; 32]),
+        _ => row.fill(v),
+    }
+}
+
 /// Bilinear colours of a patch of `w × h` pixels whose top-left is `rgba[i0]` (rows `stride` apart)
 /// from its corner colours `fixed` (top-left, top-right, bottom-left, bottom-right; 16.16 fixed
 /// point of 0..=255 per channel) at relative positions `column · inv_w`, `row · inv_h`, packed as
@@ -1627,8 +1640,8 @@ impl Marcher<'_, '_> {
         for y in quad.y0..quad.y0 + quad.h {
             let i = g.index(quad.x0 - self.x0, y - self.y0);
             let row = i..i + quad.w as usize;
-            g.who[row.clone()].fill(NO_HIT);
-            g.rgba[row.clone()].fill(sky);
+            fill(&mut g.who[row.clone()], NO_HIT);
+            fill(&mut g.rgba[row.clone()], sky);
             g.done.set_run(i, quad.w as usize);
             if self.ctx.aux {
                 g.t[row.clone()].fill(f32::INFINITY);
@@ -2068,7 +2081,7 @@ impl Marcher<'_, '_> {
                     // One colour (a flat face without fog, lit alike at every corner): rows of it.
                     for y in 0..quad.h as usize {
                         let i = i0 + y * stride;
-                        self.gb.rgba[i..i + w].fill(px[0]);
+                        fill(&mut self.gb.rgba[i..i + w], px[0]);
                     }
                 } else {
                     // Corner colours in 16.16 fixed point of 0..=255 per channel.
