@@ -1598,13 +1598,13 @@ impl Marcher<'_, '_> {
         let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
         let (t, d0) = (get(&rays.rt), get(&rays.rd));
+        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
         let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
+        let p = dir * t;
         let list = [who];
         let field = self.ctx.field;
-        let zero = L::splat(0.0);
-        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
-        let p = dir * t;
         let off = probe_offsets(p, h, field.bounding_box(who));
+        let zero = L::splat(0.0);
         let probe = |q: V3<L>, off: L| {
             let g = field.scan(q, &list).0 - d0;
             L::select(off.cmp_lt(zero), -g, g)
