@@ -599,7 +599,14 @@ fn sky_beside_a_silhouette_is_proved_by_cones_not_traced() {
             })
             .count() as u64;
         // Every hit pixel is traced or interpolated, so the other traced pixels are misses.
-        let traced_misses = stats.traced_pixels - (hits - stats.interpolated_pixels);
+        let traced_hits = hits.checked_sub(stats.interpolated_pixels);
+        let traced_misses = traced_hits.and_then(|t| stats.traced_pixels.checked_sub(t));
+        let Some(traced_misses) = traced_misses else {
+            panic!(
+                "{w}x{h}: {hits} hits are not {} interpolated plus some of {} traced pixels",
+                stats.interpolated_pixels, stats.traced_pixels
+            );
+        };
         assert!(
             outline > 0 && stats.interpolated_pixels > 0,
             "{w}x{h}: the box shows"
