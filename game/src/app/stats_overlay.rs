@@ -133,11 +133,13 @@ pub fn show(ctx: &egui::Context, v: &StatsView) {
                                 s.steps_per_pixel()
                             ),
                         );
-                        let interp = 100.0 * s.interpolated_pixels as f64 / s.pixels.max(1) as f64;
+                        let share = |n: u64| 100.0 * n as f64 / s.pixels.max(1) as f64;
+                        let (interp, traced) =
+                            (share(s.interpolated_pixels), share(s.traced_pixels));
                         line(
                             ui,
                             format!(
-                                "objects {}/{} visible   interpolated {interp:.0}%",
+                                "objects {}/{} visible   interpolated {interp:.0}%  traced {traced:.0}%",
                                 s.visible_objects, s.scene_objects
                             ),
                         );
