@@ -66,23 +66,17 @@ enum Round {
 }
 
 impl Round {
-    /// Does no point of the region lie within the radius? (Its nearest point to the centre or
-    /// axis is farther.)
+    /// Does no point of the (non-empty) region lie within the radius? (It is farther from the
+    /// centre, or from the axis: from the axis' point level with the region, where the axis
+    /// adds nothing to the distance.)
     fn misses(self, r: &Aabb) -> bool {
-        let nearest = |i: usize| 0.0f64.clamp(r.lo[i], r.hi[i]);
-        let beyond = |d2: f64, radius: f64| d2 > radius * radius;
         match self {
             Round::Boxed => false,
-            Round::Sphere(radius) => {
-                let d2 = (0..3).map(|i| nearest(i).powi(2)).sum();
-                beyond(d2, radius)
-            }
+            Round::Sphere(radius) => r.distance(DVec3::ZERO) > radius,
             Round::Axis(axis, radius) => {
-                let d2 = (0..3)
-                    .filter(|&i| i != axis)
-                    .map(|i| nearest(i).powi(2))
-                    .sum();
-                beyond(d2, radius)
+                let mut level = DVec3::ZERO;
+                level[axis] = r.center()[axis];
+                r.distance(level) > radius
             }
         }
     }
@@ -383,39 +377,25 @@ mod tests {
     #[test]
     fn spheres_and_cylinders_are_absent_in_the_corners_of_their_boxes() {
         let sphere = Outline::new(&Shape::sphere(1.0).unwrap());
-        // Nearest point (0.85, 0.85, 0.85): 1.47 from the centre.
-        assert_eq!(
-            sphere.solid_in(&region([0.9, 0.9, 0.9], 0.05)),
-            Solid::Absent
-        );
-        // Nearest point (0.55, 0.55, 0.55): 0.95 from it.
-        assert_eq!(
-            sphere.solid_in(&region([0.6, 0.6, 0.6], 0.05)),
-            Solid::Convex
-        );
-        // A capped cylinder along z: round across, its box along.
         let capped = Outline::new(&Shape::cylinder(1.0, 2.0).unwrap());
-        assert_eq!(
-            capped.solid_in(&region([0.9, 0.9, 0.0], 0.05)),
-            Solid::Absent
-        );
-        assert_eq!(
-            capped.solid_in(&region([0.6, 0.6, 1.9], 0.05)),
-            Solid::Convex
-        );
-        assert_eq!(
-            capped.solid_in(&region([0.0, 0.0, 2.2], 0.1)),
-            Solid::Absent
-        );
         let along_x = Outline::new(&Shape::infinite_cylinder(Axis::X, 1.0).unwrap());
-        assert_eq!(
-            along_x.solid_in(&region([50.0, 0.9, 0.9], 0.05)),
-            Solid::Absent
-        );
-        assert_eq!(
-            along_x.solid_in(&region([50.0, 0.0, 0.9], 0.05)),
-            Solid::Convex
-        );
+        for (what, o, centre, half, want) in [
+            // Nearest point (0.85, 0.85, 0.85): 1.47 from the centre; (0.55, 0.55, 0.55): 0.95.
+            ("sphere", &sphere, [0.9, 0.9, 0.9], 0.05, Solid::Absent),
+            ("sphere", &sphere, [0.6, 0.6, 0.6], 0.05, Solid::Convex),
+            // A capped cylinder along z: round across, its box along.
+            ("capped", &capped, [0.9, 0.9, 0.0], 0.05, Solid::Absent),
+            ("capped", &capped, [0.6, 0.6, 1.9], 0.05, Solid::Convex),
+            ("capped", &capped, [0.0, 0.0, 2.2], 0.1, Solid::Absent),
+            ("infinite", &along_x, [50.0, 0.9, 0.9], 0.05, Solid::Absent),
+            ("infinite", &along_x, [50.0, 0.0, 0.9], 0.05, Solid::Convex),
+        ] {
+            assert_eq!(
+                o.solid_in(&region(centre, half)),
+                want,
+                "{what} at {centre:?}"
+            );
+        }
     }
 
     #[test]
