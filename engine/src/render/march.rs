@@ -795,6 +795,11 @@ struct Span {
     /// for none): the last sample of the quad march that produced this span. A ray of the span
     /// whose point at `t` is inside it starts where it leaves it (see [`Span::start`]).
     ball: (Vec3, f32),
+    /// The field fell by less than two fifths of the last step of the quad march that produced
+    /// this span (the packets' own test, see **Reach**; inherited from the parent when the march
+    /// took one step): its axis grazes a surface, and so most likely do its rays, whose first
+    /// packet step then measures reaches too.
+    graze: bool,
 }
 
 impl Span {
@@ -903,6 +908,7 @@ impl FrameCtx<'_> {
             t_far: parent.1,
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
+            graze: false,
         };
         // (Narrowed again for each tile before any march: no need for exit order yet.)
         let span = lists.narrow(
@@ -949,6 +955,7 @@ impl FrameCtx<'_> {
             t_far: candidates.t_far,
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
+            graze: false,
         };
         let span = m.lists.narrow(self, &group, &tile, true);
         if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
@@ -1043,6 +1050,7 @@ impl Lists {
             steps: parent.steps,
             // The ball is empty for the parent's list, so for any part of it too.
             ball: parent.ball,
+            graze: parent.graze,
         }
     }
 }
@@ -1481,7 +1489,7 @@ impl Marcher<'_, '_> {
         let (mut tp, mut dp) = (t, zero);
         // Did the field fall slowly along some marching ray over its last step (it grazes a
         // surface)? Then the next step measures reaches, which cost more than the distance alone.
-        let mut graze = false;
+        let mut graze = span.graze;
         loop {
             // A marching ray past the far distance or out of steps misses (a relaxed ray once its
             // certified frontier, the end of its last certified ball, is past it).
@@ -1672,6 +1680,9 @@ impl Marcher<'_, '_> {
         let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
         let mut steps = 0;
         let mut d;
+        // The last sample before this one (distance, value), whose fall to this one tells if the
+        // axis grazes a surface.
+        let mut last = (span.t, f32::INFINITY);
         // The axis, and the growth of the threshold along it (its start is set per step).
         let ray = Ray::new(V3::new(quad.dir.x, quad.dir.y, quad.dir.z), 0.0, s_hit);
         loop {
@@ -1689,7 +1700,11 @@ impl Marcher<'_, '_> {
             let reach;
             (d, reach) = self.sample_reach(quad.dir * span.t, &ray.with_c0(r), &span.list);
             steps += 1;
+            if steps > 1 {
+                span.graze = last.1 - d < RELAX[1].0 * (span.t - last.0);
+            }
             if steps < q.max_steps && reach > q.split * r / (1.0 + s_hit) {
+                last = (span.t, d);
                 span.t += reach;
             } else {
                 break;
