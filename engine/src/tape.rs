@@ -548,6 +548,21 @@ fn pre<F: Formula>(f: F, p: &Pending, neg: bool) -> Tape {
     leaf(f, &Pending { scale: 1.0, ..*p }, neg)
 }
 
+/// Does `s` compile to a [`basic`] leaf (one an operator evaluates inline)?
+fn is_basic(s: &Shape) -> bool {
+    matches!(
+        s.node(),
+        Node::Sphere { .. }
+            | Node::Box { .. }
+            | Node::RoundBox { .. }
+            | Node::Capsule { .. }
+            | Node::Cylinder { .. }
+            | Node::InfiniteCylinder { .. }
+            | Node::Torus { .. }
+            | Node::Cone { .. }
+    )
+}
+
 /// Operands of a chain of the same binary operator, flattened (`(a - b) - c` → `a`, `[b, c]`).
 fn subtract_chain(s: &Shape) -> (Shape, Vec<Shape>) {
     let mut cut = Vec::new();
@@ -611,31 +626,40 @@ enum Op {
 }
 
 impl Op {
-    fn build<L: TapeLane>(&self, mut cs: Vec<Operand<L>>) -> Sdf<L> {
+    fn build<L: TapeLane>(&self, mut cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
+        debug_assert!(shift.is_none() || cs.iter().all(|c| c.leaf.is_some()));
         match *self {
-            Op::Min => min_all(cs),
-            Op::Max => max_all(cs),
+            Op::Min => min_all(cs, shift),
+            Op::Max => max_all(cs, shift),
             Op::Subtract => {
                 let b = cs.split_off(1);
                 let a = cs.pop().expect("a base");
                 if a.leaf.is_none() && b.iter().all(|c| c.leaf.is_none()) {
-                    let (a, b) = (a.f, min_all(b));
+                    let (a, b) = (a.f, min_all(b, None));
                     return Arc::new(move |x, y, z| a(x, y, z).max(-b(x, y, z)));
                 }
                 // Leaves inline, the cut in `min_all`'s order, in one closure.
-                Arc::new(move |x, y, z| a.at(x, y, z).max(-fold(&b, x, y, z, L::min)))
+                shifted(shift, move |x, y, z| {
+                    a.at(x, y, z).max(-fold(&b, x, y, z, L::min))
+                })
             }
             Op::SmoothMin(r) => {
                 let [a, b] = two(cs);
-                Arc::new(move |x, y, z| prim::smooth_min(a.at(x, y, z), b.at(x, y, z), r))
+                shifted(shift, move |x, y, z| {
+                    prim::smooth_min(a.at(x, y, z), b.at(x, y, z), r)
+                })
             }
             Op::SmoothMax(r) => {
                 let [a, b] = two(cs);
-                Arc::new(move |x, y, z| prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r))
+                shifted(shift, move |x, y, z| {
+                    prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r)
+                })
             }
             Op::SmoothSubtract(r) => {
                 let [a, b] = two(cs);
-                Arc::new(move |x, y, z| prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r))
+                shifted(shift, move |x, y, z| {
+                    prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r)
+                })
             }
         }
     }
@@ -648,10 +672,11 @@ impl Op {
         mut cs: Vec<ReachOperand<L>>,
         value: Sdf<L>,
         neg: bool,
+        shift: Option<Vec3>,
     ) -> Reach<L> {
         match *self {
-            Op::Min => fold_reach(cs, false, neg),
-            Op::Max => fold_reach(cs, true, neg),
+            Op::Min => fold_reach(cs, false, neg, shift),
+            Op::Max => fold_reach(cs, true, neg, shift),
             Op::Subtract => {
                 // a − (b ∪ c …) = max(a, −(b ∪ c …)): the cut has the other polarity (its union
                 // takes its least reach where `neg` is, as `fold_reach` does).
@@ -662,12 +687,12 @@ impl Op {
                     (va.max(-vb), r)
                 };
                 if a.leaf.is_none() && cut.iter().all(|c| c.leaf.is_none()) {
-                    let (a, b) = (a.r, fold_reach(cut, false, !neg));
+                    let (a, b) = (a.r, fold_reach(cut, false, !neg, None));
                     return Arc::new(move |x, y, z, ray: &Ray<L>| {
                         join(a(x, y, z, ray), b(x, y, z, ray))
                     });
                 }
-                Arc::new(move |x, y, z, ray: &Ray<L>| {
+                shifted_reach(shift, move |x, y, z, ray: &Ray<L>| {
                     let (mut vb, mut rb) = cut[0].at(x, y, z, ray);
                     for c in &cut[1..] {
                         let (v, r) = c.at(x, y, z, ray);
@@ -686,17 +711,33 @@ impl Op {
         }
     }
 
-    /// The operator over `cs`, for every lane type, its reach for polarity `neg`.
-    fn apply(&self, cs: Vec<Tape>, neg: bool) -> Tape {
-        let f = self.build(operands(&cs, |c| c.f.clone()));
-        let f4 = self.build(operands(&cs, |c| c.f4.clone()));
-        let f8 = self.build(operands(&cs, |c| c.f8.clone()));
-        let f16 = self.build(operands(&cs, |c| c.f16.clone()));
+    /// The operator over `cs`, for every lane type, its reach for polarity `neg`; with a `shift`,
+    /// at the point moved by it (see [`shifted`]).
+    fn apply(&self, cs: Vec<Tape>, neg: bool, shift: Option<Vec3>) -> Tape {
+        let f = self.build(operands(&cs, |c| c.f.clone()), shift);
+        let f4 = self.build(operands(&cs, |c| c.f4.clone()), shift);
+        let f8 = self.build(operands(&cs, |c| c.f8.clone()), shift);
+        let f16 = self.build(operands(&cs, |c| c.f16.clone()), shift);
         Tape {
-            r: self.build_reach(reach_operands(&cs, |c| c.r.clone()), f.clone(), neg),
-            r4: self.build_reach(reach_operands(&cs, |c| c.r4.clone()), f4.clone(), neg),
-            r8: self.build_reach(reach_operands(&cs, |c| c.r8.clone()), f8.clone(), neg),
-            r16: self.build_reach(reach_operands(&cs, |c| c.r16.clone()), f16.clone(), neg),
+            r: self.build_reach(reach_operands(&cs, |c| c.r.clone()), f.clone(), neg, shift),
+            r4: self.build_reach(
+                reach_operands(&cs, |c| c.r4.clone()),
+                f4.clone(),
+                neg,
+                shift,
+            ),
+            r8: self.build_reach(
+                reach_operands(&cs, |c| c.r8.clone()),
+                f8.clone(),
+                neg,
+                shift,
+            ),
+            r16: self.build_reach(
+                reach_operands(&cs, |c| c.r16.clone()),
+                f16.clone(),
+                neg,
+                shift,
+            ),
             f,
             f4,
             f8,
@@ -710,17 +751,23 @@ impl Op {
 /// polarity `neg`: the whole is certified as far as its least child's reach for a union (or a
 /// negated intersection), its greatest otherwise. Values combine in [`min_all`]'s and
 /// [`max_all`]'s order, so they equal them bit for bit.
-fn fold_reach<L: TapeLane>(cs: Vec<ReachOperand<L>>, max: bool, neg: bool) -> Reach<L> {
+fn fold_reach<L: TapeLane>(
+    cs: Vec<ReachOperand<L>>,
+    max: bool,
+    neg: bool,
+    shift: Option<Vec3>,
+) -> Reach<L> {
     match (max, max == neg) {
-        (false, true) => fold_reach_as::<L, false, true>(cs),
-        (false, false) => fold_reach_as::<L, false, false>(cs),
-        (true, true) => fold_reach_as::<L, true, true>(cs),
-        (true, false) => fold_reach_as::<L, true, false>(cs),
+        (false, true) => fold_reach_as::<L, false, true>(cs, shift),
+        (false, false) => fold_reach_as::<L, false, false>(cs, shift),
+        (true, true) => fold_reach_as::<L, true, true>(cs, shift),
+        (true, false) => fold_reach_as::<L, true, false>(cs, shift),
     }
 }
 
 fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(
     cs: Vec<ReachOperand<L>>,
+    shift: Option<Vec3>,
 ) -> Reach<L> {
     #[inline(always)]
     fn join<L: Lane, const MAX: bool, const LEAST: bool>(
@@ -734,7 +781,7 @@ fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(
     let j = join::<L, MAX, LEAST>;
     if cs.iter().any(|c| c.leaf.is_some()) {
         // Leaves inline, in the same order.
-        return Arc::new(move |x, y, z, ray: &Ray<L>| {
+        return shifted_reach(shift, move |x, y, z, ray: &Ray<L>| {
             let mut acc = cs[0].at(x, y, z, ray);
             for c in &cs[1..] {
                 acc = j(acc, c.at(x, y, z, ray));
@@ -782,10 +829,37 @@ fn fold<L: TapeLane>(cs: &[Operand<L>], x: L, y: L, z: L, join: impl Fn(L, L) ->
     m
 }
 
-/// The union of `cs`, folded in order; operands that are leaves are evaluated inline.
-fn min_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
+/// `f` at the point moved by `shift`, when there is one: the translation that every leaf of an
+/// operator shares, added once for all of them (see [`node`]). `f` is inlined into the closure,
+/// so the shift costs no call of its own.
+fn shifted<L: TapeLane>(
+    shift: Option<Vec3>,
+    f: impl Fn(L, L, L) -> L + Send + Sync + 'static,
+) -> Sdf<L> {
+    let Some(t) = shift else {
+        return Arc::new(f);
+    };
+    let t = V3::<L>::splat(t);
+    Arc::new(move |x, y, z| f(x + t.x, y + t.y, z + t.z))
+}
+
+/// [`shifted`] for a reach tree (a translation leaves the ray's direction as it is).
+fn shifted_reach<L: TapeLane>(
+    shift: Option<Vec3>,
+    f: impl Fn(L, L, L, &Ray<L>) -> (L, L) + Send + Sync + 'static,
+) -> Reach<L> {
+    let Some(t) = shift else {
+        return Arc::new(f);
+    };
+    let t = V3::<L>::splat(t);
+    Arc::new(move |x, y, z, ray: &Ray<L>| f(x + t.x, y + t.y, z + t.z, ray))
+}
+
+/// The union of `cs`, folded in order; operands that are leaves are evaluated inline (at the point
+/// moved by `shift`, see [`shifted`]).
+fn min_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return Arc::new(move |x, y, z| fold(&cs, x, y, z, L::min));
+        return shifted(shift, move |x, y, z| fold(&cs, x, y, z, L::min));
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
@@ -806,9 +880,9 @@ fn min_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
 }
 
 /// The intersection of `cs`, as [`min_all`].
-fn max_all<L: TapeLane>(cs: Vec<Operand<L>>) -> Sdf<L> {
+fn max_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return Arc::new(move |x, y, z| fold(&cs, x, y, z, L::max));
+        return shifted(shift, move |x, y, z| fold(&cs, x, y, z, L::max));
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
@@ -834,8 +908,29 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
     }
     let d = depth + 1;
     let k = |k: f32| (k as f64 * p.scale) as f32;
-    let all = |cs: &[Shape]| -> Result<Vec<Tape>, ShapeError> {
-        cs.iter().map(|c| node(c, p, d, neg)).collect()
+    // An operator whose operands are all primitives under a translation (an object placed in
+    // the world, seen from the camera) compiles them untranslated and adds the translation once,
+    // bit for bit as each leaf would have (the seed demo's shape: one addition instead of four).
+    let shared = |cs: &[&Shape]| {
+        (p.pure_translation && p.t != DVec3::ZERO && cs.iter().all(|c| is_basic(c)))
+            .then(|| {
+                (
+                    Pending {
+                        t: DVec3::ZERO,
+                        ..p
+                    },
+                    Some(p.t.as_vec3()),
+                )
+            })
+            .unwrap_or((p, None))
+    };
+    let all = |cs: &[Shape]| -> Result<(Vec<Tape>, Option<Vec3>), ShapeError> {
+        let (p, shift) = shared(&cs.iter().collect::<Vec<_>>());
+        let tapes = cs
+            .iter()
+            .map(|c| node(c, p, d, neg))
+            .collect::<Result<_, _>>()?;
+        Ok((tapes, shift))
     };
     Ok(match s.node() {
         Node::Sphere { r } => basic(Basic::Sphere(Sphere { r: *r }), &p, neg),
@@ -911,37 +1006,46 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             &p,
             neg,
         ),
-        Node::Union(cs) => Op::Min.apply(all(cs)?, neg),
+        Node::Union(cs) => {
+            let (cs, shift) = all(cs)?;
+            Op::Min.apply(cs, neg, shift)
+        }
         Node::Intersect(..) => {
             let mut parts = Vec::new();
             intersect_chain(s, &mut parts);
-            Op::Max.apply(all(&parts)?, neg)
+            let (cs, shift) = all(&parts)?;
+            Op::Max.apply(cs, neg, shift)
         }
         Node::Subtract(..) => {
             let (base, cut) = subtract_chain(s);
-            let mut cs = vec![node(&base, p, d, neg)?];
+            // `a − (b ∪ c)` is `a − b − c`: a union's operands join the cut, so leaves among
+            // them are evaluated inline by the difference.
+            let mut parts = vec![&base];
             for c in &cut {
-                // `a − (b ∪ c)` is `a − b − c`: a union's operands join the cut, so leaves among
-                // them are evaluated inline by the difference.
                 match c.node() {
-                    Node::Union(parts) => {
-                        for part in parts {
-                            cs.push(node(part, p, d, !neg)?);
-                        }
-                    }
-                    _ => cs.push(node(c, p, d, !neg)?),
+                    Node::Union(us) => parts.extend(us),
+                    _ => parts.push(c),
                 }
             }
-            Op::Subtract.apply(cs, neg)
+            let (p, shift) = shared(&parts);
+            let cs = parts
+                .iter()
+                .enumerate()
+                .map(|(i, c)| node(c, p, d, neg != (i > 0)))
+                .collect::<Result<_, _>>()?;
+            Op::Subtract.apply(cs, neg, shift)
         }
         Node::SmoothUnion(a, b, r) => {
-            Op::SmoothMin(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
+            let (cs, shift) = all(&[a.clone(), b.clone()])?;
+            Op::SmoothMin(k(*r)).apply(cs, neg, shift)
         }
         Node::SmoothIntersect(a, b, r) => {
-            Op::SmoothMax(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
+            let (cs, shift) = all(&[a.clone(), b.clone()])?;
+            Op::SmoothMax(k(*r)).apply(cs, neg, shift)
         }
         Node::SmoothSubtract(a, b, r) => {
-            Op::SmoothSubtract(k(*r)).apply(all(&[a.clone(), b.clone()])?, neg)
+            let (cs, shift) = all(&[a.clone(), b.clone()])?;
+            Op::SmoothSubtract(k(*r)).apply(cs, neg, shift)
         }
         Node::Translate(o, c) => node(c, Pending { t: p.t - *o, ..p }, depth, neg)?,
         Node::Rotate(q, c) => {
