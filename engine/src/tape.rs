@@ -912,17 +912,15 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
     // the world, seen from the camera) compiles them untranslated and adds the translation once,
     // bit for bit as each leaf would have (the seed demo's shape: one addition instead of four).
     let shared = |cs: &[&Shape]| {
-        (p.pure_translation && p.t != DVec3::ZERO && cs.iter().all(|c| is_basic(c)))
-            .then(|| {
-                (
-                    Pending {
-                        t: DVec3::ZERO,
-                        ..p
-                    },
-                    Some(p.t.as_vec3()),
-                )
-            })
-            .unwrap_or((p, None))
+        if p.pure_translation && p.t != DVec3::ZERO && cs.iter().all(|c| is_basic(c)) {
+            let untranslated = Pending {
+                t: DVec3::ZERO,
+                ..p
+            };
+            (untranslated, Some(p.t.as_vec3()))
+        } else {
+            (p, None)
+        }
     };
     let all = |cs: &[Shape]| -> Result<(Vec<Tape>, Option<Vec3>), ShapeError> {
         let (p, shift) = shared(&cs.iter().collect::<Vec<_>>());
