@@ -639,25 +639,33 @@ impl Op {
                     return Arc::new(move |x, y, z| a(x, y, z).max(-b(x, y, z)));
                 }
                 // Leaves inline, the cut in `min_all`'s order, in one closure.
-                shifted(shift, move |x, y, z| {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
                     a.at(x, y, z).max(-fold(&b, x, y, z, L::min))
                 })
             }
             Op::SmoothMin(r) => {
                 let [a, b] = two(cs);
-                shifted(shift, move |x, y, z| {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
                     prim::smooth_min(a.at(x, y, z), b.at(x, y, z), r)
                 })
             }
             Op::SmoothMax(r) => {
                 let [a, b] = two(cs);
-                shifted(shift, move |x, y, z| {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
                     prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r)
                 })
             }
             Op::SmoothSubtract(r) => {
                 let [a, b] = two(cs);
-                shifted(shift, move |x, y, z| {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
                     prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r)
                 })
             }
@@ -692,7 +700,9 @@ impl Op {
                         join(a(x, y, z, ray), b(x, y, z, ray))
                     });
                 }
-                shifted_reach(shift, move |x, y, z, ray: &Ray<L>| {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z, ray: &Ray<L>| {
+                    let (x, y, z) = sh.apply(x, y, z);
                     let (mut vb, mut rb) = cut[0].at(x, y, z, ray);
                     for c in &cut[1..] {
                         let (v, r) = c.at(x, y, z, ray);
@@ -712,7 +722,7 @@ impl Op {
     }
 
     /// The operator over `cs`, for every lane type, its reach for polarity `neg`; with a `shift`,
-    /// at the point moved by it (see [`shifted`]).
+    /// at the point moved by it (see [`Shift`]).
     fn apply(&self, cs: Vec<Tape>, neg: bool, shift: Option<Vec3>) -> Tape {
         let f = self.build(operands(&cs, |c| c.f.clone()), shift);
         let f4 = self.build(operands(&cs, |c| c.f4.clone()), shift);
@@ -781,7 +791,9 @@ fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(
     let j = join::<L, MAX, LEAST>;
     if cs.iter().any(|c| c.leaf.is_some()) {
         // Leaves inline, in the same order.
-        return shifted_reach(shift, move |x, y, z, ray: &Ray<L>| {
+        let sh = Shift::new(shift);
+        return Arc::new(move |x, y, z, ray: &Ray<L>| {
+            let (x, y, z) = sh.apply(x, y, z);
             let mut acc = cs[0].at(x, y, z, ray);
             for c in &cs[1..] {
                 acc = j(acc, c.at(x, y, z, ray));
@@ -829,37 +841,35 @@ fn fold<L: TapeLane>(cs: &[Operand<L>], x: L, y: L, z: L, join: impl Fn(L, L) ->
     m
 }
 
-/// `f` at the point moved by `shift`, when there is one: the translation that every leaf of an
-/// operator shares, added once for all of them (see [`node`]). `f` is inlined into the closure,
-/// so the shift costs no call of its own.
-fn shifted<L: TapeLane>(
-    shift: Option<Vec3>,
-    f: impl Fn(L, L, L) -> L + Send + Sync + 'static,
-) -> Sdf<L> {
-    let Some(t) = shift else {
-        return Arc::new(f);
-    };
-    let t = V3::<L>::splat(t);
-    Arc::new(move |x, y, z| f(x + t.x, y + t.y, z + t.z))
-}
+/// The translation that every leaf of an operator shares, when they do (see [`node`]): the
+/// operator's closure adds it to the point once for all of them. (A branch in the closure rather
+/// than a closure wrapped around it: the wrapper's call cost more than the additions it saved.)
+#[derive(Clone, Copy)]
+struct Shift<L>(Option<V3<L>>);
 
-/// [`shifted`] for a reach tree (a translation leaves the ray's direction as it is).
-fn shifted_reach<L: TapeLane>(
-    shift: Option<Vec3>,
-    f: impl Fn(L, L, L, &Ray<L>) -> (L, L) + Send + Sync + 'static,
-) -> Reach<L> {
-    let Some(t) = shift else {
-        return Arc::new(f);
-    };
-    let t = V3::<L>::splat(t);
-    Arc::new(move |x, y, z, ray: &Ray<L>| f(x + t.x, y + t.y, z + t.z, ray))
+impl<L: TapeLane> Shift<L> {
+    fn new(shift: Option<Vec3>) -> Shift<L> {
+        Shift(shift.map(V3::splat))
+    }
+
+    #[inline(always)]
+    fn apply(&self, x: L, y: L, z: L) -> (L, L, L) {
+        match &self.0 {
+            Some(t) => (x + t.x, y + t.y, z + t.z),
+            None => (x, y, z),
+        }
+    }
 }
 
 /// The union of `cs`, folded in order; operands that are leaves are evaluated inline (at the point
-/// moved by `shift`, see [`shifted`]).
+/// moved by `shift`, see [`Shift`]).
 fn min_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return shifted(shift, move |x, y, z| fold(&cs, x, y, z, L::min));
+        let sh = Shift::new(shift);
+        return Arc::new(move |x, y, z| {
+            let (x, y, z) = sh.apply(x, y, z);
+            fold(&cs, x, y, z, L::min)
+        });
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
@@ -882,7 +892,11 @@ fn min_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
 /// The intersection of `cs`, as [`min_all`].
 fn max_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
-        return shifted(shift, move |x, y, z| fold(&cs, x, y, z, L::max));
+        let sh = Shift::new(shift);
+        return Arc::new(move |x, y, z| {
+            let (x, y, z) = sh.apply(x, y, z);
+            fold(&cs, x, y, z, L::max)
+        });
     }
     let cs: Vec<Sdf<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
