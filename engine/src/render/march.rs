@@ -1005,8 +1005,6 @@ impl Lists {
         let mut far = 0.0f32;
         let stretch = (1.0 + s * s).sqrt();
         let start = self.arena.len();
-        let mut sorted = std::mem::take(&mut self.sort);
-        sorted.clear();
         let cone = CullCone {
             dir,
             inv_dir: inv,
@@ -1014,9 +1012,62 @@ impl Lists {
             pad: q.eps_min,
         };
         let field = ctx.field;
+        if let &[i] = &self.arena[parent.list.clone()] {
+            // One object (most quads of a simple scene): the same test as `narrow_many`, without
+            // the sorting scratch (an infinite object is kept, with no exit).
+            let kept = if !field.objects[i as usize].bounded {
+                Some((t0, f32::INFINITY, t1))
+            } else {
+                field.culling[i as usize]
+                    .cone_range(dir, inv, s_hit, q.eps_min, t0, t1)
+                    .map(|(a, b)| {
+                        let exit = Lane::min(b * stretch, t1);
+                        (a, exit, Lane::max(far, exit))
+                    })
+            };
+            if let Some((a, exit, f)) = kept {
+                self.arena.push(i);
+                self.exits.push(exit);
+                (near, far) = (Lane::min(near, a), f);
+            }
+        } else {
+            (near, far) = self.narrow_many(ctx, parent, &cone, stretch, sort);
+        }
+        let list = start..self.arena.len();
+        Span {
+            // An empty list starts beyond its far distance, so its rays miss without a step.
+            t: if list.is_empty() {
+                f32::INFINITY
+            } else {
+                near.max(t0).min(t1)
+            },
+            list,
+            t_far: far,
+            steps: parent.steps,
+            // The ball is empty for the parent's list, so for any part of it too.
+            ball: parent.ball,
+            graze: parent.graze,
+        }
+    }
+
+    /// [`Lists::narrow`] of a list of several objects: appends the kept ones (in exit order with
+    /// `sort`); the nearest start and farthest exit of their ranges.
+    fn narrow_many(
+        &mut self,
+        ctx: &FrameCtx,
+        parent: &Span,
+        cone: &CullCone,
+        stretch: f32,
+        sort: bool,
+    ) -> (f32, f32) {
+        let (t0, t1) = (parent.t, parent.t_far);
+        let (mut near, mut far) = (f32::INFINITY, 0.0f32);
+        let mut sorted = std::mem::take(&mut self.sort);
+        sorted.clear();
+        let field = ctx.field;
         // Infinite objects test all of space, and are kept whatever the test says (below).
         for chunk in self.arena[parent.list.clone()].chunks(MAX_LANES) {
-            let (a, b, hit) = cone_test(&cone, field, chunk, t0, t1);
+            let (a, b, hit) = cone_test(cone, field, chunk, t0, t1);
             for (k, &i) in chunk.iter().enumerate() {
                 if !field.objects[i as usize].bounded {
                     sorted.push((f32::INFINITY, i));
@@ -1037,21 +1088,7 @@ impl Lists {
         self.arena.extend(sorted.iter().map(|&(_, i)| i));
         self.exits.extend(sorted.iter().map(|&(exit, _)| exit));
         self.sort = sorted;
-        let list = start..self.arena.len();
-        Span {
-            // An empty list starts beyond its far distance, so its rays miss without a step.
-            t: if list.is_empty() {
-                f32::INFINITY
-            } else {
-                near.max(t0).min(t1)
-            },
-            list,
-            t_far: far,
-            steps: parent.steps,
-            // The ball is empty for the parent's list, so for any part of it too.
-            ball: parent.ball,
-            graze: parent.graze,
-        }
+        (near, far)
     }
 }
 
