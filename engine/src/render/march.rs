@@ -481,6 +481,8 @@ type Traced = Option<(f32, f32, Local)>;
 struct Rays {
     /// Rays in the packet.
     count: usize,
+    /// Rays among them that are not traced (resolved already: they ride along idle).
+    idle: u32,
     dir: [[f32; MAX_LANES]; 3],
     t: [f32; MAX_LANES],
     steps: [f32; MAX_LANES],
@@ -504,8 +506,20 @@ struct Pick {
 }
 
 impl Pick {
-    /// The rays in the bit set `set` of a packet of `count` rays, at most `lanes` of them.
-    fn new(set: u32, count: usize, lanes: usize) -> Pick {
+    /// The rays in the bit set `set` of a packet of `count` rays, at most `lanes` of them;
+    /// `others` are rays whose results must not be overwritten.
+    fn new(set: u32, others: u32, count: usize, lanes: usize) -> Pick {
+        let within = (1u32 << lanes) - 1;
+        if set & set.wrapping_add(1) != 0 && set & !within == 0 && others & within == 0 {
+            // The rays lie within the first `lanes`, with gaps that hold no other ray's results
+            // (misses, or a 4x4 quad's idle pixels): lanes carry them in place, whole.
+            return Pick {
+                idx: std::array::from_fn(|k| k),
+                n: lanes,
+                in_order: true,
+                whole: true,
+            };
+        }
         if set & set.wrapping_add(1) == 0 {
             // The rays 0..k (the usual case): lanes carry them in order.
             let n = (set.count_ones() as usize).min(lanes);
@@ -578,6 +592,8 @@ struct Todo {
     /// `Some(stride)` where the pixels are a whole 4x4 quad in lane order (row by row, its rows
     /// `stride` apart in the tile), so they can be stored a row at a time.
     rows: Option<usize>,
+    /// Pixels of `rows` resolved already, as lane bits: not traced, and their results kept.
+    idle: u32,
 }
 
 /// One traced pixel.
@@ -1327,6 +1343,7 @@ impl Marcher<'_, '_> {
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
             rows: None,
+            idle: 0,
         };
         for &(x, y) in px.iter().take(MAX_LANES) {
             let i = self.gb.index(x - self.x0, y - self.y0);
@@ -1366,6 +1383,7 @@ impl Marcher<'_, '_> {
         let n = todo.n;
         let mut rays = Rays {
             count: n,
+            idle: todo.idle,
             ..Rays::default()
         };
         let dir = self
@@ -1420,7 +1438,7 @@ impl Marcher<'_, '_> {
         let ray_steps = L::load(&rays.steps).trunc_lanes();
         let ray_steps = &ray_steps.as_ref()[..n];
         self.stats.steps += ray_steps.iter().map(|&s| s as u64).sum::<u64>();
-        self.stats.traced += n as u64;
+        self.stats.traced += (n - todo.idle.count_ones() as usize) as u64;
         // Ray `k`'s hit: its distance and object.
         let hit =
             |k: usize| (rays.found >> k & 1 != 0).then(|| (rays.rt[k], rays.rwho[k] as Local));
@@ -1430,18 +1448,33 @@ impl Marcher<'_, '_> {
             let g = &mut *self.gb;
             match todo.rows {
                 Some(stride) if n == MAX_LANES => {
-                    for r in 0..4 {
-                        let row = todo.at[0] + r * stride;
-                        g.done.set_run(row, 4);
-                        let (t, who, px) = (
-                            &mut g.t[row..row + 4],
-                            &mut g.who[row..row + 4],
-                            &mut g.rgba[row..row + 4],
-                        );
-                        for c in 0..4 {
-                            let k = 4 * r + c;
-                            (t[c], who[c], px[c]) = rec.values(hit(k), rgba[k]);
+                    // Every lane's values (a miss's object is `NO_HIT` already), the idle ones'
+                    // as they were, then four rows of four.
+                    let miss = L::load(&rays.rwho).cmp_eq(L::splat(NO_HIT as f32));
+                    let ts = L::select(miss, L::splat(f32::INFINITY), L::load(&rays.rt)).lanes();
+                    let mut ts: [f32; MAX_LANES] = ts.as_ref().try_into().expect("16 lanes");
+                    let mut whos: [Local; MAX_LANES] =
+                        std::array::from_fn(|k| rays.rwho[k] as Local);
+                    let mut pxs: [u32; MAX_LANES] = std::array::from_fn(|k| {
+                        if rays.found >> k & 1 != 0 {
+                            rgba[k]
+                        } else {
+                            self.sky
                         }
+                    });
+                    let mut idle = todo.idle;
+                    while idle != 0 {
+                        let k = idle.trailing_zeros() as usize;
+                        idle &= idle - 1;
+                        let i = todo.at[k];
+                        (ts[k], whos[k], pxs[k]) = (g.t[i], g.who[i], g.rgba[i]);
+                    }
+                    for r in 0..4 {
+                        let (row, lanes) = (todo.at[0] + r * stride, 4 * r..4 * r + 4);
+                        g.done.set_run(row, 4);
+                        g.t[row..row + 4].copy_from_slice(&ts[lanes.clone()]);
+                        g.who[row..row + 4].copy_from_slice(&whos[lanes.clone()]);
+                        g.rgba[row..row + 4].copy_from_slice(&pxs[lanes]);
                     }
                 }
                 _ => {
@@ -1455,6 +1488,9 @@ impl Marcher<'_, '_> {
         }
         let g = &mut self.gb.columns();
         for (k, &i) in todo.at[..n].iter().enumerate() {
+            if todo.idle >> k & 1 != 0 {
+                continue;
+            }
             let surface = || {
                 let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
                 let normal = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
@@ -1511,6 +1547,13 @@ impl Marcher<'_, '_> {
         // refinement, nor carry refining lanes through its steps (seed demo `cone-lerp` 39.38M
         // → 38.16M instructions per frame, same image; `proc:1` 0.981x, city block 0.985x).
         let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
+        if rays.idle != 0 {
+            let mut idle = [0.0; MAX_LANES];
+            for (k, v) in idle.iter_mut().enumerate() {
+                *v = (rays.idle >> k & 1) as f32;
+            }
+            march = march & L::load(&idle).cmp_eq(zero);
+        }
         let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
         // The hit: distance, field value, object.
         let (mut rt, mut rd) = (zero, zero);
@@ -1638,7 +1681,7 @@ impl Marcher<'_, '_> {
         out: &mut [[f32; MAX_LANES]; 3],
     ) {
         // Spare lanes probe along the last ray (ignored).
-        let pick = Pick::new(set, rays.count, L::N);
+        let pick = Pick::new(set, rays.found & !set, rays.count, L::N);
         let q = self.ctx.quality;
         let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
@@ -1887,6 +1930,7 @@ impl Marcher<'_, '_> {
             xs: [0.0; MAX_LANES],
             ys: [0.0; MAX_LANES],
             rows: None,
+            idle: 0,
         };
         let (x0, y0) = (quad.x0 as f32 + 0.5, quad.y0 as f32 + 0.5);
         if (w, h) == (4, 4) {
@@ -1901,15 +1945,11 @@ impl Marcher<'_, '_> {
                 (todo.xs[k], todo.ys[k]) = (x0 + IOTA[c], y0 + IOTA[r]);
             }
             todo.n = MAX_LANES;
-            todo.rows = (done == 0).then_some(stride);
-            if done != 0 {
-                todo.n = 0;
-                for k in (0..MAX_LANES).filter(|&k| done >> k & 1 == 0) {
-                    let n = todo.n;
-                    (todo.at[n], todo.xs[n], todo.ys[n]) = (todo.at[k], todo.xs[k], todo.ys[k]);
-                    todo.n += 1;
-                }
-            }
+            todo.rows = Some(stride);
+            // The resolved pixels (a failed patch's corner and centre) ride along idle, so the
+            // quad is still stored a row at a time (rather than compacted into fewer lanes and
+            // stored pixel by pixel).
+            todo.idle = done;
             self.trace_todo(&mut todo, span);
             return;
         }
