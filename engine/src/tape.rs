@@ -834,11 +834,18 @@ fn two<T>(cs: Vec<T>) -> [T; 2] {
 /// The operands' values at one point, joined in order by `join` (leaves evaluated inline).
 #[inline(always)]
 fn fold<L: TapeLane>(cs: &[Operand<L>], x: L, y: L, z: L, join: impl Fn(L, L) -> L) -> L {
-    let mut m = cs[0].at(x, y, z);
-    for c in &cs[1..] {
-        m = join(m, c.at(x, y, z));
+    match cs {
+        [a] => a.at(x, y, z),
+        [a, b] => join(a.at(x, y, z), b.at(x, y, z)),
+        [a, b, c] => join(join(a.at(x, y, z), b.at(x, y, z)), c.at(x, y, z)),
+        _ => {
+            let mut m = cs[0].at(x, y, z);
+            for c in &cs[1..] {
+                m = join(m, c.at(x, y, z));
+            }
+            m
+        }
     }
-    m
 }
 
 /// The translation that every leaf of an operator shares, when they do (see [`node`]): the
