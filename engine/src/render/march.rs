@@ -1453,8 +1453,11 @@ impl Marcher<'_, '_> {
                     let miss = L::load(&rays.rwho).cmp_eq(L::splat(NO_HIT as f32));
                     let ts = L::select(miss, L::splat(f32::INFINITY), L::load(&rays.rt)).lanes();
                     let mut ts: [f32; MAX_LANES] = ts.as_ref().try_into().expect("16 lanes");
+                    // (Objects are small integers: truncated as `i32` lanes, not converted one
+                    // by one with `as`, which saturates.)
+                    let whos = L::load(&rays.rwho).trunc_lanes();
                     let mut whos: [Local; MAX_LANES] =
-                        std::array::from_fn(|k| rays.rwho[k] as Local);
+                        std::array::from_fn(|k| whos.as_ref()[k] as Local);
                     let mut pxs: [u32; MAX_LANES] = std::array::from_fn(|k| {
                         if rays.found >> k & 1 != 0 {
                             rgba[k]
