@@ -15,6 +15,12 @@
 //! sixteen-lane evaluations, against 14 µs for the formula written out by hand; seed demo `cone`
 //! and `cone-lerp` 0.92–0.93x frame time, images identical).
 //!
+//! Operators whose operands are all primitives under one translation (an object placed in the
+//! world, seen from the camera) add it once for all of them, bit for bit as each leaf would, and
+//! folds of up to three inline operands are written out, each leaf with a dispatch of its own
+//! (seed demo `cone` 91.21M → 82.51M instructions per frame with both, and a branch instead of
+//! a wrapping closure for the shift; images identical).
+//!
 //! One traversal builds four closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
 //! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes, eight in [`f32x8`] lanes and

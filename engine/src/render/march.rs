@@ -19,11 +19,13 @@
 //! holds its rays, and keeps it to the end: each step evaluates only the halves (and quarters) of
 //! the lanes that still hold an active ray ([`Packet::scan_active`]). Moving the last active rays
 //! into narrower lanes instead cost more than it saved (seed demo `cone-lerp` 0.94x frame time
-//! without it, for 0.56 → 0.65 evaluations per pixel; `cone` 0.96x; `proc:1` 0.96–0.98x). Its
-//! normals take three more evaluations of the object each ray hit, in as few lanes as hold that
-//! object's hits. Patch corners
-//! are traced the same way. Every lane evaluated counts as an evaluation, spare and finished ones
-//! too.
+//! without it, for 0.56 → 0.65 evaluations per pixel; `cone` 0.96x; `proc:1` 0.96–0.98x). A 4x4
+//! quad keeps its pixels in their lanes (its resolved ones, a failed patch's corner and centre,
+//! ride along idle) so it is stored a row at a time (seed demo `cone-lerp` 0.977x instructions,
+//! with the normals below). Its normals take three more evaluations of the object each ray hit,
+//! in as few lanes as hold that object's hits, or in place where the gaps between them hold no
+//! other object's hits. Patch corners are traced the same way. Every lane evaluated counts as an
+//! evaluation, spare, idle and finished ones too.
 //!
 //! **Starts.** The last sample of a quad's march, `d` at `t`, leaves a ball around that point with
 //! no point within the hit epsilon of a surface (radius `d` less the epsilon). A pixel ray of the
@@ -42,6 +44,11 @@
 //! (1.00x). Hits land elsewhere in the epsilon band: 50.2 → 48.8 dB (`cone`) and 49.3 → 48.1 dB
 //! (`cone-lerp`) against `sphere`. A fixed ω = 1.6 costs more steps on surfaces met head-on (the
 //! fallback), and a rate-proportional ω (a division per step) cost more time than it saved.
+//! A packet's first step already measures reaches where the quad march that produced its span
+//! grazed by the same test (its field fell by less than two fifths of its last step): seed demo
+//! `cone-lerp` 37.93M → 36.92M instructions per frame, `cone` 93.27M → 91.21M; reaching from
+//! every packet's first step saved more there (36.49M) but cost `cone` +3.4 % and the city block
+//! +1.4 %.
 //!
 //! **Reach.** Where a packet ray grazes a surface (its field fell by less than two fifths of its
 //! last step), its next samples also measure the field's [reach](crate::reach): how far along the
@@ -1937,11 +1944,13 @@ impl Marcher<'_, '_> {
         };
         let (x0, y0) = (quad.x0 as f32 + 0.5, quad.y0 as f32 + 0.5);
         if (w, h) == (4, 4) {
-            // A whole 4x4 quad (every packet of `cone` but at the image's edges), in lane order,
-            // then without its resolved pixels (a failed patch's corner and centre).
+            // A whole 4x4 quad (every packet of `cone` but at the image's edges), in lane order.
             let done = (0..4).fold(0u32, |m, r| {
                 m | (self.gb.done.run(i0 + r * stride, 4) as u32) << (4 * r)
             });
+            if done == 0xffff {
+                return;
+            }
             for k in 0..MAX_LANES {
                 let (r, c) = (k / 4, k % 4);
                 todo.at[k] = i0 + r * stride + c;
