@@ -16,10 +16,10 @@
 //! and `cone-lerp` 0.92–0.93x frame time, images identical).
 //!
 //! Operators whose operands are all primitives under one translation (an object placed in the
-//! world, seen from the camera) add it once for all of them, bit for bit as each leaf would, and
-//! folds of up to three inline operands are written out, each leaf with a dispatch of its own
-//! (seed demo `cone` 91.21M → 82.51M instructions per frame with both, and a branch instead of
-//! a wrapping closure for the shift; images identical).
+//! world, seen from the camera) add it once for all of them, bit for bit as each leaf would (seed
+//! demo `cone` 91.21M → 88.03M instructions per frame, `cone-lerp` 36.92M → 35.94M), and folds
+//! of up to three inline operands are written out, each leaf with a dispatch of its own (`cone`
+//! 84.04M → 82.51M, `cone-lerp` 34.48M → 34.13M); images identical.
 //!
 //! One traversal builds four closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
