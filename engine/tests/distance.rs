@@ -371,6 +371,56 @@ fn far_from_the_origin_the_camera_relative_tape_keeps_precision() {
 }
 
 #[test]
+fn an_operator_over_translated_primitives_equals_its_leaves_bit_for_bit() {
+    // Compiled relative to a camera, every primitive of the seed shape is under one translation,
+    // which the operator adds once for all of them: the values must be those of the leaves, each
+    // compiled on its own under that translation, joined by the operator, on every lane type.
+    let origin = DVec3::new(3.0, -200.0, 7.0);
+    let leaf = |s: Shape| compile(&s, origin).unwrap();
+    let cuboid = leaf(Shape::cuboid(Vec3::splat(40.0)).unwrap());
+    let cyls =
+        [Axis::X, Axis::Y, Axis::Z].map(|a| leaf(Shape::infinite_cylinder(a, 25.0).unwrap()));
+    let tunnels = Shape::infinite_cylinder(Axis::X, 25.0)
+        .unwrap()
+        .union(&Shape::infinite_cylinder(Axis::Y, 25.0).unwrap())
+        .union(&Shape::infinite_cylinder(Axis::Z, 25.0).unwrap());
+    let seed = compile(
+        &Shape::cuboid(Vec3::splat(40.0)).unwrap().subtract(&tunnels),
+        origin,
+    )
+    .unwrap();
+    let union = compile(&tunnels, origin).unwrap();
+    let mut rng = Rng(7);
+    let points: Vec<Vec3> = (0..256)
+        .map(|_| Vec3::new(-3.0, 200.0, -7.0) + rng.point(60.0))
+        .collect();
+    for p in &points {
+        let cut = cyls
+            .iter()
+            .map(|c| c.eval(*p))
+            .fold(f32::INFINITY, |a, b| a.min(b));
+        assert_eq!(union.eval(*p).to_bits(), cut.to_bits(), "union at {p}");
+        let want = cuboid.eval(*p).max(-cut);
+        assert_eq!(seed.eval(*p).to_bits(), want.to_bits(), "difference at {p}");
+    }
+    for (k, chunk) in points.chunks(16).enumerate() {
+        let ps: [[Vec3; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| chunk[4 * i + j]));
+        assert_lanes(
+            &seed,
+            &format!("difference, packet {k}"),
+            chunk,
+            &eval16(&seed, &ps),
+        );
+        assert_lanes(
+            &union,
+            &format!("union, packet {k}"),
+            chunk,
+            &eval16(&union, &ps),
+        );
+    }
+}
+
+#[test]
 fn invalid_sizes_are_rejected() {
     assert!(Shape::sphere(f32::NAN).is_err());
     assert!(Shape::sphere(-1.0).is_err());

@@ -2278,7 +2278,34 @@ impl Marcher<'_, '_> {
 
 #[cfg(test)]
 mod tests {
-    use super::Flags;
+    use super::{Flags, Pick, MAX_LANES};
+    use crate::primitive::f32x8;
+
+    #[test]
+    fn a_pick_carries_rays_in_place_only_where_no_other_objects_rays_lie_between() {
+        // One object's hits in lanes 0, 2 and 5 of six rays; lanes 1 and 3 missed.
+        let set = 0b10_0101;
+        let src: [f32; MAX_LANES] = std::array::from_fn(|k| k as f32);
+        let in_place = Pick::new(set, 0, 6, 8);
+        assert_eq!(
+            in_place.get::<f32x8>(&src).to_array(),
+            [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+        );
+        // Another object's hit in lane 4: the rays are gathered, and its lane is left alone.
+        let gathered = Pick::new(set, 0b1_0000, 6, 8);
+        assert_eq!(gathered.get::<f32x8>(&src).to_array()[..3], [0.0, 2.0, 5.0]);
+        for pick in [in_place, gathered] {
+            let mut out = [-1.0; MAX_LANES];
+            out[4] = 40.0;
+            pick.put(pick.get::<f32x8>(&src) + f32x8::splat(100.0), &mut out);
+            for k in [0, 2, 5] {
+                assert_eq!(out[k], 100.0 + k as f32, "ray {k}");
+            }
+            if !pick.whole {
+                assert_eq!(out[4], 40.0, "the other object's ray");
+            }
+        }
+    }
 
     #[test]
     fn a_run_of_flags_reads_as_its_bits_also_across_words() {
