@@ -554,19 +554,53 @@ fn pre<F: Formula>(f: F, p: &Pending, neg: bool) -> Tape {
     leaf(f, &Pending { scale: 1.0, ..*p }, neg)
 }
 
-/// Does `s` compile to a [`basic`] leaf (one an operator evaluates inline)?
-fn is_basic(s: &Shape) -> bool {
-    matches!(
-        s.node(),
-        Node::Sphere { .. }
-            | Node::Box { .. }
-            | Node::RoundBox { .. }
-            | Node::Capsule { .. }
-            | Node::Cylinder { .. }
-            | Node::InfiniteCylinder { .. }
-            | Node::Torus { .. }
-            | Node::Cone { .. }
-    )
+/// The formula of a primitive node without children (one an operator evaluates inline), or
+/// `None` for any other node: the one list of what compiles to a [`basic`] leaf.
+fn basic_formula(s: &Shape) -> Option<Basic> {
+    Some(match s.node() {
+        Node::Sphere { r } => Basic::Sphere(Sphere { r: *r }),
+        Node::Box { half } => Basic::Cuboid(Cuboid { h: *half }),
+        Node::RoundBox { half, r } => Basic::RoundBox(RoundBox { h: *half, r: *r }),
+        Node::Capsule { a, b, r } => Basic::Capsule(Capsule {
+            a: *a,
+            b: *b,
+            r: *r,
+        }),
+        Node::Cylinder { r, half_h } => Basic::Cylinder(Cylinder { r: *r, h: *half_h }),
+        Node::InfiniteCylinder { axis, r } => match axis.index() {
+            0 => Basic::InfiniteCylinderX(InfiniteCylinderX { r: *r }),
+            1 => Basic::InfiniteCylinderY(InfiniteCylinderY { r: *r }),
+            _ => Basic::InfiniteCylinderZ(InfiniteCylinderZ { r: *r }),
+        },
+        Node::Torus { major, minor } => Basic::Torus(Torus {
+            a: *major,
+            b: *minor,
+        }),
+        Node::Cone {
+            half_h,
+            r_bottom,
+            r_top,
+        } => Basic::Cone(Cone {
+            h: *half_h,
+            r1: *r_bottom,
+            r2: *r_top,
+        }),
+        // (Spelt out, so a new kind of node has to say whether it is one.)
+        Node::Plane { .. }
+        | Node::Union(_)
+        | Node::Intersect(..)
+        | Node::Subtract(..)
+        | Node::SmoothUnion(..)
+        | Node::SmoothIntersect(..)
+        | Node::SmoothSubtract(..)
+        | Node::Translate(..)
+        | Node::Rotate(..)
+        | Node::Scale(..)
+        | Node::ScaleXyz(..)
+        | Node::Repeat { .. }
+        | Node::Mirror(..)
+        | Node::Material(..) => return None,
+    })
 }
 
 /// Operands of a chain of the same binary operator, flattened (`(a - b) - c` → `a`, `[b, c]`).
@@ -939,7 +973,8 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
     // the world, seen from the camera) compiles them untranslated and adds the translation once,
     // bit for bit as each leaf would have (the seed demo's shape: one addition instead of four).
     let shared = |cs: &[&Shape]| {
-        if p.pure_translation && p.t != DVec3::ZERO && cs.iter().all(|c| is_basic(c)) {
+        if p.pure_translation && p.t != DVec3::ZERO && cs.iter().all(|c| basic_formula(c).is_some())
+        {
             let untranslated = Pending {
                 t: DVec3::ZERO,
                 ..p
@@ -957,10 +992,10 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             .collect::<Result<_, _>>()?;
         Ok((tapes, shift))
     };
+    if let Some(b) = basic_formula(s) {
+        return Ok(basic(b, &p, neg));
+    }
     Ok(match s.node() {
-        Node::Sphere { r } => basic(Basic::Sphere(Sphere { r: *r }), &p, neg),
-        Node::Box { half } => basic(Basic::Cuboid(Cuboid { h: *half }), &p, neg),
-        Node::RoundBox { half, r } => basic(Basic::RoundBox(RoundBox { h: *half, r: *r }), &p, neg),
         Node::Plane { normal, offset } => {
             // n·(m q + t) − h = (mᵀn)·q + (n·t − h): fold the whole map into the plane, in f64.
             let n = normal.as_dvec3();
@@ -981,56 +1016,6 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                 inline: None,
             }
         }
-        Node::Capsule { a, b, r } => basic(
-            Basic::Capsule(Capsule {
-                a: *a,
-                b: *b,
-                r: *r,
-            }),
-            &p,
-            neg,
-        ),
-        Node::Cylinder { r, half_h } => {
-            basic(Basic::Cylinder(Cylinder { r: *r, h: *half_h }), &p, neg)
-        }
-        Node::InfiniteCylinder { axis, r } => match axis.index() {
-            0 => basic(
-                Basic::InfiniteCylinderX(InfiniteCylinderX { r: *r }),
-                &p,
-                neg,
-            ),
-            1 => basic(
-                Basic::InfiniteCylinderY(InfiniteCylinderY { r: *r }),
-                &p,
-                neg,
-            ),
-            _ => basic(
-                Basic::InfiniteCylinderZ(InfiniteCylinderZ { r: *r }),
-                &p,
-                neg,
-            ),
-        },
-        Node::Torus { major, minor } => basic(
-            Basic::Torus(Torus {
-                a: *major,
-                b: *minor,
-            }),
-            &p,
-            neg,
-        ),
-        Node::Cone {
-            half_h,
-            r_bottom,
-            r_top,
-        } => basic(
-            Basic::Cone(Cone {
-                h: *half_h,
-                r1: *r_bottom,
-                r2: *r_top,
-            }),
-            &p,
-            neg,
-        ),
         Node::Union(cs) => {
             let (cs, shift) = all(cs)?;
             Op::Min.apply(cs, neg, shift)
@@ -1155,6 +1140,7 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             leaf(Repeated { rep: Arc::new(rep) }, &p, neg)
         }
         Node::Material(_, c) => node(c, p, depth, neg)?,
+        _ => unreachable!("primitives are compiled by `basic_formula` above"),
     })
 }
 

@@ -1790,9 +1790,6 @@ impl Marcher<'_, '_> {
             let reach;
             (d, reach) = self.sample_reach(quad.dir * span.t, &ray.with_c0(r), &span.list);
             steps += 1;
-            if steps > 1 {
-                span.graze = last.1 - d < RELAX[1].0 * (span.t - last.0);
-            }
             if steps < q.max_steps && reach > q.split * r / (1.0 + s_hit) {
                 last = (span.t, d);
                 span.t += reach;
@@ -1802,6 +1799,10 @@ impl Marcher<'_, '_> {
         }
         self.stats.steps += steps as u64;
         span.steps += steps;
+        // The fall from the sample before (when this march took two or more) tells if it grazes.
+        if steps > 1 {
+            span.graze = last.1 - d < RELAX[1].0 * (span.t - last.0);
+        }
         // The ball around the last sample holds no point within the hit epsilon of a surface (the
         // field is Lipschitz-1, and no point in it is farther than `t + d`).
         span.ball = (quad.dir * span.t, d - self.eps(span.t + 2.0 * d));
