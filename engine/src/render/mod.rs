@@ -16,6 +16,7 @@
 mod cull;
 mod march;
 mod packet;
+mod prefetch;
 pub mod preset;
 mod shade;
 
@@ -429,7 +430,12 @@ pub fn render(
                         .zip(gbs.iter_mut());
                     for (x0, gb) in tiles {
                         let tw = (w - x0).min(tile as u32);
-                        stats += ctx.march_tile(x0, y0, tw, rows, &candidates, gb);
+                        // The tile's rows of the frame, on their way in while it marches.
+                        let (x, n, rows) = (x0 as usize, tw as usize, rows as usize);
+                        prefetch::rows(rgba, 4 * x, 4 * n, 4 * w as usize, rows);
+                        prefetch::rows(depth, x, n, w as usize, rows);
+                        prefetch::rows(object, x, n, w as usize, rows);
+                        stats += ctx.march_tile(x0, y0, tw, rows as u32, &candidates, gb);
                     }
                     let t1 = Instant::now();
                     for (x0, gb) in (gx..(gx + group_px).min(w)).step_by(tile).zip(gbs.iter()) {
