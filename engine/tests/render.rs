@@ -22,6 +22,19 @@ fn draw(
     h: u32,
     threads: usize,
 ) -> (Frame, Stats) {
+    let mut frame = Frame::new(w, h);
+    let stats = draw_into(scene, camera, method, &mut frame, threads);
+    (frame, stats)
+}
+
+/// Render into `frame` (which keeps the order its bands' costs suggest for the next render).
+fn draw_into(
+    scene: &Scene,
+    camera: &Camera,
+    method: Method,
+    frame: &mut Frame,
+    threads: usize,
+) -> Stats {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -31,11 +44,8 @@ fn draw(
         quality: scene.env.quality,
         ..RenderSettings::default()
     };
-    let mut frame = Frame::new(w, h);
-    let stats = pool
-        .install(|| render(scene, camera, &settings, &mut frame))
-        .expect("renders");
-    (frame, stats)
+    pool.install(|| render(scene, camera, &settings, frame))
+        .expect("renders")
 }
 
 /// A debug view of `scene` from `camera` at `w × h`, on the current thread pool.
@@ -162,6 +172,17 @@ fn images_are_identical_for_one_and_two_threads() {
                 (sb.evals, sb.steps),
                 "{name} {method}: counts differ"
             );
+            // Rendered again into the same frames, the bands start costliest first (by the last
+            // render's times, which differ run to run): the same image and counts.
+            for (threads, frame) in [(1, a.clone()), (2, b)] {
+                let mut again = frame;
+                let s = draw_into(&scene, &scene.env.camera, method, &mut again, threads);
+                assert_eq!(
+                    again.rgba, a.rgba,
+                    "{name} {method}: a second render on {threads} threads differs"
+                );
+                assert_eq!((s.evals, s.steps), (sa.evals, sa.steps), "{name} {method}");
+            }
         }
     }
 }

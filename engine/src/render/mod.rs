@@ -4,14 +4,17 @@
 //! A frame goes through three stages, timed separately in [`Stats`]:
 //! 1. **cull** — objects outside the view frustum are dropped and the rest compiled into a [`Field`]
 //!    relative to the camera (so precision follows the camera, not the world origin);
-//! 2. **march** — the image is cut into bands of tiles processed in parallel by rayon; each tile keeps
+//! 2. **march** — the image is cut into bands of tiles, which the threads take one at a time,
+//!    costliest first by the frame's last render (see [`Frame`]); each tile keeps
 //!    only the objects its cone can reach (narrowed from its group's list, which is narrowed from its
 //!    region's) and is marched by the chosen [`Method`] into a small G-buffer
 //!    (depth, object, colour, step count). Traced pixels are lit as they are found and patches
 //!    interpolate their corners' colours, so lighting is part of this stage;
-//! 3. **shade** — the tile's G-buffer written into the frame (three row copies), or a debug view.
+//! 3. **shade** — the tile's G-buffer written into the frame (three row copies, their lines
+//!    [prefetched](prefetch) as the tile starts marching), or a debug view.
 //!
-//! Every tile depends only on its own pixels, so the image is bit-identical for any thread count.
+//! Every tile depends only on its own pixels, so the image is bit-identical for any thread count
+//! and any order of the bands.
 
 mod cull;
 mod march;
@@ -182,6 +185,30 @@ pub struct Frame {
     pub depth: Vec<f32>,
     /// Scene index of the object hit, [`Frame::MISS`] for a miss (empty like `depth`).
     pub object: Vec<u32>,
+    /// How long each band of tiles took when this frame was last rendered: the next render into
+    /// it starts the costliest bands first (see [`render`]).
+    costs: BandCosts,
+}
+
+/// The time each band took in a frame's last render, in nanoseconds. Only a scheduling hint: it
+/// never changes an image, so frames equal in their images are equal.
+#[derive(Clone, Debug, Default)]
+struct BandCosts(Vec<u64>);
+
+impl PartialEq for BandCosts {
+    fn eq(&self, _: &BandCosts) -> bool {
+        true
+    }
+}
+
+impl BandCosts {
+    /// Sort `bands` costliest first by the last render (stable: ties, and every band of a first
+    /// render, stay top to bottom).
+    fn costliest_first(&self, bands: &mut [Band]) {
+        if self.0.len() == bands.len() {
+            bands.sort_by_key(|b| std::cmp::Reverse(self.0[b.band]));
+        }
+    }
 }
 
 impl Frame {
@@ -208,6 +235,7 @@ impl Frame {
             rgba: vec![0; n * 4],
             depth: Vec::new(),
             object: Vec::new(),
+            costs: BandCosts::default(),
         }
     }
 
@@ -308,6 +336,95 @@ fn with_gbuffers<R>(tile: usize, f: impl FnOnce(&mut [march::GBuffer]) -> R) -> 
     })
 }
 
+/// What every band of one frame shares: how to march and shade its tiles, and the regions'
+/// lists of objects (found by the first band to need each).
+struct Bands<'a> {
+    ctx: &'a march::FrameCtx<'a>,
+    shader: &'a shade::Shader<'a>,
+    regions: &'a [std::sync::OnceLock<march::Candidates>],
+    /// Regions across, and a region's width and height in pixels.
+    regions_x: u32,
+    region_size: (u32, u32),
+    /// The image's size and the tiles' side.
+    size: (u32, u32),
+    tile: usize,
+}
+
+impl Bands<'_> {
+    /// March a band into its rows of the frame's buffers, group by group, and time it.
+    fn run(&self, job: Band) -> TileStats {
+        let Band {
+            band,
+            rgba,
+            depth,
+            object,
+        } = job;
+        let (ctx, shader, tile) = (self.ctx, self.shader, self.tile);
+        let ((w, h), (rw, rh)) = (self.size, self.region_size);
+        let (regions, regions_x) = (self.regions, self.regions_x);
+        let y0 = (band * tile) as u32;
+        let rows = (rgba.len() / 4 / w as usize) as u32;
+        let mut stats = TileStats::default();
+        let group_px = GROUP_TILES * tile as u32;
+        // One clock reading per stage boundary: a group's tiles are all marched (after its
+        // candidates, which count as march too), then all written out (two readings per group
+        // rather than per tile: the clock cost 5 % of a seed demo frame of just the box).
+        let mut t0 = Instant::now();
+        with_gbuffers(tile, |gbs| {
+            for gx in (0..w).step_by(group_px as usize) {
+                // The objects this group's cone can see, once for all of its tiles.
+                let (rx, ry) = (gx / rw, y0 / rh);
+                let region = regions.get((ry * regions_x + rx) as usize).map(|r| {
+                    r.get_or_init(|| {
+                        let (x, y) = (rx * rw, ry * rh);
+                        ctx.candidates((x, y, (w - x).min(rw), (h - y).min(rh)), None)
+                    })
+                });
+                let group = (gx, y0, (w - gx).min(group_px), rows);
+                let candidates = ctx.candidates(group, region);
+                let tiles = (gx..(gx + group_px).min(w))
+                    .step_by(tile)
+                    .zip(gbs.iter_mut());
+                for (x0, gb) in tiles {
+                    let tw = (w - x0).min(tile as u32);
+                    // The tile's rows of the frame, on their way in while it marches.
+                    let (x, n, rows) = (x0 as usize, tw as usize, rows as usize);
+                    prefetch::rows(rgba, 4 * x, 4 * n, 4 * w as usize, rows);
+                    prefetch::rows(depth, x, n, w as usize, rows);
+                    prefetch::rows(object, x, n, w as usize, rows);
+                    stats += ctx.march_tile(x0, y0, tw, rows as u32, &candidates, gb);
+                }
+                let t1 = Instant::now();
+                for (x0, gb) in (gx..(gx + group_px).min(w)).step_by(tile).zip(gbs.iter()) {
+                    let out = shade::TileOut {
+                        x0,
+                        w: (w - x0).min(tile as u32),
+                        rows,
+                        width: w,
+                        rgba: &mut *rgba,
+                        depth: &mut *depth,
+                        object: &mut *object,
+                    };
+                    shader.resolve_tile(gb, out);
+                }
+                let t2 = Instant::now();
+                stats.march_ns += (t1 - t0).as_nanos() as u64;
+                stats.shade_ns += (t2 - t1).as_nanos() as u64;
+                t0 = t2;
+            }
+        });
+        stats
+    }
+}
+
+/// One band of tiles as a job: its index and its rows of each buffer.
+struct Band<'b> {
+    band: usize,
+    rgba: &'b mut [u8],
+    depth: &'b mut [f32],
+    object: &'b mut [u32],
+}
+
 /// Tiles per group along a band: each group narrows its region's objects once for its cone, and
 /// its tiles narrow from that shorter list.
 const GROUP_TILES: u32 = 4;
@@ -393,77 +510,55 @@ pub fn render(
     };
     let regions: Vec<std::sync::OnceLock<march::Candidates>> =
         (0..regions).map(|_| std::sync::OnceLock::new()).collect();
-    let depth_bands = bands(&mut frame.depth, band_px, count);
-    let object_bands = bands(&mut frame.object, band_px, count);
-    let per_band: Vec<TileStats> = frame
-        .rgba
-        .par_chunks_mut(band_px * 4)
-        .zip(depth_bands)
-        .zip(object_bands)
-        // Every band its own job, so the last ones are stolen one at a time (the costly bands are
-        // few and in the middle of a scene; seed demo `cone-lerp` 0.85–0.98x frame time).
-        .with_max_len(1)
+    // The bands as jobs, costliest first, taken one at a time by whichever thread is free: the
+    // last to run are the cheapest, so the threads finish close together (rayon's halving of
+    // the bands in image order left one thread on a costly middle band while the other idled:
+    // 4 % of a seed demo `cone-lerp` frame in the host's slow phase).
+    let mut queue: Vec<Band> = bands(&mut frame.rgba, band_px * 4, count)
+        .into_iter()
+        .zip(bands(&mut frame.depth, band_px, count))
+        .zip(bands(&mut frame.object, band_px, count))
         .enumerate()
-        .map(|(band, ((rgba, depth), object))| {
-            let y0 = (band * tile) as u32;
-            let rows = (rgba.len() / 4 / w as usize) as u32;
-            let mut stats = TileStats::default();
-            let group_px = GROUP_TILES * tile as u32;
-            // One clock reading per stage boundary: a group's tiles are all marched (after its
-            // candidates, which count as march too), then all written out (two readings per group
-            // rather than per tile: the clock cost 5 % of a seed demo frame of just the box).
-            let mut t0 = Instant::now();
-            with_gbuffers(tile, |gbs| {
-                for gx in (0..w).step_by(group_px as usize) {
-                    // The objects this group's cone can see, once for all of its tiles.
-                    let (rx, ry) = (gx / rw, y0 / rh);
-                    let region = regions.get((ry * regions_x + rx) as usize).map(|r| {
-                        r.get_or_init(|| {
-                            let (x, y) = (rx * rw, ry * rh);
-                            ctx.candidates((x, y, (w - x).min(rw), (h - y).min(rh)), None)
-                        })
-                    });
-                    let group = (gx, y0, (w - gx).min(group_px), rows);
-                    let candidates = ctx.candidates(group, region);
-                    let tiles = (gx..(gx + group_px).min(w))
-                        .step_by(tile)
-                        .zip(gbs.iter_mut());
-                    for (x0, gb) in tiles {
-                        let tw = (w - x0).min(tile as u32);
-                        // The tile's rows of the frame, on their way in while it marches.
-                        let (x, n, rows) = (x0 as usize, tw as usize, rows as usize);
-                        prefetch::rows(rgba, 4 * x, 4 * n, 4 * w as usize, rows);
-                        prefetch::rows(depth, x, n, w as usize, rows);
-                        prefetch::rows(object, x, n, w as usize, rows);
-                        stats += ctx.march_tile(x0, y0, tw, rows as u32, &candidates, gb);
-                    }
-                    let t1 = Instant::now();
-                    for (x0, gb) in (gx..(gx + group_px).min(w)).step_by(tile).zip(gbs.iter()) {
-                        let out = shade::TileOut {
-                            x0,
-                            w: (w - x0).min(tile as u32),
-                            rows,
-                            width: w,
-                            rgba: &mut *rgba,
-                            depth: &mut *depth,
-                            object: &mut *object,
-                        };
-                        shader.resolve_tile(gb, out);
-                    }
-                    let t2 = Instant::now();
-                    stats.march_ns += (t1 - t0).as_nanos() as u64;
-                    stats.shade_ns += (t2 - t1).as_nanos() as u64;
-                    t0 = t2;
-                }
-            });
-            stats
+        .map(|(band, ((rgba, depth), object))| Band {
+            band,
+            rgba,
+            depth,
+            object,
         })
         .collect();
+    frame.costs.costliest_first(&mut queue);
+    let queue = std::sync::Mutex::new(queue.into_iter());
+    let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
+    let bands = Bands {
+        ctx: &ctx,
+        shader: &shader,
+        regions: &regions,
+        regions_x,
+        region_size: (rw, rh),
+        size: (w, h),
+        tile,
+    };
+    let threads = rayon::current_num_threads();
+    let per_thread: Vec<Vec<(usize, TileStats)>> = (0..threads)
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|_| {
+            let mut done = Vec::new();
+            while let Some(job) = next() {
+                let band = job.band;
+                done.push((band, bands.run(job)));
+            }
+            done
+        })
+        .collect();
+    let mut costs = vec![0; count];
     let mut sum = TileStats::default();
-    for s in per_band {
+    for (band, s) in per_thread.into_iter().flatten() {
+        costs[band] = s.march_ns + s.shade_ns;
         sum += s;
     }
-    let threads = rayon::current_num_threads() as u32;
+    frame.costs = BandCosts(costs);
+    let threads = threads as u32;
     Ok(Stats {
         evals: sum.evals,
         steps: sum.steps,
@@ -478,4 +573,33 @@ pub fn render(
         total_ms: start.elapsed().as_secs_f64() * 1e3,
         threads,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Band, BandCosts};
+
+    fn order(costs: Vec<u64>, count: usize) -> Vec<usize> {
+        let mut rows = vec![0u8; count];
+        let mut bands: Vec<Band> = rows
+            .chunks_mut(1)
+            .enumerate()
+            .map(|(band, rgba)| Band {
+                band,
+                rgba,
+                depth: &mut [],
+                object: &mut [],
+            })
+            .collect();
+        BandCosts(costs).costliest_first(&mut bands);
+        bands.iter().map(|b| b.band).collect()
+    }
+
+    #[test]
+    fn bands_start_costliest_first_and_ties_top_to_bottom() {
+        assert_eq!(order(vec![5, 9, 1, 9], 4), [1, 3, 0, 2]);
+        // A first render, or costs from a frame of another size: top to bottom.
+        assert_eq!(order(vec![], 4), [0, 1, 2, 3]);
+        assert_eq!(order(vec![1, 2], 4), [0, 1, 2, 3]);
+    }
 }
