@@ -11,7 +11,7 @@
 //!    (depth, object, colour, step count). Traced pixels are lit as they are found and patches
 //!    interpolate their corners' colours, so lighting is part of this stage;
 //! 3. **shade** — the tile's G-buffer written into the frame (three row copies, their lines
-//!    [prefetched](prefetch) as the tile starts marching), or a debug view.
+//!    prefetched as the tile starts marching), or a debug view.
 //!
 //! Every tile depends only on its own pixels, so the image is bit-identical for any thread count
 //! and any order of the bands.
