@@ -16,6 +16,13 @@
 //! their Lipschitz-1 ball, `(σ·v − c0) / (1 + c1)`, which is also every leaf's floor, so a reach
 //! is never shorter than the ball step of the same value.
 //!
+//! Round surfaces know more than a line: along a ray an infinite cylinder's field is exactly
+//! `|Q + s·W| − R`, so its reach is where the ray first meets the cylinder grown or shrunk by the
+//! threshold ([`chord`], a quadratic). A ray crossing the seed demo's cross tunnels runs to their
+//! far wall in one step instead of a dozen ball steps: `cone-lerp` 0.310 → 0.279 evaluations per
+//! pixel, 34.87M → 33.82M instructions per frame, 0.969x frame time (16 pairs); `cone` 1.638 →
+//! 1.599, 0.993x.
+//!
 //! For a quad's cone, `c0` and `c1` hold the cone radius and the hit epsilon at the start and
 //! their growth per unit along the axis: the field is Lipschitz-1 sideways, so points of the cone
 //! stay above the hit epsilon while the axis stays above `c0 + c1·s`. Pixel rays use `c0 = c1 =
@@ -144,16 +151,87 @@ pub fn cylinder<L: Lane>(
     both.max(ball(v, neg, ray))
 }
 
-/// Reach of an infinite cylinder along axis `axis` with value `v`: the field changes only across
-/// the axis, at rate `|w⊥|`.
+/// Reach of an infinite cylinder along axis `axis` (radius `r`) at local point `q` (a distance
+/// scale `sc` applied to its value `v`), for local direction `w` (as in [`cuboid`]). The field
+/// changes only across the axis, at rate `|w⊥|` at most: a line. Along the ray it is exactly
+/// `|Q + s·W| − R` (`Q = sc·q⊥`, `W = w⊥`, `R = sc·r`), so the reach is also where the ray first
+/// meets the cylinder of radius `R ± (c0 + c1·s)`, a quadratic in `s` (see [`chord`]): a ray
+/// crossing a tunnel runs to its far wall in one step instead of creeping along the ball steps
+/// the line gives where it crosses the axis, and a ray that passes a cylinder by is certified
+/// past it. The longer of the two.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn infinite_cylinder<L: Lane>(w: V3<L>, axis: usize, v: L, neg: bool, ray: &Ray<L>) -> L {
-    let (a, b) = match axis {
-        0 => (w.y, w.z),
-        1 => (w.x, w.z),
-        _ => (w.x, w.y),
+pub fn infinite_cylinder<L: Lane>(
+    q: V3<L>,
+    w: V3<L>,
+    axis: usize,
+    r: f32,
+    sc: f32,
+    v: L,
+    neg: bool,
+    ray: &Ray<L>,
+) -> L {
+    let ((qa, qb), (wa, wb)) = match axis {
+        0 => ((q.y, q.z), (w.y, w.z)),
+        1 => ((q.x, q.z), (w.x, w.z)),
+        _ => ((q.x, q.y), (w.x, w.y)),
     };
-    line(signed(v, neg), len2(a, b), ray)
+    let linear = line(signed(v, neg), len2(wa, wb), ray);
+    let k = L::splat(sc);
+    let (qa, qb) = (qa * k, qb * k);
+    let qq = qa * qa + qb * qb;
+    // Inside (polarity `−`), only lanes inside the shrunk cylinder gain (the seed demo's points
+    // are inside one or two of its three tunnels): none, no quadratic.
+    if neg && !L::any(qq.cmp_lt(square(L::splat(r * sc) - ray.c0))) {
+        return linear;
+    }
+    let exact = chord(qq, qa * wa + qb * wb, wa * wa + wb * wb, r * sc, neg, ray);
+    // (A NaN in the quadratic's reach leaves the line's.)
+    exact.max(linear)
+}
+
+/// Reach of the field `|Q + s·W| − R` of a round surface along a ray (a cylinder's, with `Q` and
+/// `W` across its axis, or a sphere's), from `qq = |Q|²`, `qw = Q·W` and `ww = |W|²`: for
+/// polarity `+` (outside) where `|Q + s·W|` first falls to `R + c0 + c1·s`, for `−` (inside)
+/// where it first rises to `R − c0 − c1·s`. Squared, either is a quadratic `a·s² + 2b·s + c = 0`
+/// (`a = ww − c1²`, `c` the sign of the point's margin now) whose first positive root is taken
+/// in the form without cancellation (`c / (√(b² − ac) ∓ b)`), from below (a reciprocal from
+/// below). 0 where the point is not above the threshold now, infinite where an outside ray never
+/// meets it.
+///
+/// Inside, `c < 0`: as `s` grows, the threshold radius shrinks to 0 at `R0 / c1` while `|Q +
+/// s·W|` stays at least 0, so a crossing comes first, at the one root with `b + √(b² − ac) > 0`.
+/// Outside, `c > 0` and the threshold only grows: with `a < 0` (it widens faster than the ray
+/// moves across) the roots have opposite signs and the positive one is the crossing; with `a ≥
+/// 0` there is one ahead only if the roots are real and the ray closes in (`b < 0`).
+#[inline(always)]
+pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>) -> L {
+    let (zero, k) = (L::splat(0.0), L::splat);
+    let a = ww - ray.c1 * ray.c1;
+    if neg {
+        let r0 = k(radius) - ray.c0;
+        let b = qw + r0 * ray.c1;
+        let c = qq - r0 * r0;
+        let den = b + (b * b - a * c).max(zero).sqrt();
+        let s = -c * den.recip_below();
+        let inside = c.cmp_lt(zero) & r0.cmp_gt(zero);
+        L::select(inside & den.cmp_gt(zero), s, zero)
+    } else {
+        let r1 = k(radius) + ray.c0;
+        let b = qw - r1 * ray.c1;
+        let c = qq - r1 * r1;
+        let disc = b * b - a * c;
+        let den = disc.max(zero).sqrt() - b;
+        let s = L::select(den.cmp_gt(zero), c * den.recip_below(), zero);
+        let ahead = a.cmp_lt(zero) | (disc.cmp_ge(zero) & b.cmp_lt(zero));
+        let s = L::select(ahead, s, L::splat(f32::INFINITY));
+        L::select(c.cmp_gt(zero), s, zero)
+    }
+}
+
+#[inline(always)]
+fn square<L: Lane>(x: L) -> L {
+    x * x
 }
 
 #[inline(always)]
@@ -255,6 +333,104 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The first `s` in `[0, 4000]` where a cylinder's signed field along a ray falls to the
+    /// threshold `c0 + c1·s`, found in `f64` by stepping finely and bisecting (`None` if never).
+    fn first_crossing(q: [f64; 2], w: [f64; 2], r: f64, c: (f64, f64), neg: bool) -> Option<f64> {
+        let g = |s: f64| {
+            let (a, b) = (q[0] + s * w[0], q[1] + s * w[1]);
+            let f = (a * a + b * b).sqrt() - r;
+            (if neg { -f } else { f }) - c.0 - c.1 * s
+        };
+        let (mut lo, step) = (0.0, 1e-3);
+        while lo < 4000.0 {
+            let hi = lo + step * (1.0 + lo);
+            if g(hi) <= 0.0 {
+                let (mut a, mut b) = (lo, hi);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if g(m) <= 0.0 {
+                        b = m
+                    } else {
+                        a = m
+                    }
+                }
+                return Some(a);
+            }
+            lo = hi;
+        }
+        None
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+
+        /// An infinite cylinder's reach, from either side of its surface and for pixel rays and
+        /// cones alike, never passes the first point where its field falls to the threshold, and
+        /// (where the point is above it) gets to within a hair of that point.
+        #[test]
+        fn a_cylinders_reach_runs_to_where_the_threshold_is_first_met(
+            axis in 0usize..3,
+            r in 0.2f32..30.0,
+            q in prop::array::uniform3(-40.0f32..40.0),
+            u in prop::array::uniform3(-1.0f32..1.0),
+            c0 in 0.0f32..0.5,
+            c1 in 0.0f32..0.1,
+            neg in any::<bool>(),
+        ) {
+            let Some(u) = unit(u) else { return Ok(()) };
+            let (qv, uv) = (Vec3::from_array(q), u);
+            let across = |v: Vec3| match axis { 0 => [v.y, v.z], 1 => [v.x, v.z], _ => [v.x, v.y] };
+            let (qa, wa) = (across(qv), across(uv));
+            let v = (qa[0] * qa[0] + qa[1] * qa[1]).sqrt() - r;
+            let ray = Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
+            let p = V3::new(qv.x, qv.y, qv.z);
+            let reach = infinite_cylinder(p, ray.dir, axis, r, 1.0, v, neg, &ray);
+            prop_assert!(reach >= 0.0, "reach {reach}");
+            let f64s = |a: [f32; 2]| [a[0] as f64, a[1] as f64];
+            let truth = first_crossing(f64s(qa), f64s(wa), r as f64, (c0 as f64, c1 as f64), neg);
+            let tol = |s: f64| 1e-4 * (1.0 + s);
+            match truth {
+                Some(s) => {
+                    prop_assert!(reach as f64 <= s + tol(s), "reach {reach} passes the crossing at {s}");
+                    prop_assert!(reach as f64 >= 0.998 * s - tol(s), "reach {reach} short of the crossing at {s}");
+                }
+                None => prop_assert!(reach >= 3000.0, "reach {reach}, never crossed"),
+            }
+            // Every lane type gives the same reach, up to its reciprocal from below.
+            let s8 = crate::primitive::f32x8::splat;
+            let ray8 = ray.map(s8);
+            let r8 = infinite_cylinder(V3::new(s8(p.x), s8(p.y), s8(p.z)), ray8.dir, axis, r, 1.0, s8(v), neg, &ray8);
+            let r8 = r8.to_array()[5];
+            prop_assert!(r8 <= reach * (1.0 + 1e-6) && r8 >= reach * (1.0 - 1.0 / 512.0), "lanes {r8}, scalar {reach}");
+        }
+    }
+
+    #[test]
+    fn a_ray_across_a_drilled_tunnel_reaches_its_far_wall_in_one_step() {
+        // Inside the seed demo's cross tunnel along Z, a ray along Y (across its axis) near its
+        // wall: the line allows the distance to the wall, the chord the whole crossing.
+        let solid = Shape::cuboid(Vec3::splat(40.0))
+            .unwrap()
+            .subtract(&Shape::infinite_cylinder(crate::shape::Axis::Z, 25.0).unwrap());
+        let t = tape::compile(&solid, DVec3::ZERO).unwrap();
+        let u = Vec3::new(-0.06, 1.0, 0.1).normalize();
+        let p = Vec3::new(-10.0, -20.0, 20.0);
+        let eps = 0.16;
+        let ray = Ray::new(V3::new(u.x, u.y, u.z), eps, 0.0);
+        let (v, r) = t.reach(p, &ray);
+        assert!(
+            (v - (625f32.sqrt() - 500f32.sqrt())).abs() < 1e-3,
+            "distance {v}"
+        );
+        let at = p + u * r;
+        let radial = (at.x * at.x + at.y * at.y).sqrt();
+        assert!(r > 40.0, "reach {r} (distance {v})");
+        assert!(
+            radial <= 25.0 - eps + 1e-3 && radial > 25.0 - eps - 0.05,
+            "lands at the wall: {radial}"
+        );
     }
 
     #[test]

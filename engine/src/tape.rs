@@ -300,11 +300,11 @@ formulas! {
     Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h),
         reach |s, q, w, sc, v, neg, ray| reach::cylinder(q, w, s.r, s.h, sc, v, neg, ray);
     InfiniteCylinderX(r: f32) => |q| prim::infinite_cylinder(q, 0, *r),
-        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 0, v, neg, ray);
+        reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 0, s.r, sc, v, neg, ray);
     InfiniteCylinderY(r: f32) => |q| prim::infinite_cylinder(q, 1, *r),
-        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 1, v, neg, ray);
+        reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 1, s.r, sc, v, neg, ray);
     InfiniteCylinderZ(r: f32) => |q| prim::infinite_cylinder(q, 2, *r),
-        reach |_s, _q, w, _sc, v, neg, ray| reach::infinite_cylinder(w, 2, v, neg, ray);
+        reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 2, s.r, sc, v, neg, ray);
     Torus(a: f32, b: f32) => |q| prim::torus(q, *a, *b);
     Cone(h: f32, r1: f32, r2: f32) => |q| prim::cone(q, *h, *r1, *r2);
     // Per flagged axis |x|, others unchanged (the flags are fixed per node, so the branches predict).

@@ -908,6 +908,7 @@ fn inline_leaves_equal_their_closures_bit_for_bit() {
         .translate(DVec3::new(1e5, 0.0, 0.0))
         .unwrap();
     let big = Shape::cuboid(Vec3::splat(1e4)).unwrap();
+    let far_alone = compile(&far, DVec3::ZERO).unwrap();
     let mut rng = Rng(5);
     for (name, basic) in &basics {
         for (how, map) in &maps {
@@ -923,7 +924,10 @@ fn inline_leaves_equal_their_closures_bit_for_bit() {
                 let what = format!("{name} {how} at {p}");
                 assert_eq!(joined.eval(p).to_bits(), alone.eval(p).to_bits(), "{what}");
                 assert_eq!(cut.eval(p).to_bits(), carved.eval(p).to_bits(), "{what}");
+                // A union's reach is the lesser of its operands': the far sphere's limits a
+                // leaf's infinite one (a ray passing a tube by).
                 let ((a, ra), (b, rb)) = (joined.reach(p, &ray), alone.reach(p, &ray));
+                let rb = rb.min(far_alone.reach(p, &ray).1);
                 assert_eq!(
                     (a.to_bits(), ra.to_bits()),
                     (b.to_bits(), rb.to_bits()),
@@ -953,6 +957,7 @@ fn inline_leaves_equal_their_closures_bit_for_bit() {
                 let p = V3::new(x, y, z);
                 let (a, ra) = joined.reach_lanes(p, &ray);
                 let (b, rb) = alone.reach_lanes(p, &ray);
+                let rb = rb.min(far_alone.reach_lanes(p, &ray).1);
                 assert_eq!(
                     a.to_array().map(f32::to_bits),
                     b.to_array().map(f32::to_bits)
