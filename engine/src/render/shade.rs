@@ -230,7 +230,10 @@ impl<'a> Shader<'a> {
             if matches!(self.debug, DebugView::Shaded | DebugView::Normals) {
                 // Packed little-endian RGBA8 is the frame's byte order on little-endian targets.
                 #[cfg(target_endian = "little")]
-                out.rgba[o * 4..(o + tw) * 4].copy_from_slice(bytemuck::cast_slice(row));
+                copy_row(
+                    &mut out.rgba[o * 4..(o + tw) * 4],
+                    bytemuck::cast_slice(row),
+                );
                 #[cfg(not(target_endian = "little"))]
                 for (px, c) in out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4).zip(row) {
                     px.copy_from_slice(&c.to_le_bytes());
@@ -251,6 +254,19 @@ impl<'a> Shader<'a> {
                 px.copy_from_slice(&c.to_le_bytes());
             }
         }
+    }
+}
+
+/// `dst.copy_from_slice(src)`, with a whole tile's row (32 pixels) spelt out: a copy of unknown
+/// length is a call to `memmove` per row, this one four vector moves.
+#[inline(always)]
+fn copy_row(dst: &mut [u8], src: &[u8]) {
+    match (
+        <&mut [u8; 128]>::try_from(&mut *dst),
+        <&[u8; 128]>::try_from(src),
+    ) {
+        (Ok(d), Ok(s)) => *d = *s,
+        _ => dst.copy_from_slice(src),
     }
 }
 
