@@ -141,14 +141,40 @@ pub fn cylinder<L: Lane>(
     ray: &Ray<L>,
 ) -> L {
     let k = L::splat;
-    let side = line(
+    let (qx, qy) = (q.x * k(sc), q.y * k(sc));
+    // The side's chord where it is longer than its line (a NaN in it leaves the line's).
+    let side = chord(
+        qx * qx + qy * qy,
+        qx * w.x + qy * w.y,
+        w.x * w.x + w.y * w.y,
+        r * sc,
+        neg,
+        ray,
+    )
+    .max(line(
         signed((len2(q.x, q.y) - k(r)) * k(sc), neg),
         len2(w.x, w.y),
         ray,
-    );
+    ));
     let cap = line(signed((q.z.abs() - k(hh)) * k(sc), neg), w.z.abs(), ray);
     let both = if neg { side.min(cap) } else { side.max(cap) };
     both.max(ball(v, neg, ray))
+}
+
+/// Reach of a sphere of radius `r` at local point `q` (a distance scale `sc` applied to its value
+/// `v`), for local direction `w` (as in [`cuboid`]): along the ray its field is exactly `|Q +
+/// s·W| − R` (`Q = sc·q`, `R = sc·r`), so its [`chord`], or the ball where that is longer.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn sphere<L: Lane>(q: V3<L>, w: V3<L>, r: f32, sc: f32, v: L, neg: bool, ray: &Ray<L>) -> L {
+    let k = L::splat(sc);
+    let qs = V3::new(q.x * k, q.y * k, q.z * k);
+    let (qq, qw) = (
+        qs.x * qs.x + qs.y * qs.y + qs.z * qs.z,
+        qs.x * w.x + qs.y * w.y + qs.z * w.z,
+    );
+    let ww = w.x * w.x + w.y * w.y + w.z * w.z;
+    chord(qq, qw, ww, r * sc, neg, ray).max(ball(v, neg, ray))
 }
 
 /// Reach of an infinite cylinder along axis `axis` (radius `r`) at local point `q` (a distance
@@ -337,10 +363,13 @@ mod tests {
 
     /// The first `s` in `[0, 4000]` where a cylinder's signed field along a ray falls to the
     /// threshold `c0 + c1·s`, found in `f64` by stepping finely and bisecting (`None` if never).
-    fn first_crossing(q: [f64; 2], w: [f64; 2], r: f64, c: (f64, f64), neg: bool) -> Option<f64> {
+    fn first_crossing(q: [f64; 3], w: [f64; 3], r: f64, c: (f64, f64), neg: bool) -> Option<f64> {
         let g = |s: f64| {
-            let (a, b) = (q[0] + s * w[0], q[1] + s * w[1]);
-            let f = (a * a + b * b).sqrt() - r;
+            let f = (0..3)
+                .map(|i| (q[i] + s * w[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                - r;
             (if neg { -f } else { f }) - c.0 - c.1 * s
         };
         let (mut lo, step) = (0.0, 1e-3);
@@ -366,12 +395,13 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(3000))]
 
-        /// An infinite cylinder's reach, from either side of its surface and for pixel rays and
-        /// cones alike, never passes the first point where its field falls to the threshold, and
-        /// (where the point is above it) gets to within a hair of that point.
+        /// An infinite cylinder's reach (axes 0 to 2) and a sphere's (3), from either side of its
+        /// surface and for pixel rays and cones alike, never passes the first point where its
+        /// field falls to the threshold, and (where the point is above it) gets to within a hair
+        /// of that point.
         #[test]
-        fn a_cylinders_reach_runs_to_where_the_threshold_is_first_met(
-            axis in 0usize..3,
+        fn a_round_surfaces_reach_runs_to_where_the_threshold_is_first_met(
+            axis in 0usize..4,
             r in 0.2f32..30.0,
             q in prop::array::uniform3(-40.0f32..40.0),
             u in prop::array::uniform3(-1.0f32..1.0),
@@ -381,14 +411,23 @@ mod tests {
         ) {
             let Some(u) = unit(u) else { return Ok(()) };
             let (qv, uv) = (Vec3::from_array(q), u);
-            let across = |v: Vec3| match axis { 0 => [v.y, v.z], 1 => [v.x, v.z], _ => [v.x, v.y] };
+            let across = |v: Vec3| match axis {
+                0 => [v.y, v.z, 0.0],
+                1 => [v.x, v.z, 0.0],
+                2 => [v.x, v.y, 0.0],
+                _ => v.to_array(),
+            };
             let (qa, wa) = (across(qv), across(uv));
-            let v = (qa[0] * qa[0] + qa[1] * qa[1]).sqrt() - r;
+            let v = Vec3::from_array(qa).length() - r;
             let ray = Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
             let p = V3::new(qv.x, qv.y, qv.z);
-            let reach = infinite_cylinder(p, ray.dir, axis, r, 1.0, v, neg, &ray);
+            let at = |p: V3<f32>, ray: &Ray<f32>| match axis {
+                3 => sphere(p, ray.dir, r, 1.0, v, neg, ray),
+                _ => infinite_cylinder(p, ray.dir, axis, r, 1.0, v, neg, ray),
+            };
+            let reach = at(p, &ray);
             prop_assert!(reach >= 0.0, "reach {reach}");
-            let f64s = |a: [f32; 2]| [a[0] as f64, a[1] as f64];
+            let f64s = |a: [f32; 3]| a.map(|x| x as f64);
             let truth = first_crossing(f64s(qa), f64s(wa), r as f64, (c0 as f64, c1 as f64), neg);
             let tol = |s: f64| 1e-4 * (1.0 + s);
             match truth {
@@ -401,7 +440,11 @@ mod tests {
             // Every lane type gives the same reach, up to its reciprocal from below.
             let s8 = crate::primitive::f32x8::splat;
             let ray8 = ray.map(s8);
-            let r8 = infinite_cylinder(V3::new(s8(p.x), s8(p.y), s8(p.z)), ray8.dir, axis, r, 1.0, s8(v), neg, &ray8);
+            let p8 = V3::new(s8(p.x), s8(p.y), s8(p.z));
+            let r8 = match axis {
+                3 => sphere(p8, ray8.dir, r, 1.0, s8(v), neg, &ray8),
+                _ => infinite_cylinder(p8, ray8.dir, axis, r, 1.0, s8(v), neg, &ray8),
+            };
             let r8 = r8.to_array()[5];
             prop_assert!(r8 <= reach * (1.0 + 1e-6) && r8 >= reach * (1.0 - 1.0 / 512.0), "lanes {r8}, scalar {reach}");
         }

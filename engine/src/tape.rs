@@ -286,7 +286,8 @@ macro_rules! formulas {
 }
 
 formulas! {
-    Sphere(r: f32) => |q| prim::sphere(q, *r);
+    Sphere(r: f32) => |q| prim::sphere(q, *r),
+        reach |s, q, w, sc, v, neg, ray| reach::sphere(q, w, s.r, sc, v, neg, ray);
     Cuboid(h: Vec3) => |q| prim::cuboid(q, *h),
         reach |s, q, w, sc, v, neg, ray| reach::cuboid(q, w, s.h, sc, v, neg, ray);
     // Inside a round box is not inside its box's slabs' corners: its ball there.
