@@ -370,6 +370,25 @@ impl Bands<'_> {
         // candidates, which count as march too), then all written out (two readings per group
         // rather than per tile: the clock cost 5 % of a seed demo frame of just the box).
         let mut t0 = Instant::now();
+        // Columns `x0..x1` of the band still to be written as sky, and writing them.
+        let mut sky: Option<(u32, u32)> = None;
+        let flush = |sky: &mut Option<(u32, u32)>,
+                     rgba: &mut [u8],
+                     depth: &mut [f32],
+                     object: &mut [u32]| {
+            if let Some((x0, x1)) = sky.take() {
+                let out = shade::TileOut {
+                    x0,
+                    w: x1 - x0,
+                    rows,
+                    width: w,
+                    rgba,
+                    depth,
+                    object,
+                };
+                shader.fill_sky(out);
+            }
+        };
         with_gbuffers(tile, |gbs| {
             for gx in (0..w).step_by(group_px as usize) {
                 // The objects this group's cone can see, once for all of its tiles.
@@ -395,17 +414,26 @@ impl Bands<'_> {
                     stats += ctx.march_tile(x0, y0, tw, rows as u32, &candidates, gb);
                 }
                 let t1 = Instant::now();
-                for (x0, gb) in (gx..(gx + group_px).min(w)).step_by(tile).zip(gbs.iter()) {
-                    let out = shade::TileOut {
-                        x0,
-                        w: (w - x0).min(tile as u32),
-                        rows,
-                        width: w,
-                        rgba: &mut *rgba,
-                        depth: &mut *depth,
-                        object: &mut *object,
-                    };
-                    shader.resolve_tile(gb, out);
+                let gw = (w - gx).min(group_px);
+                let count = gw.div_ceil(tile as u32) as usize;
+                if gbs[..count].iter().all(|g| g.sky_only) {
+                    // All sky: written after the next group with something in it has marched,
+                    // when the rows asked for above have come in (a run of such groups together).
+                    sky.get_or_insert((gx, gx)).1 = gx + gw;
+                } else {
+                    for (x0, gb) in (gx..gx + gw).step_by(tile).zip(gbs.iter()) {
+                        let out = shade::TileOut {
+                            x0,
+                            w: (w - x0).min(tile as u32),
+                            rows,
+                            width: w,
+                            rgba: &mut *rgba,
+                            depth: &mut *depth,
+                            object: &mut *object,
+                        };
+                        shader.resolve_tile(gb, out);
+                    }
+                    flush(&mut sky, &mut *rgba, &mut *depth, &mut *object);
                 }
                 let t2 = Instant::now();
                 stats.march_ns += (t1 - t0).as_nanos() as u64;
@@ -413,6 +441,8 @@ impl Bands<'_> {
                 t0 = t2;
             }
         });
+        flush(&mut sky, rgba, depth, object);
+        stats.shade_ns += t0.elapsed().as_nanos() as u64;
         stats
     }
 }

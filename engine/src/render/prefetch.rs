@@ -7,7 +7,10 @@
 //! arrive while the tile computes: seed demo `cone-lerp` shade 0.33 → 0.14 ms per frame and
 //! thread, 0.978x frame time (16 pairs), `cone` 0.982x, `proc:1` 0.998x. (A whole group's rows
 //! asked for at once were mostly dropped: the hardware keeps a few dozen misses in flight and
-//! discards prefetches beyond them.)
+//! discards prefetches beyond them.) A group of tiles that is all sky has no march for its lines
+//! to arrive behind, so [`super::Bands::run`] writes it after the next group that has something
+//! in it: shade 0.250 → 0.209 ms, 0.992x frame time (16 pairs). Non-temporal stores for sky rows,
+//! which write a line without reading it first, made the writes slower here (0.166 → 0.587 ms).
 
 /// Prefetch the elements `x0..x0 + w` of each of `rows` rows, `stride` elements apart, of `buf`
 /// (rows past its end are skipped), one request per cache line.

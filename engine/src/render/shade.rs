@@ -201,22 +201,28 @@ impl<'a> Shader<'a> {
         }
     }
 
+    /// Write sky (and misses, where the frame has depth and object buffers) into `out`'s columns.
+    pub fn fill_sky(&self, out: TileOut) {
+        let (tw, w) = (out.w as usize, out.width as usize);
+        let sky = pack(self.sky).to_le_bytes();
+        for y in 0..out.rows as usize {
+            let o = y * w + out.x0 as usize;
+            if !out.depth.is_empty() {
+                out.depth[o..o + tw].fill(f32::INFINITY);
+                out.object[o..o + tw].fill(super::Frame::MISS);
+            }
+            for px in out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4) {
+                px.copy_from_slice(&sky);
+            }
+        }
+    }
+
     /// Write the tile whose G-buffer is `gb` into `out`: row copies, a debug view, or sky for a tile
     /// that meets no object.
     pub fn resolve_tile(&self, gb: &GBuffer, out: TileOut) {
         let (tw, w) = (out.w as usize, out.width as usize);
         if gb.sky_only {
-            let sky = pack(self.sky).to_le_bytes();
-            for y in 0..out.rows as usize {
-                let o = y * w + out.x0 as usize;
-                if !out.depth.is_empty() {
-                    out.depth[o..o + tw].fill(f32::INFINITY);
-                    out.object[o..o + tw].fill(super::Frame::MISS);
-                }
-                for px in out.rgba[o * 4..(o + tw) * 4].chunks_exact_mut(4) {
-                    px.copy_from_slice(&sky);
-                }
-            }
+            self.fill_sky(out);
             return;
         }
         for y in 0..out.rows as usize {
