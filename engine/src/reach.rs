@@ -221,9 +221,8 @@ pub fn infinite_cylinder<L: Lane>(
 /// polarity `+` (outside) where `|Q + s·W|` first falls to `R + c0 + c1·s`, for `−` (inside)
 /// where it first rises to `R − c0 − c1·s`. Squared, either is a quadratic `a·s² + 2b·s + c = 0`
 /// (`a = ww − c1²`, `c` the sign of the point's margin now) whose first positive root is taken
-/// in the form without cancellation (`c / (√(b² − ac) ∓ b)`), from below (a reciprocal from
-/// below). 0 where the point is not above the threshold now, infinite where an outside ray never
-/// meets it.
+/// in a form without cancellation, from below (a reciprocal from below). 0 where the point is not above the threshold now, infinite where an outside ray never
+/// meets it (and is clear of it beyond rounding).
 ///
 /// Inside, `c < 0`: as `s` grows, the threshold radius shrinks to 0 at `R0 / c1` while `|Q +
 /// s·W|` stays at least 0, so a crossing comes first, at the one root with `b + √(b² − ac) > 0`.
@@ -234,23 +233,38 @@ pub fn infinite_cylinder<L: Lane>(
 pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>) -> L {
     let (zero, k) = (L::splat(0.0), L::splat);
     let a = ww - ray.c1 * ray.c1;
+    // Each root in whichever of its two forms adds terms of one sign (`(−b ± √D) / a` or `c /
+    // (−b ∓ √D)`), so neither cancels.
     if neg {
         let r0 = k(radius) - ray.c0;
         let b = qw + r0 * ray.c1;
         let c = qq - r0 * r0;
-        let den = b + (b * b - a * c).max(zero).sqrt();
-        let s = -c * den.recip_below();
-        let inside = c.cmp_lt(zero) & r0.cmp_gt(zero);
-        L::select(inside & den.cmp_gt(zero), s, zero)
+        let sq = (b * b - a * c).max(zero).sqrt();
+        // The root `(√D − b) / a`, as `−c / (b + √D)` where `b ≥ 0`.
+        let s = L::select(
+            b.cmp_ge(zero),
+            L::select((b + sq).cmp_gt(zero), -c * (b + sq).recip_below(), zero),
+            L::select(a.cmp_gt(zero), (sq - b) * a.recip_below(), zero),
+        );
+        L::select(c.cmp_lt(zero) & r0.cmp_gt(zero), s, zero)
     } else {
         let r1 = k(radius) + ray.c0;
         let b = qw - r1 * ray.c1;
         let c = qq - r1 * r1;
         let disc = b * b - a * c;
-        let den = disc.max(zero).sqrt() - b;
-        let s = L::select(den.cmp_gt(zero), c * den.recip_below(), zero);
+        let sq = disc.max(zero).sqrt();
+        // The root `c / (√D − b)`, as `(b + √D) / −a` where `b ≥ 0` (then only `a < 0` has one).
+        let s = L::select(
+            b.cmp_lt(zero),
+            c * (sq - b).recip_below(),
+            L::select(a.cmp_lt(zero), (b + sq) * (-a).recip_below(), zero),
+        );
         let ahead = a.cmp_lt(zero) | (disc.cmp_ge(zero) & b.cmp_lt(zero));
-        let s = L::select(ahead, s, L::splat(f32::INFINITY));
+        // Never met: certified all the way, but only where `c > 0` is beyond rounding (a point
+        // on the threshold by a hair, moving off, is left to the line).
+        let clear = c.cmp_gt(qq * k(1e-5));
+        let never = L::select(clear, L::splat(f32::INFINITY), zero);
+        let s = L::select(ahead, s, never);
         L::select(c.cmp_gt(zero), s, zero)
     }
 }
@@ -435,7 +449,11 @@ mod tests {
                     prop_assert!(reach as f64 <= s + tol(s), "reach {reach} passes the crossing at {s}");
                     prop_assert!(reach as f64 >= 0.998 * s - tol(s), "reach {reach} short of the crossing at {s}");
                 }
-                None => prop_assert!(reach >= 3000.0, "reach {reach}, never crossed"),
+                // (A point on the threshold within rounding is left to the line.)
+                None if signed(v, neg) - c0 > 1e-3 => {
+                    prop_assert!(reach >= 3000.0, "reach {reach}, never crossed")
+                }
+                None => {}
             }
             // Every lane type gives the same reach, up to its reciprocal from below.
             let s8 = crate::primitive::f32x8::splat;
