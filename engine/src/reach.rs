@@ -221,12 +221,13 @@ pub fn infinite_cylinder<L: Lane>(
 /// polarity `+` (outside) where `|Q + s·W|` first falls to `R + c0 + c1·s`, for `−` (inside)
 /// where it first rises to `R − c0 − c1·s`. Squared, either is a quadratic `a·s² + 2b·s + c = 0`
 /// (`a = ww − c1²`, `c` the sign of the point's margin now) whose first positive root is taken
-/// in a form without cancellation, from below (a reciprocal from below). 0 where the point is not above the threshold now, infinite where an outside ray never
-/// meets it (and is clear of it beyond rounding).
+/// in a form without cancellation, from below (a reciprocal from below). 0 where the point is
+/// not above the threshold now, infinite where an outside ray never meets it (and is clear of
+/// it beyond rounding).
 ///
 /// Inside, `c < 0`: as `s` grows, the threshold radius shrinks to 0 at `R0 / c1` while `|Q +
-/// s·W|` stays at least 0, so a crossing comes first, at the one root with `b + √(b² − ac) > 0`.
-/// Outside, `c > 0` and the threshold only grows: with `a < 0` (it widens faster than the ray
+/// s·W|` stays at least 0, so a crossing comes first, at the root `(√D − b) / a = −c / (b + √D)`
+/// (`D = b² − ac`). Outside, `c > 0` and the threshold only grows: with `a < 0` (it widens faster than the ray
 /// moves across) the roots have opposite signs and the positive one is the crossing; with `a ≥
 /// 0` there is one ahead only if the roots are real and the ray closes in (`b < 0`).
 #[inline(always)]
