@@ -172,13 +172,17 @@ fn images_are_identical_for_one_and_two_threads() {
                 (sb.evals, sb.steps),
                 "{name} {method}: counts differ"
             );
-            // Rendered again into the same frames, the bands start costliest first (by the last
-            // render's times, which differ run to run): the same image and counts.
+            // Rendered again into the same frames, cleared but keeping their bands' times, the
+            // bands start costliest first (by times that differ run to run): every pixel is
+            // written again, the same image and counts.
             for (threads, frame) in [(1, a.clone()), (2, b)] {
                 let mut again = frame;
+                again.rgba.fill(0);
+                again.depth.fill(0.0);
+                again.object.fill(0);
                 let s = draw_into(&scene, &scene.env.camera, method, &mut again, threads);
-                assert_eq!(
-                    again.rgba, a.rgba,
+                assert!(
+                    again == a,
                     "{name} {method}: a second render on {threads} threads differs"
                 );
                 assert_eq!((s.evals, s.steps), (sa.evals, sa.steps), "{name} {method}");
