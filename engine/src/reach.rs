@@ -205,13 +205,14 @@ pub fn infinite_cylinder<L: Lane>(
     let linear = line(signed(v, neg), len2(wa, wb), ray);
     let k = L::splat(sc);
     let (qa, qb) = (qa * k, qb * k);
-    let qq = qa * qa + qb * qb;
-    // Inside (polarity `−`), only lanes inside the shrunk cylinder gain (the seed demo's points
-    // are inside one or two of its three tunnels): none, no quadratic.
-    if neg && !L::any(qq.cmp_lt(square(L::splat(r * sc) - ray.c0))) {
-        return linear;
-    }
-    let exact = chord(qq, qa * wa + qb * wb, wa * wa + wb * wb, r * sc, neg, ray);
+    let exact = chord(
+        qa * qa + qb * qb,
+        qa * wa + qb * wb,
+        wa * wa + wb * wb,
+        r * sc,
+        neg,
+        ray,
+    );
     // (A NaN in the quadratic's reach leaves the line's.)
     exact.max(linear)
 }
@@ -238,8 +239,14 @@ pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>)
     // (−b ∓ √D)`), so neither cancels.
     if neg {
         let r0 = k(radius) - ray.c0;
-        let b = qw + r0 * ray.c1;
         let c = qq - r0 * r0;
+        let inside = c.cmp_lt(zero) & r0.cmp_gt(zero);
+        // Only lanes inside the shrunk surface gain (the seed demo's points are inside one or two
+        // of its three tunnels): none, no quadratic.
+        if !L::any(inside) {
+            return zero;
+        }
+        let b = qw + r0 * ray.c1;
         let sq = (b * b - a * c).max(zero).sqrt();
         // The root `(√D − b) / a`, as `−c / (b + √D)` where `b ≥ 0`.
         let s = L::select(
@@ -247,7 +254,7 @@ pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>)
             L::select((b + sq).cmp_gt(zero), -c * (b + sq).recip_below(), zero),
             L::select(a.cmp_gt(zero), (sq - b) * a.recip_below(), zero),
         );
-        L::select(c.cmp_lt(zero) & r0.cmp_gt(zero), s, zero)
+        L::select(inside, s, zero)
     } else {
         let r1 = k(radius) + ray.c0;
         let b = qw - r1 * ray.c1;
@@ -268,11 +275,6 @@ pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>)
         let s = L::select(ahead, s, never);
         L::select(c.cmp_gt(zero), s, zero)
     }
-}
-
-#[inline(always)]
-fn square<L: Lane>(x: L) -> L {
-    x * x
 }
 
 #[inline(always)]
