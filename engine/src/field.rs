@@ -11,16 +11,17 @@
 //! `Field::scan_reach` adds the union's [reach](crate::reach) along a ray to the same scan.
 //!
 //! [`Field::nearest4`] and [`Field::nearest16`] are the batch forms of [`Field::nearest`] for four and
-//! sixteen points (packets of rays, or the probes of their normals, in the marcher), written once with it over a [`Lane`]: an object is skipped
+//! sixteen points (packets of rays in the marcher), written once with it over a [`Lane`]: an object is skipped
 //! only where its box prunes it for all four lanes, and since a pruned object is never nearer than the
 //! best found, every lane's distance and object equal `nearest` at that lane's point, bit for bit.
 
 use crate::bounds::Aabb32;
+use crate::dual::Dual;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, Lane, V3};
 use crate::reach::{self, Ray};
 use crate::scene::Scene;
 use crate::shape::Material;
-use crate::tape::{self, Tape, TapeLane};
+use crate::tape::{self, GradLane, Tape, TapeLane};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -161,13 +162,6 @@ impl Field {
         (d, who.to_array().map(|w| w as Local))
     }
 
-    /// Object `i`'s box, `[centre, half-extent]` (an infinite half-extent for an unbounded
-    /// object): its field is at least the box's signed distance.
-    #[inline(always)]
-    pub(crate) fn bounding_box(&self, i: Local) -> [Vec3; 2] {
-        self.boxes[i as usize]
-    }
-
     /// [`Field::nearest`] at one point per lane, for any lane type: per lane, exactly the distance
     /// and object `nearest` gives at that point (objects as lanes, see [`FieldLane`]).
     #[inline(always)]
@@ -206,6 +200,19 @@ impl Field {
             who = L::keep(nearer, i, who);
         }
         (best, who)
+    }
+
+    /// Object `i`'s field at the lanes of `p` (exactly [`Field::scan`] over that object alone)
+    /// with its gradient: the surface normal, from one evaluation of its gradient tree.
+    #[inline(always)]
+    pub(crate) fn gradient<L: GradLane>(&self, p: V3<L>, i: Local) -> Dual<L> {
+        let i = i as usize;
+        let f = self.objects[i].tape.gradient_lanes(p);
+        if self.tight[i] {
+            return f;
+        }
+        let [c, h] = self.boxes[i];
+        f.max(crate::gradient::cuboid(p - V3::splat(c), h))
     }
 
     /// [`Field::scan`] (the same distance and object, bit for bit) and the [reach](crate::reach)

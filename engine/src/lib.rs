@@ -19,7 +19,9 @@
 pub mod bounds;
 pub mod bvh;
 pub mod camera;
+pub mod dual;
 pub mod field;
+pub mod gradient;
 pub mod outline;
 pub mod primitive;
 pub mod query;

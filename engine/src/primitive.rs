@@ -62,6 +62,19 @@ pub trait Lane:
     /// `1 − 2⁻¹¹`; `f32` divides (the correctly rounded quotient, within half an ulp).
     fn recip_below(self) -> Self;
 
+    /// `√(x² + y²)`, summed left to right: the formulas' lengths go through this (and
+    /// [`Lane::hypot3`]) so that a [`crate::dual::Dual`] can take their derivative in one step
+    /// rather than through each square.
+    #[inline(always)]
+    fn hypot2(x: Self, y: Self) -> Self {
+        (x * x + y * y).sqrt()
+    }
+    /// `√(x² + y² + z²)`, summed left to right (as [`Lane::hypot2`]).
+    #[inline(always)]
+    fn hypot3(x: Self, y: Self, z: Self) -> Self {
+        (x * x + y * y + z * z).sqrt()
+    }
+
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).
     #[inline(always)]
     fn clamp(self, lo: f32, hi: f32) -> Self {
@@ -253,7 +266,7 @@ impl<L: Lane> V3<L> {
     }
     #[inline(always)]
     pub fn length(self) -> L {
-        self.dot(self).sqrt()
+        L::hypot3(self.x, self.y, self.z)
     }
     #[inline(always)]
     pub fn abs(self) -> Self {
@@ -355,7 +368,7 @@ fn k<L: Lane>(v: f32) -> L {
 /// Length of `(x, y)`.
 #[inline(always)]
 fn len2<L: Lane>(x: L, y: L) -> L {
-    (x * x + y * y).sqrt()
+    L::hypot2(x, y)
 }
 
 /// Sphere of radius `r`.

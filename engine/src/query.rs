@@ -11,6 +11,7 @@
 use crate::bounds::Aabb;
 use crate::bvh::Bvh;
 use crate::field::{Field, Local};
+use crate::primitive::V3;
 use crate::scene::Scene;
 use glam::{DVec3, Vec3};
 
@@ -21,9 +22,6 @@ pub const SEARCH_RADIUS: f32 = 4.0;
 /// Contact tolerance of sweeps (metres): a sweep stops once a sphere is closer than this to a surface
 /// it is moving into.
 pub const SKIN: f32 = 0.004;
-
-/// Step of the finite differences behind [`Collider::normal`].
-const NORMAL_EPS: f32 = 1e-3;
 
 /// Sphere-tracing steps a ray cast or sweep may take before it gives up (conservatively).
 const MAX_STEPS: usize = 1024;
@@ -119,14 +117,15 @@ impl Collider {
         }
     }
 
+    /// The gradient of the nearest candidate's field at `p` (the gradient of the union where it
+    /// has one), normalised; `+Z` where there is none.
     fn gradient(&self, p: Vec3, c: &Candidates) -> Vec3 {
-        let e = NORMAL_EPS;
-        let d = |o: Vec3| self.eval(p + o, c);
-        let g = Vec3::new(
-            d(Vec3::X * e) - d(-Vec3::X * e),
-            d(Vec3::Y * e) - d(-Vec3::Y * e),
-            d(Vec3::Z * e) - d(-Vec3::Z * e),
-        );
+        let (_, who) = self.field.nearest(p, &c.0);
+        if who as usize >= self.field.objects.len() {
+            return Vec3::Z;
+        }
+        let g = self.field.gradient(V3::new(p.x, p.y, p.z), who).g;
+        let g = Vec3::new(g.x, g.y, g.z);
         if g.is_finite() && g.length_squared() > 1e-20 {
             g.normalize()
         } else {
@@ -143,7 +142,7 @@ impl Collider {
     /// Unit direction of steepest distance increase at `p` (the outward surface normal near a surface;
     /// `+Z` where the field is flat or nothing is within [`SEARCH_RADIUS`]).
     pub fn normal(&self, p: Vec3) -> Vec3 {
-        let c = self.near(p, SEARCH_RADIUS + NORMAL_EPS);
+        let c = self.near(p, SEARCH_RADIUS);
         self.gradient(p, &c)
     }
 

@@ -24,7 +24,7 @@
 //! One traversal builds four closure trees from the same generic code (every leaf and operator is
 //! written once over a [`Lane`]): [`Tape::eval`] for one point in `f32` (single rays, the hot path),
 //! [`Tape::eval4`] for four points at a time in [`f32x4`] lanes, eight in [`f32x8`] lanes and
-//! [`Tape::eval16`] for sixteen in [`f32x16`] lanes (the marcher's pixel packets and normal probes,
+//! [`Tape::eval16`] for sixteen in [`f32x16`] lanes (the marcher's pixel packets,
 //! through [`Tape::eval_lanes`]; inside the tree those sixteen
 //! lanes travel as two halves, [`f32x8x2`], see [`crate::wide16`]). Every lane equals `eval` at that
 //! lane's point bit for bit (same operations in the same order, see [`crate::primitive`]), finite
@@ -35,8 +35,16 @@
 //! compiled for the polarity it has under the subtractions above it, leaves with directional
 //! bounds (planes, boxes, cylinders) give their lines, and smooth blends, mirrors and repetitions
 //! their ball. Their values equal the value trees' bit for bit.
+//!
+//! Three more trees return each value with its gradient ([`Tape::gradient_lanes`], on `f32`,
+//! [`f32x4`] and [`f32x8`]; see [`crate::dual`]): the surface normals, one evaluation where
+//! finite differences took three. A leaf takes its formula's gradient (written out for the common
+//! primitives in [`crate::gradient`]) back through its map, and operators join them as they join
+//! values, on [`Dual`] lanes. Seed demo `cone-lerp` 33.45M → 32.07M instructions per frame.
 
 use crate::bounds::{shape_bounds, Aabb32};
+use crate::dual::Dual;
+use crate::gradient as grad;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, f32x8x2, Lane, M3, V3};
 use crate::reach::{self, Ray};
 use crate::shape::{Node, Shape, ShapeError};
@@ -53,6 +61,9 @@ type Sdf<L> = Arc<dyn Fn(L, L, L) -> L + Send + Sync>;
 /// with.
 type Reach<L> = Arc<dyn Fn(L, L, L, &Ray<L>) -> (L, L) + Send + Sync>;
 
+/// The value with its gradient (see [`crate::dual`]).
+type Grad<L> = Arc<dyn Fn(L, L, L) -> Dual<L> + Send + Sync>;
+
 /// A compiled shape: call [`Tape::eval`] (one point) or [`Tape::eval4`] (four).
 #[derive(Clone)]
 pub struct Tape {
@@ -65,6 +76,10 @@ pub struct Tape {
     r4: Reach<f32x4>,
     r8: Reach<f32x8>,
     r16: Reach<f32x8x2>,
+    /// The gradient trees, on the lane types that have them (see [`GradLane`]).
+    d: Grad<f32>,
+    d4: Grad<f32x4>,
+    d8: Grad<f32x8>,
     /// The same leaf as data, when this tape is a plain leaf: operators over leaves evaluate them
     /// inline rather than through a closure call each (see [`Inline`]).
     inline: Option<Arc<Inline>>,
@@ -85,6 +100,9 @@ impl Default for Tape {
                 let inf = f32x8x2::splat(f32::INFINITY);
                 (inf, inf)
             }),
+            d: Arc::new(|_, _, _| Dual::constant(f32::INFINITY)),
+            d4: Arc::new(|_, _, _| Dual::constant(f32x4::splat(f32::INFINITY))),
+            d8: Arc::new(|_, _, _| Dual::constant(f32x8::splat(f32::INFINITY))),
             inline: None,
         }
     }
@@ -120,6 +138,12 @@ impl Tape {
     #[inline(always)]
     pub fn eval_lanes<L: TapeLane>(&self, p: V3<L>) -> L {
         L::eval_tape(self, p.x, p.y, p.z)
+    }
+
+    /// The distance bound at the lanes of `p` (exactly [`Tape::eval_lanes`]) with its gradient.
+    #[inline(always)]
+    pub fn gradient_lanes<L: GradLane>(&self, p: V3<L>) -> Dual<L> {
+        L::grad_tape(self, p.x, p.y, p.z)
     }
 
     /// The distance bound at `p` (exactly [`Tape::eval`]) and its [reach](crate::reach) along
@@ -196,6 +220,29 @@ tape_lane!(f32x8, wide f32x8, tree f8, reach r8);
 tape_lane!(f32x16, wide f32x16, tree f16, reach r16);
 tape_lane!(f32x8x2, wide f32x16, tree f16, reach r16);
 
+/// The lane types a [`Tape`] has gradient trees for: `f32`, [`f32x4`] and [`f32x8`]. (On sixteen
+/// lanes a value with its gradient would be eight vectors, more than the registers hold: take
+/// two halves.)
+pub trait GradLane: TapeLane {
+    /// Run the tape's gradient tree for this lane type.
+    fn grad_tape(t: &Tape, x: Self, y: Self, z: Self) -> Dual<Self>;
+}
+
+macro_rules! grad_lane {
+    ($t:ty, tree $d:ident) => {
+        impl GradLane for $t {
+            #[inline(always)]
+            fn grad_tape(t: &Tape, x: $t, y: $t, z: $t) -> Dual<$t> {
+                (t.$d)(x, y, z)
+            }
+        }
+    };
+}
+
+grad_lane!(f32, tree d);
+grad_lane!(f32x4, tree d4);
+grad_lane!(f32x8, tree d8);
+
 /// A finite grid of copies of one child.
 struct Repeat {
     spacing: Vec3,
@@ -248,6 +295,9 @@ pub fn compile(shape: &Shape, origin: DVec3) -> Result<Tape, ShapeError> {
 trait Formula: Clone + Send + Sync + 'static {
     fn at<L: TapeLane>(&self, q: V3<L>) -> L;
 
+    /// The value (exactly [`Formula::at`]) with its gradient in the leaf's frame.
+    fn grad<L: GradLane>(&self, q: V3<L>) -> Dual<L>;
+
     /// The [reach](crate::reach) of this leaf with value `v` (in world units: the formula at `q`
     /// times the distance scale `sc`) along the ray's direction `w` in the leaf's frame, times
     /// `sc` (the rate of change of a formula's term per unit along the ray, before `sc`). Unless
@@ -262,7 +312,8 @@ trait Formula: Clone + Send + Sync + 'static {
 /// Declare a [`Formula`] per leaf: a struct of its parameters and its body (which sees them by
 /// reference), and optionally its reach.
 macro_rules! formulas {
-    ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr
+    ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr,
+        grad |$gq:ident| $grad:expr
         $(, reach |$this:ident, $rq:ident, $rw:ident, $rs:ident, $rv:ident, $rn:ident, $rr:ident| $reach:expr)?;)*) => {$(
         #[derive(Clone)]
         struct $name { $($f: $t),* }
@@ -271,6 +322,11 @@ macro_rules! formulas {
             fn at<L: TapeLane>(&self, $q: V3<L>) -> L {
                 let $name { $($f),* } = self;
                 $body
+            }
+            #[inline(always)]
+            fn grad<L: GradLane>(&self, $gq: V3<L>) -> Dual<L> {
+                let $name { $($f),* } = self;
+                $grad
             }
             $(
             #[inline(always)]
@@ -286,38 +342,62 @@ macro_rules! formulas {
 }
 
 formulas! {
-    Sphere(r: f32) => |q| prim::sphere(q, *r),
+    Sphere(r: f32) => |q| prim::sphere(q, *r), grad |q| grad::sphere(q, *r),
         reach |s, q, w, sc, v, neg, ray| reach::sphere(q, w, s.r, sc, v, neg, ray);
-    Cuboid(h: Vec3) => |q| prim::cuboid(q, *h),
+    Cuboid(h: Vec3) => |q| prim::cuboid(q, *h), grad |q| grad::cuboid(q, *h),
         reach |s, q, w, sc, v, neg, ray| reach::cuboid(q, w, s.h, sc, v, neg, ray);
     // Inside a round box is not inside its box's slabs' corners: its ball there.
     RoundBox(h: Vec3, r: f32) => |q| prim::round_box(q, *h, *r),
+        grad |q| grad::round_box(q, *h, *r),
         reach |s, q, w, sc, v, neg, ray| if neg {
             reach::ball(v, neg, ray)
         } else {
             reach::cuboid(q, w, s.h, sc, v, neg, ray)
         };
-    Capsule(a: Vec3, b: Vec3, r: f32) => |q| prim::capsule(q, *a, *b, *r);
-    Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h),
+    Capsule(a: Vec3, b: Vec3, r: f32) => |q| prim::capsule(q, *a, *b, *r),
+        grad |q| grad::capsule(q, *a, *b, *r);
+    Cylinder(r: f32, h: f32) => |q| prim::cylinder(q, *r, *h), grad |q| grad::cylinder(q, *r, *h),
         reach |s, q, w, sc, v, neg, ray| reach::cylinder(q, w, s.r, s.h, sc, v, neg, ray);
     InfiniteCylinderX(r: f32) => |q| prim::infinite_cylinder(q, 0, *r),
+        grad |q| grad::infinite_cylinder(q, 0, *r),
         reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 0, s.r, sc, v, neg, ray);
     InfiniteCylinderY(r: f32) => |q| prim::infinite_cylinder(q, 1, *r),
+        grad |q| grad::infinite_cylinder(q, 1, *r),
         reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 1, s.r, sc, v, neg, ray);
     InfiniteCylinderZ(r: f32) => |q| prim::infinite_cylinder(q, 2, *r),
+        grad |q| grad::infinite_cylinder(q, 2, *r),
         reach |s, q, w, sc, v, neg, ray| reach::infinite_cylinder(q, w, 2, s.r, sc, v, neg, ray);
-    Torus(a: f32, b: f32) => |q| prim::torus(q, *a, *b);
-    Cone(h: f32, r1: f32, r2: f32) => |q| prim::cone(q, *h, *r1, *r2);
+    Torus(a: f32, b: f32) => |q| prim::torus(q, *a, *b), grad |q| grad::torus(q, *a, *b);
+    Cone(h: f32, r1: f32, r2: f32) => |q| prim::cone(q, *h, *r1, *r2),
+        grad |q| grad::cone(q, *h, *r1, *r2);
     // Per flagged axis |x|, others unchanged (the flags are fixed per node, so the branches predict).
     Mirror(axes: [bool; 3], child: Tape) => |q| {
         let m = |on: bool, v: L| if on { v.abs() } else { v };
         L::eval_tape(child, m(axes[0], q.x), m(axes[1], q.y), m(axes[2], q.z))
-    };
+    },
+        // The child's gradient at the mirrored point, each flagged axis's part turned back
+        // where the point was mirrored (the derivative of |x|, as on `Dual` lanes).
+        grad |q| {
+            let m = |on: bool, v: L| if on { v.abs() } else { v };
+            let d = child.gradient_lanes(V3::new(m(axes[0], q.x), m(axes[1], q.y), m(axes[2], q.z)));
+            let back = |on: bool, p: L, g: L| {
+                if on {
+                    L::select(p.cmp_lt(L::splat(0.0)), -g, g)
+                } else {
+                    g
+                }
+            };
+            Dual {
+                v: d.v,
+                g: V3::new(back(axes[0], q.x, d.g.x), back(axes[1], q.y, d.g.y), back(axes[2], q.z, d.g.z)),
+            }
+        };
     // On the widest lanes: its long formula runs in one closure (city block 0.89–0.96x and
     // colonnade 0.95x frame time against halves).
     Repeated(rep: Arc<Repeat>) => |q| {
         L::from_wide(rep.eval(V3::new(q.x.to_wide(), q.y.to_wide(), q.z.to_wide())))
-    };
+    },
+        grad |q| rep.grad(q);
 }
 
 /// The leaf formulas without children, as one type: what an operator can evaluate inline.
@@ -426,12 +506,89 @@ impl Inline {
             Some(s) => d * L::splat(s),
         }
     }
+
+    /// The value (exactly [`Inline::at`]) with its gradient, as [`leaf_grad`]'s closure.
+    #[inline(always)]
+    fn grad<L: GradLane>(&self, x: L, y: L, z: L) -> Dual<L> {
+        let d = on_basic!(&self.formula, f => f.grad(self.local(x, y, z)));
+        let d = match self.map {
+            Map::Affine(m, _) => back(m, d),
+            _ => d,
+        };
+        match self.scale {
+            None => d,
+            Some(s) => scaled(d, s),
+        }
+    }
+}
+
+/// A gradient `d` taken in a leaf's frame `q = m·p + t`, by `p` instead: `mᵀ` times it.
+#[inline(always)]
+fn back<L: Lane>(m: glam::Mat3, d: Dual<L>) -> Dual<L> {
+    let row = |c: Vec3| V3::splat(c).dot(d.g);
+    Dual {
+        v: d.v,
+        g: V3::new(row(m.x_axis), row(m.y_axis), row(m.z_axis)),
+    }
+}
+
+/// `d` times the distance scale `s` (the value as the value trees scale it).
+#[inline(always)]
+fn scaled<L: Lane>(d: Dual<L>, s: f32) -> Dual<L> {
+    let s = L::splat(s);
+    Dual {
+        v: d.v * s,
+        g: d.g * s,
+    }
 }
 
 /// An operator's operand: its closure, and the leaf itself when it is one (evaluated inline).
 struct Operand<L> {
     f: Sdf<L>,
     leaf: Option<Arc<Inline>>,
+}
+
+/// An operator's operand in a gradient tree, as [`Operand`].
+struct GradOperand<L> {
+    d: Grad<L>,
+    leaf: Option<Arc<Inline>>,
+}
+
+impl<L: GradLane> GradOperand<L> {
+    #[inline(always)]
+    fn at(&self, x: L, y: L, z: L) -> Dual<L> {
+        match &self.leaf {
+            Some(l) => l.grad(x, y, z),
+            None => (self.d)(x, y, z),
+        }
+    }
+}
+
+/// The operands' values with their gradients at one point, joined in order by `join` (leaves
+/// evaluated inline), as [`fold`].
+#[inline(always)]
+fn fold_grad<L: GradLane>(
+    cs: &[GradOperand<L>],
+    x: L,
+    y: L,
+    z: L,
+    join: impl Fn(Dual<L>, Dual<L>) -> Dual<L>,
+) -> Dual<L> {
+    let mut acc = cs[0].at(x, y, z);
+    for c in &cs[1..] {
+        acc = join(acc, c.at(x, y, z));
+    }
+    acc
+}
+
+/// The operands `cs` with their gradient closures for one lane type.
+fn grad_operands<L>(cs: &[Tape], d: impl Fn(&Tape) -> Grad<L>) -> Vec<GradOperand<L>> {
+    cs.iter()
+        .map(|c| GradOperand {
+            d: d(c),
+            leaf: c.inline.clone(),
+        })
+        .collect()
 }
 
 /// An operator's operand in a reach tree, as [`Operand`].
@@ -501,6 +658,25 @@ fn leaf_lanes<L: TapeLane, F: Formula>(f: F, p: &Pending) -> Sdf<L> {
     }
 }
 
+/// [`leaf_lanes`] with the leaf's gradient (the value the same, bit for bit): the formula's
+/// gradient, taken back through the linear part of the map, times the distance scale.
+fn leaf_grad<L: GradLane, F: Formula>(f: F, p: &Pending) -> Grad<L> {
+    let (s, t, _, tl, _) = map_lanes::<L>(p);
+    let m = p.m.as_mat3();
+    let ml = M3::splat(m);
+    let v = V3::new;
+    match (p.pure_translation, t == Vec3::ZERO, s == 1.0) {
+        (true, true, true) => Arc::new(move |x, y, z| f.grad(v(x, y, z))),
+        (true, true, false) => Arc::new(move |x, y, z| scaled(f.grad(v(x, y, z)), s)),
+        (true, false, true) => Arc::new(move |x, y, z| f.grad(v(x, y, z) + tl)),
+        (true, false, false) => Arc::new(move |x, y, z| scaled(f.grad(v(x, y, z) + tl), s)),
+        (false, _, true) => Arc::new(move |x, y, z| back(m, f.grad(ml * v(x, y, z) + tl))),
+        (false, _, false) => {
+            Arc::new(move |x, y, z| scaled(back(m, f.grad(ml * v(x, y, z) + tl)), s))
+        }
+    }
+}
+
 /// [`leaf_lanes`] with the leaf's reach for polarity `neg` (the value is the same, bit for bit:
 /// the same map, specialised the same way). The ray's direction goes through the linear part of
 /// the map and the distance scale.
@@ -537,7 +713,10 @@ fn leaf<F: Formula>(f: F, p: &Pending, neg: bool) -> Tape {
         r: leaf_reach(f.clone(), p, neg),
         r4: leaf_reach(f.clone(), p, neg),
         r8: leaf_reach(f.clone(), p, neg),
-        r16: leaf_reach(f, p, neg),
+        r16: leaf_reach(f.clone(), p, neg),
+        d: leaf_grad(f.clone(), p),
+        d4: leaf_grad(f.clone(), p),
+        d8: leaf_grad(f, p),
         inline: None,
     }
 }
@@ -636,6 +815,16 @@ fn plane_lanes<L: TapeLane>(nn: Vec3, h: f32, sc: f32) -> Sdf<L> {
     }
 }
 
+/// [`plane_lanes`] with its gradient, `sc·nn` everywhere.
+fn plane_grad<L: TapeLane>(nn: Vec3, h: f32, sc: f32) -> Grad<L> {
+    let value = plane_lanes::<L>(nn, h, sc);
+    let g = V3::splat(nn * sc);
+    Arc::new(move |x, y, z| Dual {
+        v: value(x, y, z),
+        g,
+    })
+}
+
 /// [`plane_lanes`] with its reach for polarity `neg`: the plane's value changes at `sc·|n·u|`
 /// along the ray, so a ray is certified up to where it could meet the plane.
 fn plane_reach<L: TapeLane>(nn: Vec3, h: f32, sc: f32, neg: bool) -> Reach<L> {
@@ -705,6 +894,51 @@ impl Op {
             Op::SmoothSubtract(r) => {
                 let [a, b] = two(cs);
                 let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
+                    prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r)
+                })
+            }
+        }
+    }
+
+    /// The operator's value (exactly [`Op::build`]'s) with its gradient, over the children's
+    /// (`cs`): the same operations on [`Dual`] lanes, in the same order.
+    fn build_grad<L: GradLane>(&self, mut cs: Vec<GradOperand<L>>, shift: Option<Vec3>) -> Grad<L> {
+        let sh = Shift::new(shift);
+        match *self {
+            Op::Min => Arc::new(move |x, y, z| {
+                let (x, y, z) = sh.apply(x, y, z);
+                fold_grad(&cs, x, y, z, Lane::min)
+            }),
+            Op::Max => Arc::new(move |x, y, z| {
+                let (x, y, z) = sh.apply(x, y, z);
+                fold_grad(&cs, x, y, z, Lane::max)
+            }),
+            Op::Subtract => {
+                let b = cs.split_off(1);
+                let a = cs.pop().expect("a base");
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
+                    a.at(x, y, z).max(-fold_grad(&b, x, y, z, Lane::min))
+                })
+            }
+            Op::SmoothMin(r) => {
+                let [a, b] = two(cs);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
+                    prim::smooth_min(a.at(x, y, z), b.at(x, y, z), r)
+                })
+            }
+            Op::SmoothMax(r) => {
+                let [a, b] = two(cs);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
+                    prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r)
+                })
+            }
+            Op::SmoothSubtract(r) => {
+                let [a, b] = two(cs);
                 Arc::new(move |x, y, z| {
                     let (x, y, z) = sh.apply(x, y, z);
                     prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r)
@@ -793,6 +1027,9 @@ impl Op {
             f4,
             f8,
             f16,
+            d: self.build_grad(grad_operands(&cs, |c| c.d.clone()), shift),
+            d4: self.build_grad(grad_operands(&cs, |c| c.d4.clone()), shift),
+            d8: self.build_grad(grad_operands(&cs, |c| c.d8.clone()), shift),
             inline: None,
         }
     }
@@ -1014,6 +1251,9 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                 r4: plane_reach(nn, h, sc, neg),
                 r8: plane_reach(nn, h, sc, neg),
                 r16: plane_reach(nn, h, sc, neg),
+                d: plane_grad(nn, h, sc),
+                d4: plane_grad(nn, h, sc),
+                d8: plane_grad(nn, h, sc),
                 inline: None,
             }
         }
@@ -1157,6 +1397,21 @@ impl Repeat {
     /// lanes at once, and a neighbour that must be evaluated exactly in some lane is evaluated for
     /// all of them and kept where it applies (so every lane equals the `f32` result bit for bit).
     fn eval<L: TapeLane>(&self, p: V3<L>) -> L {
+        self.eval_with(p, |q| L::eval_tape(&self.child, q.x, q.y, q.z))
+    }
+
+    /// [`Repeat::eval`] with its gradient: the same operations on [`Dual`] lanes, the child's
+    /// gradient from its own tree (the point relative to a copy is the point less a constant,
+    /// so the child's gradient there is the gradient by the point).
+    fn grad<L: GradLane>(&self, p: V3<L>) -> Dual<L> {
+        self.eval_with(Dual::point(p), |q| {
+            self.child.gradient_lanes(V3::new(q.x.v, q.y.v, q.z.v))
+        })
+    }
+
+    /// [`Repeat::eval`] on any lane type, the child evaluated by `child`.
+    #[inline(always)]
+    fn eval_with<L: Lane>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
         let k = L::splat;
         let pa = [p.x, p.y, p.z];
         let inf = k(f32::INFINITY);
@@ -1170,7 +1425,7 @@ impl Repeat {
             |i: usize, o: i32| pa[i] - (own[i] + k(o as f32) - k(self.mid[i])) * k(self.spacing[i]);
         let value = |o: [i32; 3]| {
             let q = V3::new(rel(0, o[0]), rel(1, o[1]), rel(2, o[2]));
-            let c = L::eval_tape(&self.child, q.x, q.y, q.z);
+            let c = child(q);
             c.max(prim::cuboid(q - V3::splat(self.box_centre), self.box_half))
         };
         // Distance along axis `i` to the box of the copy at `own + o`, infinite if there is none.
@@ -1272,7 +1527,7 @@ fn by_axis<T>(f: impl Fn(usize) -> T) -> [T; 3] {
 /// contains the point, and the least squared distance to the boxes of the others (infinite if
 /// none), from their per-axis gaps (`gap(axis, offset)`).
 #[inline(always)]
-fn near_copies<L: TapeLane, const N: usize>(
+fn near_copies<L: Lane, const N: usize>(
     w: [i32; 3],
     gap: &impl Fn(usize, i32) -> L,
     value: &impl Fn([i32; 3]) -> L,

@@ -970,3 +970,65 @@ fn inline_leaves_equal_their_closures_bit_for_bit() {
         }
     }
 }
+
+/// The gradient trees (the surface normals): for every shape of [`varied_shapes`], the value
+/// with the gradient equals the value tree's bit for bit, on `f32` and on four and eight lanes,
+/// every lane's gradient equals the `f32` one bit for bit, and the gradient agrees with a central
+/// difference of the value tree wherever the field is smooth over it (its one-sided differences
+/// agree); those points are most of them.
+#[test]
+fn gradient_trees_equal_the_value_trees_and_their_central_differences() {
+    use engine::dual::Dual;
+    let mut rng = Rng(33);
+    for (name, s, origin) in varied_shapes() {
+        let tape = compile(&s, origin).unwrap();
+        let one = |p: Vec3| tape.gradient_lanes(V3::new(p.x, p.y, p.z));
+        let (mut smooth, mut all) = (0, 0);
+        for _ in 0..300 {
+            let ps = [0; 2].map(|_| packet(&mut rng, 1.0));
+            let ps = ps.as_flattened();
+            for &p in ps {
+                let d = one(p);
+                assert_eq!(d.v.to_bits(), tape.eval(p).to_bits(), "{name} at {p}");
+                let f = |p: Vec3| tape.eval(p) as f64;
+                let h = 1e-3f32;
+                let (mut ok, mut fd) = (true, [0.0; 3]);
+                for (a, e) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().enumerate() {
+                    let (fp, f0, fm) = (f(p + e * h), f(p), f(p - e * h));
+                    let (fwd, back) = ((fp - f0) / h as f64, (f0 - fm) / h as f64);
+                    ok &= (fwd - back).abs() < 1e-2;
+                    fd[a] = (fp - fm) / (2.0 * h as f64);
+                }
+                all += 1;
+                if ok && d.v.is_finite() {
+                    smooth += 1;
+                    let g = [d.g.x, d.g.y, d.g.z];
+                    for a in 0..3 {
+                        assert!(
+                            (g[a] as f64 - fd[a]).abs() < 2e-2,
+                            "{name} at {p}: gradient {g:?}, central difference {fd:?}"
+                        );
+                    }
+                }
+            }
+            // Lanes: each equals the `f32` gradient at its point, bit for bit.
+            let bits = |d: Dual<f32>| [d.v, d.g.x, d.g.y, d.g.z].map(f32::to_bits);
+            let c8 = |f: fn(&Vec3) -> f32| f32x8::new(std::array::from_fn(|k| f(&ps[k])));
+            let d8 = tape.gradient_lanes(V3::new(c8(|p| p.x), c8(|p| p.y), c8(|p| p.z)));
+            let c4 = |f: fn(&Vec3) -> f32| f32x4::new(std::array::from_fn(|k| f(&ps[k])));
+            let d4 = tape.gradient_lanes(V3::new(c4(|p| p.x), c4(|p| p.y), c4(|p| p.z)));
+            for (k, &p) in ps.iter().enumerate() {
+                let lane8 = [d8.v, d8.g.x, d8.g.y, d8.g.z].map(|v| v.to_array()[k].to_bits());
+                assert_eq!(lane8, bits(one(p)), "{name}: eight lanes at {p}");
+                if k < 4 {
+                    let lane4 = [d4.v, d4.g.x, d4.g.y, d4.g.z].map(|v| v.to_array()[k].to_bits());
+                    assert_eq!(lane4, bits(one(p)), "{name}: four lanes at {p}");
+                }
+            }
+        }
+        assert!(
+            smooth * 10 > all * 7,
+            "{name}: {smooth} of {all} points smooth"
+        );
+    }
+}

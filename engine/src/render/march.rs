@@ -448,26 +448,9 @@ fn fog_plane_row(
     }
 }
 
-/// Per axis, the offset of a normal's probe from a hit `p` on an object with bounding box `[c,
-/// half]` (centre, half-extent), for probe distance `h`: `+h` (a forward difference), or `−h` (a
-/// backward one) where the forward probe would leave the box and the backward one would not.
-///
-/// The probes evaluate the hit object alone, so a forward probe past the end of a box measures
-/// the field round its edge: the normal bends there, and where two boxes meet flush (wall
-/// segments side by side, a door's lintel beside the wall) every hit within `h` of the joint
-/// showed as a dark line. Inside the box the object's own surface continues.
-#[inline(always)]
-fn probe_offsets<L: Lane>(p: V3<L>, h: L, [c, half]: [Vec3; 2]) -> V3<L> {
-    let axis = |p: L, c: f32, half: f32| {
-        let (lo, hi) = (L::splat(c - half), L::splat(c + half));
-        L::select((p + h).cmp_gt(hi) & (p - h).cmp_ge(lo), -h, h)
-    };
-    V3::new(
-        axis(p.x, c.x, half.x),
-        axis(p.y, c.y, half.y),
-        axis(p.z, c.z, half.z),
-    )
-}
+/// Evaluations a normal is counted as: one forward-mode gradient evaluation counts as four (a
+/// value and three partial derivatives).
+const GRADIENT_EVALS: u64 = 4;
 
 /// Slope of the cone that also holds every pixel ray's hit band: a pixel ray at axis distance `t` is
 /// at most `t·√(1 + s²)` from the camera, where its epsilon is at most that times
@@ -499,7 +482,7 @@ struct Rays {
     rwho: [f32; MAX_LANES],
 }
 
-/// Which rays of a [`Rays`] the lanes of a normal probe carry (the rays that hit, in as few lanes
+/// Which rays of a [`Rays`] the lanes of a normal's evaluation carry (the rays that hit, in as few lanes
 /// as hold them): lane `k` carries ray `idx[k]` for the first `n` lanes. When the rays are `0..n`
 /// in order (the usual case), moving them in and out of lanes is plain loads and stores and the
 /// spare lanes carry the entries after them (misses, or spare entries, whose directions repeat
@@ -1252,31 +1235,12 @@ impl Marcher<'_, '_> {
         (None, steps)
     }
 
-    /// Finite-difference normal at `p`, a hit on object `who` whose field is `d0` there (offsets
-    /// from [`probe_offsets`]). The probes evaluate that object alone (as a packet's do): the
-    /// normal of the surface hit rather than of another object of the list within the probe
-    /// offset, and one tape instead of a scan of the list (`proc:1` `cone` 0.92x frame time).
-    fn normal(&mut self, p: Vec3, d0: f32, t: f32, dir: Vec3, who: Local) -> Vec3 {
-        let q = self.ctx.quality;
-        let h = (t * self.ctx.view.pixel_size * q.normal_scale).max(q.eps_min);
-        let one = [who];
-        let field = self.ctx.field;
-        let off = probe_offsets(V3::new(p.x, p.y, p.z), h, field.bounding_box(who));
-        self.stats.evals += 3;
-        let probe = |q: Vec3, off: f32| {
-            let g = field.nearest(q, &one).0 - d0;
-            if off < 0.0 {
-                -g
-            } else {
-                g
-            }
-        };
-        let g = Vec3::new(
-            probe(p + Vec3::X * off.x, off.x),
-            probe(p + Vec3::Y * off.y, off.y),
-            probe(p + Vec3::Z * off.z, off.z),
-        );
-        let n = g.normalize_or_zero();
+    /// The normal at `p`, a hit on object `who`: the gradient of that object's field alone (as a
+    /// packet's), from one evaluation of its gradient tree (counted as [`GRADIENT_EVALS`]).
+    fn normal(&mut self, p: Vec3, dir: Vec3, who: Local) -> Vec3 {
+        self.stats.evals += GRADIENT_EVALS;
+        let g = self.ctx.field.gradient(V3::new(p.x, p.y, p.z), who).g;
+        let n = Vec3::new(g.x, g.y, g.z).normalize_or_zero();
         if n == Vec3::ZERO || !n.is_finite() {
             -dir
         } else {
@@ -1316,8 +1280,8 @@ impl Marcher<'_, '_> {
         let (hit, steps) = self.trace(dir, start, list, span.t_far);
         self.stats.steps += steps as u64;
         self.stats.traced += 1;
-        let hit = hit.map(|(t, d, who)| {
-            let normal = self.normal(dir * t, d, t, dir, who);
+        let hit = hit.map(|(t, _, who)| {
+            let normal = self.normal(dir * t, dir, who);
             Hit {
                 t,
                 who,
@@ -1402,8 +1366,8 @@ impl Marcher<'_, '_> {
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
-        // Normals of the rays that hit, of the object each hit alone (three tapes instead of three
-        // scans of the list), per object in as few lanes as hold its rays; and each ray's material.
+        // Normals of the rays that hit, of the object each hit alone (its gradient tree instead of
+        // a scan of the list), per object in as few lanes as hold its rays; and each ray's material.
         // (One lane compare per object picks its rays; a lane that hit nothing keeps `NO_HIT`
         // and no material, and its colour is not used.)
         let objects = &self.ctx.field.objects;
@@ -1680,9 +1644,9 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// Forward-difference normals (as [`Marcher::normal`], bit for bit) of the rays `set` (at most
-    /// `L::N`, all hits on object `who`), three SIMD evaluations of that object for all of them,
-    /// into `out` (per axis, per ray).
+    /// Normals (as [`Marcher::normal`], bit for bit) of the rays `set` (at most `L::N`, all hits
+    /// on object `who`), one gradient evaluation of that object for all of them, into `out` (per
+    /// axis, per ray).
     fn normals_lanes<L: Packet>(
         &mut self,
         rays: &Rays,
@@ -1690,31 +1654,15 @@ impl Marcher<'_, '_> {
         who: Local,
         out: &mut [[f32; MAX_LANES]; 3],
     ) {
-        // Spare lanes probe along the last ray (ignored).
+        // Spare lanes take the gradient along the last ray (ignored).
         let pick = Pick::new(set, rays.found & !set, rays.count, L::N);
-        let q = self.ctx.quality;
-        let ps = self.ctx.view.pixel_size;
         let get = |a: &[f32; MAX_LANES]| pick.get::<L>(a);
-        let (t, d0) = (get(&rays.rt), get(&rays.rd));
-        let h = Lane::max(t * L::splat(ps * q.normal_scale), L::splat(q.eps_min));
+        let t = get(&rays.rt);
         let dir = V3::new(get(&rays.dir[0]), get(&rays.dir[1]), get(&rays.dir[2]));
-        let p = dir * t;
-        let list = [who];
-        let field = self.ctx.field;
-        let off = probe_offsets(p, h, field.bounding_box(who));
-        let zero = L::splat(0.0);
-        let probe = |q: V3<L>, off: L| {
-            let g = field.scan(q, &list).0 - d0;
-            L::select(off.cmp_lt(zero), -g, g)
-        };
-        self.stats.evals += 3 * L::N as u64;
-        let g = V3::new(
-            probe(V3::new(p.x + off.x, p.y, p.z), off.x),
-            probe(V3::new(p.x, p.y + off.y, p.z), off.y),
-            probe(V3::new(p.x, p.y, p.z + off.z), off.z),
-        );
+        self.stats.evals += GRADIENT_EVALS * L::N as u64;
+        let g = L::gradient(self.ctx.field, dir * t, who);
         // glam's `normalize_or_zero`, then the fallback of `normal` for a zero or broken gradient.
-        let inf = L::splat(f32::INFINITY);
+        let (zero, inf) = (L::splat(0.0), L::splat(f32::INFINITY));
         let rcp = L::splat(1.0) / g.length();
         let finite = |v: L| v.abs().cmp_lt(inf);
         let n = g * rcp;

@@ -104,8 +104,6 @@ pub struct Quality {
     pub proved_patch_max: u32,
     /// A quad keeps advancing while `d > (1 + split) · cone radius + eps`; larger splits earlier.
     pub split: f32,
-    /// Normal probe offset in pixel footprints (at least `eps_min`).
-    pub normal_scale: f32,
     /// Side of the square tiles the image is cut into (the largest quad).
     pub tile: u32,
 }
@@ -122,7 +120,6 @@ impl Default for Quality {
             patch_normal_dot: 0.9,
             proved_patch_max: 64,
             split: 0.5,
-            normal_scale: 0.5,
             tile: 32,
         }
     }
@@ -143,7 +140,6 @@ impl Quality {
             patch_normal_dot: f(self.patch_normal_dot, -1.0, 1.0, d.patch_normal_dot),
             proved_patch_max: self.proved_patch_max.min(256),
             split: f(self.split, 0.0, 100.0, d.split),
-            normal_scale: f(self.normal_scale, 1e-3, 100.0, d.normal_scale),
             tile: self.tile.clamp(1, 256),
         }
     }
@@ -248,7 +244,7 @@ impl Frame {
 /// Counters and timings of one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Stats {
-    /// Points at which the field was evaluated (normal probes included).
+    /// Points at which the field was evaluated (a normal's gradient counts as four).
     pub evals: u64,
     /// Marching steps (one per field evaluation while advancing a ray or quad).
     pub steps: u64,

@@ -42,6 +42,9 @@ pub trait Packet:
     fn min_lane(self) -> f32;
     /// `self == o` per lane.
     fn cmp_eq(self, o: Self) -> Self;
+    /// The gradient of object `who`'s field at the lanes of `p` ([`Field::gradient`]; sixteen
+    /// lanes take it as two halves of eight).
+    fn gradient(field: &Field, p: V3<Self>, who: Local) -> V3<Self>;
     /// [`Field::scan_reach`] at the lanes of `p` (with `ray`, the reach too; else the distance
     /// again), skipping each half of the lanes whose bits in `active` are all clear (those lanes
     /// hold no value then, and reach 0; with no bit set, the first four lanes are evaluated):
@@ -138,6 +141,11 @@ impl Packet for f32x4 {
     packet_common!(f32x4, 4);
 
     #[inline(always)]
+    fn gradient(field: &Field, p: V3<f32x4>, who: Local) -> V3<f32x4> {
+        field.gradient(p, who).g
+    }
+
+    #[inline(always)]
     fn scan_active(
         field: &Field,
         p: V3<f32x4>,
@@ -158,11 +166,28 @@ impl Packet for f32x4 {
 
 impl Packet for f32x8 {
     packet_common!(f32x8, 8);
+
+    #[inline(always)]
+    fn gradient(field: &Field, p: V3<f32x8>, who: Local) -> V3<f32x8> {
+        field.gradient(p, who).g
+    }
     halves!(f32x8, f32x4, 4);
 }
 
 impl Packet for f32x16 {
     packet_common!(f32x16, 16);
+
+    #[inline(always)]
+    fn gradient(field: &Field, p: V3<f32x16>, who: Local) -> V3<f32x16> {
+        let half = |v: f32x16| -> [f32x8; 2] { bytemuck::cast(v) };
+        let (x, y, z) = (half(p.x), half(p.y), half(p.z));
+        let [lo, hi] = [0, 1].map(|k| field.gradient(V3::new(x[k], y[k], z[k]), who).g);
+        V3::new(
+            bytemuck::cast([lo.x, hi.x]),
+            bytemuck::cast([lo.y, hi.y]),
+            bytemuck::cast([lo.z, hi.z]),
+        )
+    }
     halves!(f32x16, f32x8, 8);
 }
 

@@ -299,7 +299,6 @@ const QUALITY_KEYS: &[&str] = &[
     "patch_normal_dot",
     "proved_patch_max",
     "split",
-    "normal_scale",
     "tile",
 ];
 
@@ -317,7 +316,6 @@ fn set_quality(q: &mut Quality, key: &str, v: &Dynamic) -> RResult<()> {
         "patch_normal_dot" => q.patch_normal_dot = f(-1.0, 1.0)?,
         "proved_patch_max" => q.proved_patch_max = n(0, 256)?,
         "split" => q.split = f(0.0, 100.0)?,
-        "normal_scale" => q.normal_scale = f(1e-3, 100.0)?,
         "tile" => q.tile = n(1, 256)?,
         _ => return fail(format!("quality: unknown key '{key}'")),
     }
