@@ -156,10 +156,10 @@ mod tests {
         out
     }
 
-    /// Each written-out gradient: its value equals the formula's bit for bit, on `f32` and on
-    /// eight lanes; its gradient equals the [`Dual`] one where the formula is smooth (away from
-    /// kinks, checked by a central difference agreeing with it), and a Dual evaluation of the same
-    /// formula agrees with the central difference too.
+    /// Each written-out gradient: its value equals the formula's bit for bit, and so does the
+    /// formula's on [`Dual`] lanes; eight lanes equal `f32` bit for bit; and both gradients agree
+    /// with a central difference wherever the formula is smooth over it (its one-sided
+    /// differences agree), which most of the points are.
     fn check(
         name: &str,
         plain: impl Fn(V3<f32>) -> f32,

@@ -309,8 +309,8 @@ trait Formula: Clone + Send + Sync + 'static {
     }
 }
 
-/// Declare a [`Formula`] per leaf: a struct of its parameters and its body (which sees them by
-/// reference), and optionally its reach.
+/// Declare a [`Formula`] per leaf: a struct of its parameters, its body and its gradient (which
+/// see them by reference), and optionally its reach.
 macro_rules! formulas {
     ($($name:ident($($f:ident: $t:ty),*) => |$q:ident| $body:expr,
         grad |$gq:ident| $grad:expr
@@ -380,7 +380,7 @@ formulas! {
         grad |q| {
             let m = |on: bool, v: L| if on { v.abs() } else { v };
             let d = child.gradient_lanes(V3::new(m(axes[0], q.x), m(axes[1], q.y), m(axes[2], q.z)));
-            let back = |on: bool, p: L, g: L| {
+            let unmirror = |on: bool, p: L, g: L| {
                 if on {
                     L::select(p.cmp_lt(L::splat(0.0)), -g, g)
                 } else {
@@ -389,7 +389,11 @@ formulas! {
             };
             Dual {
                 v: d.v,
-                g: V3::new(back(axes[0], q.x, d.g.x), back(axes[1], q.y, d.g.y), back(axes[2], q.z, d.g.z)),
+                g: V3::new(
+                    unmirror(axes[0], q.x, d.g.x),
+                    unmirror(axes[1], q.y, d.g.y),
+                    unmirror(axes[2], q.z, d.g.z),
+                ),
             }
         };
     // On the widest lanes: its long formula runs in one closure (city block 0.89–0.96x and
