@@ -1,13 +1,15 @@
 //! Evaluator benchmark on the seed demo's shape (a box minus three cylinders), at points around it:
 //! four scalar `Tape::eval` calls against one `Tape::eval4`, four `eval4` against one `Tape::eval16`,
 //! the same formula written out by hand on `f32x16` (no closure tree: the floor the tape's calls
-//! are measured against; it must give the same values), and the cost of compiling it; and the
-//! colonnade's repeated columns, sixteen lanes and one point at a time.
+//! are measured against; it must give the same values), one gradient evaluation on eight lanes
+//! (a normal) against the three value evaluations of forward differences it replaced, and the
+//! cost of compiling it; and the colonnade's repeated columns, sixteen lanes and one point at a
+//! time.
 //!
 //! `cargo bench -p engine --bench eval`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use engine::primitive::{f32x16, f32x4};
+use engine::primitive::{f32x16, f32x4, f32x8, V3};
 use engine::shape::{Axis, Shape};
 use engine::tape::compile;
 use glam::{DVec3, Vec3};
@@ -100,6 +102,39 @@ fn bench(c: &mut Criterion) {
             let mut acc = f32x16::splat(0.0);
             for [x, y, z] in &lanes16 {
                 acc += seed16(std::hint::black_box(*x), *y, *z);
+            }
+            acc.reduce_add()
+        })
+    });
+    // The same points as 512 packets of eight: a normal's gradient, against three evaluations
+    // (the forward differences' probes, each a point moved along one axis).
+    let lanes8: Vec<V3<f32x8>> = packets
+        .chunks(2)
+        .map(|ps| {
+            let ps: Vec<Vec3> = ps.iter().flatten().copied().collect();
+            let c = |a: usize| f32x8::new(std::array::from_fn(|k| ps[k][a]));
+            V3::new(c(0), c(1), c(2))
+        })
+        .collect();
+    group.bench_function("gradient, f32x8 (512 packets)", |b| {
+        b.iter(|| {
+            let mut acc = f32x8::splat(0.0);
+            for p in &lanes8 {
+                let d = tape.gradient_lanes(std::hint::black_box(*p));
+                acc += d.g.x + d.g.y + d.g.z;
+            }
+            acc.reduce_add()
+        })
+    });
+    group.bench_function("3x eval, f32x8 (512 packets)", |b| {
+        let h = f32x8::splat(0.01);
+        b.iter(|| {
+            let mut acc = f32x8::splat(0.0);
+            for p in &lanes8 {
+                let p = std::hint::black_box(*p);
+                acc += tape.eval_lanes(V3::new(p.x + h, p.y, p.z))
+                    + tape.eval_lanes(V3::new(p.x, p.y + h, p.z))
+                    + tape.eval_lanes(V3::new(p.x, p.y, p.z + h));
             }
             acc.reduce_add()
         })
