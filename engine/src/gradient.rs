@@ -219,67 +219,40 @@ mod tests {
         assert!(smooth > pts.len() / 2, "{name}: {smooth} smooth points");
     }
 
+    /// [`check`] of the formula `$prim` and its written-out gradient `$written`, with the
+    /// parameters after the point (the formula runs on `f32` and on [`Dual`] lanes, the gradient
+    /// on `f32` and on eight lanes).
+    macro_rules! check {
+        ($name:expr, $prim:path, $written:path, $($arg:expr),*) => {
+            check(
+                $name,
+                |q| $prim(q, $($arg),*),
+                |q| $written(q, $($arg),*),
+                |q| $prim(q, $($arg),*),
+                |q| $written(q, $($arg),*),
+            )
+        };
+    }
+
     #[test]
     fn written_out_gradients_match_their_formulas_and_differences() {
         let b = Vec3::new(0.8, 0.5, 1.1);
-        check(
-            "sphere",
-            |q| prim::sphere(q, 0.9),
-            |q| sphere(q, 0.9),
-            |q| prim::sphere(q, 0.9),
-            |q| sphere(q, 0.9),
-        );
-        check(
-            "box",
-            |q| prim::cuboid(q, b),
-            |q| cuboid(q, b),
-            |q| prim::cuboid(q, b),
-            |q| cuboid(q, b),
-        );
-        check(
-            "round box",
-            |q| prim::round_box(q, b, 0.2),
-            |q| round_box(q, b, 0.2),
-            |q| prim::round_box(q, b, 0.2),
-            |q| round_box(q, b, 0.2),
-        );
+        check!("sphere", prim::sphere, sphere, 0.9);
+        check!("box", prim::cuboid, cuboid, b);
+        check!("round box", prim::round_box, round_box, b, 0.2);
         for axis in 0..3 {
-            check(
+            check!(
                 "infinite cylinder",
-                |q| prim::infinite_cylinder(q, axis, 0.7),
-                |q| infinite_cylinder(q, axis, 0.7),
-                |q| prim::infinite_cylinder(q, axis, 0.7),
-                |q| infinite_cylinder(q, axis, 0.7),
+                prim::infinite_cylinder,
+                infinite_cylinder,
+                axis,
+                0.7
             );
         }
-        check(
-            "cylinder",
-            |q| prim::cylinder(q, 0.7, 0.6),
-            |q| cylinder(q, 0.7, 0.6),
-            |q| prim::cylinder(q, 0.7, 0.6),
-            |q| cylinder(q, 0.7, 0.6),
-        );
+        check!("cylinder", prim::cylinder, cylinder, 0.7, 0.6);
         let (a, c) = (Vec3::new(-0.3, 0.1, -0.5), Vec3::new(0.4, -0.2, 0.6));
-        check(
-            "capsule",
-            |q| prim::capsule(q, a, c, 0.3),
-            |q| capsule(q, a, c, 0.3),
-            |q| prim::capsule(q, a, c, 0.3),
-            |q| capsule(q, a, c, 0.3),
-        );
-        check(
-            "torus",
-            |q| prim::torus(q, 0.8, 0.25),
-            |q| torus(q, 0.8, 0.25),
-            |q| prim::torus(q, 0.8, 0.25),
-            |q| torus(q, 0.8, 0.25),
-        );
-        check(
-            "cone",
-            |q| prim::cone(q, 0.7, 0.6, 0.2),
-            |q| cone(q, 0.7, 0.6, 0.2),
-            |q| prim::cone(q, 0.7, 0.6, 0.2),
-            |q| cone(q, 0.7, 0.6, 0.2),
-        );
+        check!("capsule", prim::capsule, capsule, a, c, 0.3);
+        check!("torus", prim::torus, torus, 0.8, 0.25);
+        check!("cone", prim::cone, cone, 0.7, 0.6, 0.2);
     }
 }
