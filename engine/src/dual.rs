@@ -1,7 +1,9 @@
 //! Forward-mode differentiation over lanes: a [`Dual`] is a value with its gradient (the partial
 //! derivatives by the three coordinates of the evaluation point), and it is itself a [`Lane`], so
-//! the compiled tape, written once over lanes, also runs on it and returns each distance with its
-//! gradient: the surface normals, from one evaluation instead of three probes.
+//! the formulas and joins written once over lanes also run on it. The tape's gradient trees
+//! ([`crate::tape::Tape::gradient_lanes`]) join their operands on it and run the formulas that
+//! have no written-out gradient ([`crate::gradient`]) on it: each distance with its gradient,
+//! the surface normals, from one evaluation instead of three probes.
 //!
 //! The value is computed with exactly the lane operations of the plain lane type, in the same
 //! order, so it equals the plain evaluation bit for bit; the gradient follows each operation's

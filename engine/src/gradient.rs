@@ -1,13 +1,14 @@
 //! The primitives' distance formulas with their gradients, written out where the primitive is
 //! common and its gradient short (sphere, box, cylinders): each returns the formula's value, bit
-//! for bit as [`crate::primitive`] computes it, with the gradient that [`Dual`] lanes would give
-//! it, for a fraction of the operations (no derivative is carried through a constant, and a box's
-//! gradient is one face's axis or one direction, not three coordinates' worth of selections).
+//! for bit as [`crate::primitive`] computes it, with its gradient (the one [`Dual`] lanes give it
+//! wherever the formula is smooth) for a fraction of the operations (no derivative is carried
+//! through a constant, and a box's gradient is one face's axis or one direction, not three
+//! coordinates' worth of selections).
 //! The other primitives run their formula on [`Dual`] lanes (see [`Dual::point`]).
 //!
-//! Where a formula has a kink, the gradient is the side the value takes, as a [`Dual`]'s `min`,
-//! `max` and `abs` take it; where it has no direction (a sphere's centre, a cylinder's axis), it
-//! is zero.
+//! Where a formula has a kink, the gradient is one side's: the side the value takes, and on a
+//! box's or capped cylinder's surface (where no side is outside) the nearest face's; where it
+//! has no direction (a sphere's centre, a cylinder's axis), it is zero.
 
 use crate::dual::{inverse, Dual};
 use crate::primitive::{self as prim, Lane, V3};
