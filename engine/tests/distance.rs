@@ -826,8 +826,8 @@ fn nearest4_lanes_equal_nearest() {
     }
 }
 
-/// The deepest tape compiles, and every path evaluates it on a small thread stack (render threads do not
-/// get a large one), with equal lanes.
+/// The deepest tape compiles, and every path (the gradient trees too) evaluates it on a small
+/// thread stack (render threads do not get a large one), with equal lanes.
 #[test]
 fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
     let chain = |n: usize| {
@@ -855,6 +855,21 @@ fn deepest_tapes_evaluate_four_points_on_a_small_stack() {
                 let got = eval16(&tape, &ps);
                 for (p, g) in ps.iter().flatten().zip(got) {
                     assert_eq!(g.to_bits(), tape.eval(*p).to_bits(), "16 lanes at {p}");
+                }
+                // The gradient trees too (their values are four times as wide), on one point and
+                // on eight lanes.
+                let ps = ps.as_flattened();
+                let c8 = |f: fn(&Vec3) -> f32| f32x8::new(std::array::from_fn(|k| f(&ps[k])));
+                let d8 = tape.gradient_lanes(V3::new(c8(|p| p.x), c8(|p| p.y), c8(|p| p.z)));
+                for (k, p) in ps[..8].iter().enumerate() {
+                    let d = tape.gradient_lanes(V3::new(p.x, p.y, p.z));
+                    assert!(d.g.x.is_finite() && d.g.y.is_finite() && d.g.z.is_finite());
+                    assert_eq!(d.v.to_bits(), tape.eval(*p).to_bits(), "gradient at {p}");
+                    assert_eq!(
+                        d8.v.to_array()[k].to_bits(),
+                        d.v.to_bits(),
+                        "8 lanes at {p}"
+                    );
                 }
             }
         })
