@@ -104,11 +104,11 @@ impl Collider {
     }
 
     /// The hit record at `point` (`who` is the field-local object there).
-    fn ray_hit(&self, t: f32, point: Vec3, who: Local, c: &Candidates) -> RayHit {
+    fn ray_hit(&self, t: f32, point: Vec3, who: Local) -> RayHit {
         RayHit {
             t,
             point,
-            normal: self.gradient(point, c),
+            normal: self.gradient_of(point, who),
             object: self
                 .field
                 .objects
@@ -120,7 +120,12 @@ impl Collider {
     /// The gradient of the nearest candidate's field at `p` (the gradient of the union where it
     /// has one), normalised; `+Z` where there is none.
     fn gradient(&self, p: Vec3, c: &Candidates) -> Vec3 {
-        let (_, who) = self.field.nearest(p, &c.0);
+        self.gradient_of(p, self.field.nearest(p, &c.0).1)
+    }
+
+    /// The gradient of object `who`'s field at `p`, normalised; `+Z` where it has none (or there
+    /// is no such object).
+    fn gradient_of(&self, p: Vec3, who: Local) -> Vec3 {
         if who as usize >= self.field.objects.len() {
             return Vec3::Z;
         }
@@ -160,7 +165,7 @@ impl Collider {
             let (d, who) = self.field.nearest(p, &c.0);
             let eps = 1e-4 * (1.0 + t);
             if d < eps {
-                return Some(self.ray_hit(t, p, who, &c));
+                return Some(self.ray_hit(t, p, who));
             }
             t += d;
             if t > max_t {
@@ -170,7 +175,7 @@ impl Collider {
         // Out of steps: report the closest point reached as a hit (conservative for line of sight).
         let p = origin + dir * t;
         let (_, who) = self.field.nearest(p, &c.0);
-        Some(self.ray_hit(t, p, who, &c))
+        Some(self.ray_hit(t, p, who))
     }
 
     /// Sweep a sphere of `radius` from `center` by `motion`. See [`Collider::sweep_points`].

@@ -152,8 +152,8 @@ pub fn cylinder<L: Lane>(
         ray,
     )
     .max(line(
-        signed((len2(q.x, q.y) - k(r)) * k(sc), neg),
-        len2(w.x, w.y),
+        signed((L::hypot2(q.x, q.y) - k(r)) * k(sc), neg),
+        L::hypot2(w.x, w.y),
         ray,
     ));
     let cap = line(signed((q.z.abs() - k(hh)) * k(sc), neg), w.z.abs(), ray);
@@ -167,14 +167,8 @@ pub fn cylinder<L: Lane>(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn sphere<L: Lane>(q: V3<L>, w: V3<L>, r: f32, sc: f32, v: L, neg: bool, ray: &Ray<L>) -> L {
-    let k = L::splat(sc);
-    let qs = V3::new(q.x * k, q.y * k, q.z * k);
-    let (qq, qw) = (
-        qs.x * qs.x + qs.y * qs.y + qs.z * qs.z,
-        qs.x * w.x + qs.y * w.y + qs.z * w.z,
-    );
-    let ww = w.x * w.x + w.y * w.y + w.z * w.z;
-    chord(qq, qw, ww, r * sc, neg, ray).max(ball(v, neg, ray))
+    let qs = q * L::splat(sc);
+    chord(qs.dot(qs), qs.dot(w), w.dot(w), r * sc, neg, ray).max(ball(v, neg, ray))
 }
 
 /// Reach of an infinite cylinder along axis `axis` (radius `r`) at local point `q` (a distance
@@ -202,7 +196,7 @@ pub fn infinite_cylinder<L: Lane>(
         1 => ((q.x, q.z), (w.x, w.z)),
         _ => ((q.x, q.y), (w.x, w.y)),
     };
-    let linear = line(signed(v, neg), len2(wa, wb), ray);
+    let linear = line(signed(v, neg), L::hypot2(wa, wb), ray);
     let k = L::splat(sc);
     let (qa, qb) = (qa * k, qb * k);
     let exact = chord(
@@ -275,11 +269,6 @@ pub fn chord<L: Lane>(qq: L, qw: L, ww: L, radius: f32, neg: bool, ray: &Ray<L>)
         let s = L::select(ahead, s, never);
         L::select(c.cmp_gt(zero), s, zero)
     }
-}
-
-#[inline(always)]
-fn len2<L: Lane>(x: L, y: L) -> L {
-    (x * x + y * y).sqrt()
 }
 
 #[cfg(test)]

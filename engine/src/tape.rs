@@ -546,24 +546,29 @@ fn scaled<L: Lane>(d: Dual<L>, s: f32) -> Dual<L> {
     }
 }
 
-/// An operator's operand: its closure, and the leaf itself when it is one (evaluated inline).
-struct Operand<L> {
-    f: Sdf<L>,
+/// An operator's operand: its closure for one kind of tree (values [`Sdf`], reaches [`Reach`]
+/// or gradients [`Grad`]), and the leaf itself when it is one (evaluated inline).
+struct Operand<F> {
+    f: F,
     leaf: Option<Arc<Inline>>,
 }
 
-/// An operator's operand in a gradient tree, as [`Operand`].
-struct GradOperand<L> {
-    d: Grad<L>,
-    leaf: Option<Arc<Inline>>,
+/// The operands `cs` with their closures for one kind of tree and lane type (`f` picks it).
+fn operands<F>(cs: &[Tape], f: impl Fn(&Tape) -> F) -> Vec<Operand<F>> {
+    cs.iter()
+        .map(|c| Operand {
+            f: f(c),
+            leaf: c.inline.clone(),
+        })
+        .collect()
 }
 
-impl<L: GradLane> GradOperand<L> {
+impl<L: GradLane> Operand<Grad<L>> {
     #[inline(always)]
     fn at(&self, x: L, y: L, z: L) -> Dual<L> {
         match &self.leaf {
             Some(l) => l.grad(x, y, z),
-            None => (self.d)(x, y, z),
+            None => (self.f)(x, y, z),
         }
     }
 }
@@ -572,7 +577,7 @@ impl<L: GradLane> GradOperand<L> {
 /// evaluated inline), as [`fold`].
 #[inline(always)]
 fn fold_grad<L: GradLane>(
-    cs: &[GradOperand<L>],
+    cs: &[Operand<Grad<L>>],
     x: L,
     y: L,
     z: L,
@@ -585,53 +590,17 @@ fn fold_grad<L: GradLane>(
     acc
 }
 
-/// The operands `cs` with their gradient closures for one lane type.
-fn grad_operands<L>(cs: &[Tape], d: impl Fn(&Tape) -> Grad<L>) -> Vec<GradOperand<L>> {
-    cs.iter()
-        .map(|c| GradOperand {
-            d: d(c),
-            leaf: c.inline.clone(),
-        })
-        .collect()
-}
-
-/// An operator's operand in a reach tree, as [`Operand`].
-struct ReachOperand<L> {
-    r: Reach<L>,
-    leaf: Option<Arc<Inline>>,
-}
-
-impl<L: TapeLane> ReachOperand<L> {
+impl<L: TapeLane> Operand<Reach<L>> {
     #[inline(always)]
     fn at(&self, x: L, y: L, z: L, ray: &Ray<L>) -> (L, L) {
         match &self.leaf {
             Some(l) => l.reach(x, y, z, ray),
-            None => (self.r)(x, y, z, ray),
+            None => (self.f)(x, y, z, ray),
         }
     }
 }
 
-/// The operands `cs` with their reach closures for one lane type.
-fn reach_operands<L>(cs: &[Tape], r: impl Fn(&Tape) -> Reach<L>) -> Vec<ReachOperand<L>> {
-    cs.iter()
-        .map(|c| ReachOperand {
-            r: r(c),
-            leaf: c.inline.clone(),
-        })
-        .collect()
-}
-
-/// The operands `cs` with their closures for one lane type.
-fn operands<L>(cs: &[Tape], f: impl Fn(&Tape) -> Sdf<L>) -> Vec<Operand<L>> {
-    cs.iter()
-        .map(|c| Operand {
-            f: f(c),
-            leaf: c.inline.clone(),
-        })
-        .collect()
-}
-
-impl<L: TapeLane> Operand<L> {
+impl<L: TapeLane> Operand<Sdf<L>> {
     #[inline(always)]
     fn at(&self, x: L, y: L, z: L) -> L {
         match &self.leaf {
@@ -860,7 +829,7 @@ enum Op {
 }
 
 impl Op {
-    fn build<L: TapeLane>(&self, mut cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
+    fn build<L: TapeLane>(&self, mut cs: Vec<Operand<Sdf<L>>>, shift: Option<Vec3>) -> Sdf<L> {
         debug_assert!(shift.is_none() || cs.iter().all(|c| c.leaf.is_some()));
         match *self {
             Op::Min => min_all(cs, shift),
@@ -908,7 +877,11 @@ impl Op {
 
     /// The operator's value (exactly [`Op::build`]'s) with its gradient, over the children's
     /// (`cs`): the same operations on [`Dual`] lanes, in the same order.
-    fn build_grad<L: GradLane>(&self, mut cs: Vec<GradOperand<L>>, shift: Option<Vec3>) -> Grad<L> {
+    fn build_grad<L: GradLane>(
+        &self,
+        mut cs: Vec<Operand<Grad<L>>>,
+        shift: Option<Vec3>,
+    ) -> Grad<L> {
         let sh = Shift::new(shift);
         match *self {
             Op::Min => Arc::new(move |x, y, z| {
@@ -956,7 +929,7 @@ impl Op {
     /// tree, which the smooth operators certify with its ball.
     fn build_reach<L: TapeLane>(
         &self,
-        mut cs: Vec<ReachOperand<L>>,
+        mut cs: Vec<Operand<Reach<L>>>,
         value: Sdf<L>,
         neg: bool,
         shift: Option<Vec3>,
@@ -974,7 +947,7 @@ impl Op {
                     (va.max(-vb), r)
                 };
                 if a.leaf.is_none() && cut.iter().all(|c| c.leaf.is_none()) {
-                    let (a, b) = (a.r, fold_reach(cut, false, !neg, None));
+                    let (a, b) = (a.f, fold_reach(cut, false, !neg, None));
                     return Arc::new(move |x, y, z, ray: &Ray<L>| {
                         join(a(x, y, z, ray), b(x, y, z, ray))
                     });
@@ -1008,32 +981,17 @@ impl Op {
         let f8 = self.build(operands(&cs, |c| c.f8.clone()), shift);
         let f16 = self.build(operands(&cs, |c| c.f16.clone()), shift);
         Tape {
-            r: self.build_reach(reach_operands(&cs, |c| c.r.clone()), f.clone(), neg, shift),
-            r4: self.build_reach(
-                reach_operands(&cs, |c| c.r4.clone()),
-                f4.clone(),
-                neg,
-                shift,
-            ),
-            r8: self.build_reach(
-                reach_operands(&cs, |c| c.r8.clone()),
-                f8.clone(),
-                neg,
-                shift,
-            ),
-            r16: self.build_reach(
-                reach_operands(&cs, |c| c.r16.clone()),
-                f16.clone(),
-                neg,
-                shift,
-            ),
+            r: self.build_reach(operands(&cs, |c| c.r.clone()), f.clone(), neg, shift),
+            r4: self.build_reach(operands(&cs, |c| c.r4.clone()), f4.clone(), neg, shift),
+            r8: self.build_reach(operands(&cs, |c| c.r8.clone()), f8.clone(), neg, shift),
+            r16: self.build_reach(operands(&cs, |c| c.r16.clone()), f16.clone(), neg, shift),
             f,
             f4,
             f8,
             f16,
-            d: self.build_grad(grad_operands(&cs, |c| c.d.clone()), shift),
-            d4: self.build_grad(grad_operands(&cs, |c| c.d4.clone()), shift),
-            d8: self.build_grad(grad_operands(&cs, |c| c.d8.clone()), shift),
+            d: self.build_grad(operands(&cs, |c| c.d.clone()), shift),
+            d4: self.build_grad(operands(&cs, |c| c.d4.clone()), shift),
+            d8: self.build_grad(operands(&cs, |c| c.d8.clone()), shift),
             inline: None,
         }
     }
@@ -1044,7 +1002,7 @@ impl Op {
 /// negated intersection), its greatest otherwise. Values combine in [`min_all`]'s and
 /// [`max_all`]'s order, so they equal them bit for bit.
 fn fold_reach<L: TapeLane>(
-    cs: Vec<ReachOperand<L>>,
+    cs: Vec<Operand<Reach<L>>>,
     max: bool,
     neg: bool,
     shift: Option<Vec3>,
@@ -1058,7 +1016,7 @@ fn fold_reach<L: TapeLane>(
 }
 
 fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(
-    cs: Vec<ReachOperand<L>>,
+    cs: Vec<Operand<Reach<L>>>,
     shift: Option<Vec3>,
 ) -> Reach<L> {
     #[inline(always)]
@@ -1083,7 +1041,7 @@ fn fold_reach_as<L: TapeLane, const MAX: bool, const LEAST: bool>(
             acc
         });
     }
-    let cs: Vec<Reach<L>> = cs.into_iter().map(|c| c.r).collect();
+    let cs: Vec<Reach<L>> = cs.into_iter().map(|c| c.f).collect();
     match cs.len() {
         1 => cs[0].clone(),
         2 => {
@@ -1115,7 +1073,7 @@ fn two<T>(cs: Vec<T>) -> [T; 2] {
 
 /// The operands' values at one point, joined in order by `join` (leaves evaluated inline).
 #[inline(always)]
-fn fold<L: TapeLane>(cs: &[Operand<L>], x: L, y: L, z: L, join: impl Fn(L, L) -> L) -> L {
+fn fold<L: TapeLane>(cs: &[Operand<Sdf<L>>], x: L, y: L, z: L, join: impl Fn(L, L) -> L) -> L {
     match cs {
         [a] => a.at(x, y, z),
         [a, b] => join(a.at(x, y, z), b.at(x, y, z)),
@@ -1152,7 +1110,7 @@ impl<L: TapeLane> Shift<L> {
 
 /// The union of `cs`, folded in order; operands that are leaves are evaluated inline (at the point
 /// moved by `shift`, see [`Shift`]).
-fn min_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
+fn min_all<L: TapeLane>(cs: Vec<Operand<Sdf<L>>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
         let sh = Shift::new(shift);
         return Arc::new(move |x, y, z| {
@@ -1179,7 +1137,7 @@ fn min_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
 }
 
 /// The intersection of `cs`, as [`min_all`].
-fn max_all<L: TapeLane>(cs: Vec<Operand<L>>, shift: Option<Vec3>) -> Sdf<L> {
+fn max_all<L: TapeLane>(cs: Vec<Operand<Sdf<L>>>, shift: Option<Vec3>) -> Sdf<L> {
     if cs.iter().any(|c| c.leaf.is_some()) {
         let sh = Shift::new(shift);
         return Arc::new(move |x, y, z| {

@@ -181,7 +181,9 @@ impl Packet for f32x16 {
     fn gradient(field: &Field, p: V3<f32x16>, who: Local) -> V3<f32x16> {
         let half = |v: f32x16| -> [f32x8; 2] { bytemuck::cast(v) };
         let (x, y, z) = (half(p.x), half(p.y), half(p.z));
-        let [lo, hi] = [0, 1].map(|k| field.gradient(V3::new(x[k], y[k], z[k]), who).g);
+        // (Two calls spelt out: `array::map` over wide lanes can be left as a call per element.)
+        let lo = field.gradient(V3::new(x[0], y[0], z[0]), who).g;
+        let hi = field.gradient(V3::new(x[1], y[1], z[1]), who).g;
         V3::new(
             bytemuck::cast([lo.x, hi.x]),
             bytemuck::cast([lo.y, hi.y]),
