@@ -6,9 +6,13 @@
 # Both renderers run in one process, taking turns frame by frame: this machine's speed changes by
 # up to 2x every second or so (a neighbour's load on the host), which separate processes taking
 # turns only average out over many rounds. Each round times one frame of a demo method, then
-# FRAMES frames of ours at 1 thread and at 2; a round's ratio is the demo's frame over the median
-# of ours, and the table gives the median of the rounds' ratios (at 2 threads, and at 1) beside
-# the median times.
+# FRAMES frames of ours at 1 thread and at 2, each after 20 ms of untimed frames on the same pool.
+# (Its threads idled through the demo's frame, and the first few frames after an idle spell run
+# up to 2x slower here, which frames that follow each other, as in the game or `render
+# --frames 20`, do not: `cone-lerp` at 2 threads took 3.65 ms per frame in rounds of 3 frames,
+# 1.88 ms in rounds of 10, and 3.54 ms with a single untimed frame before 3.) A round's ratio is
+# the demo's frame over the median of ours, and the table gives the median of the rounds' ratios
+# (at 2 threads, and at 1) beside the median times.
 #
 # Usage: scripts/seed_demo_bench.sh DEMO_CHECKOUT [ROUNDS] [FRAMES]
 #   DEMO_CHECKOUT: a clone of that repository (its src/render.rs and src/math.rs are used as they
@@ -59,6 +63,9 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
+/// Wall time of untimed frames before each pool's timed ones, in milliseconds.
+const WARM_MS: f64 = 20.0;
+
 // The demo renders the object unrotated (dt = 0), as the reference renders were made.
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -97,8 +104,18 @@ fn main() {
             render::render_scene(&mut demo_fb, 200.0, 0.0, 0.0, 60.0, 0.0, dm);
             let d = t0.elapsed().as_secs_f64() * 1000.0;
             demo_evals = render::eval_count() as f64 / (1280.0 * 720.0);
-            let mut one: Vec<f64> = (0..frames).map(|_| ours(1).0).collect();
-            let mut two: Vec<f64> = (0..frames).map(|_| ours(2).0).collect();
+            // Untimed frames first on each pool, for at least WARM_MS: its threads idled through
+            // the demo's frame, and the first frames after that run slower, as no frame that
+            // follows another does (in the game, or `render --frames`).
+            let mut timed = |threads: usize| -> Vec<f64> {
+                let warm = Instant::now();
+                while warm.elapsed().as_secs_f64() * 1000.0 < WARM_MS {
+                    ours(threads);
+                }
+                (0..frames).map(|_| ours(threads).0).collect()
+            };
+            let mut one = timed(1);
+            let mut two = timed(2);
             ratio.push(d / median(&mut two));
             d_ms.push(d);
             o1.extend(one);
