@@ -806,6 +806,9 @@ struct Span {
     /// took one step): its axis grazes a surface, and so most likely do its rays, whose first
     /// packet step then measures reaches too.
     graze: bool,
+    /// The quad's parent was not a patch, and its patch corners all missed: it lies beside a
+    /// silhouette (its children marched as cones, not tested as patches from its span).
+    beside: bool,
 }
 
 impl Span {
@@ -915,6 +918,7 @@ impl FrameCtx<'_> {
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
             graze: false,
+            beside: false,
         };
         // (Narrowed again for each tile before any march: no need for exit order yet.)
         let span = lists.narrow(
@@ -962,6 +966,7 @@ impl FrameCtx<'_> {
             steps: 0,
             ball: (Vec3::ZERO, 0.0),
             graze: false,
+            beside: false,
         };
         let span = m.lists.narrow(self, &group, &tile, true);
         if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
@@ -1053,6 +1058,7 @@ impl Lists {
             // The ball is empty for the parent's list, so for any part of it too.
             ball: parent.ball,
             graze: parent.graze,
+            beside: parent.beside,
         }
     }
 
@@ -1756,7 +1762,13 @@ impl Marcher<'_, '_> {
         span.ball = (quad.dir * span.t, d - self.eps(span.t + 2.0 * d));
         // A patch whose corners and centre were all traced (by the parent's packet) was already
         // tested before this march, by the parent: the result would be the same.
-        let lerp = self.ctx.patch_sized(&quad) && !self.patch_traced(&quad);
+        // A patch of up to sixteen pixels beside a silhouette is not tested: its pixels are one
+        // packet either way, and a test that fails costs a packet of its corners first (none of
+        // 582 such tests passed in a frame of each level, the seed demo, `proc:1`, the city
+        // block and the colonnade).
+        let small = quad.w <= 4 && quad.h <= 4;
+        let lerp =
+            self.ctx.patch_sized(&quad) && !self.patch_traced(&quad) && !(span.beside && small);
         // Occlusion: probe just past where the quad stopped. If the field there is below minus the
         // cone radius, every ray of the quad passes through solid by then, so nothing farther can be
         // hit and the children drop the objects beyond.
@@ -1786,9 +1798,11 @@ impl Marcher<'_, '_> {
         let (children, n) = quad.children(&view);
         // A quad whose corners all missed is mostly sky beside a silhouette: its children march
         // as cones (most then miss without a ray traced) rather than trace their corners first.
-        if self.ctx.method == Method::ConeLerp && !self.corners_miss(&quad) {
+        let beside = self.corners_miss(&quad);
+        if self.ctx.method == Method::ConeLerp && !beside {
             self.trace_child_corners(&children[..n], &span);
         }
+        span.beside = beside;
         if self.ctx.method == Method::Cone && quad.w <= 8 && quad.h <= 8 {
             // A packet steps each ray on its own: cheaper than four quad marches and lists.
             for child in &children[..n] {
