@@ -42,7 +42,7 @@
 //! primitives in [`crate::gradient`]) back through its map, and operators join them as they join
 //! values, on [`Dual`] lanes. Seed demo `cone-lerp` 33.45M → 32.07M instructions per frame.
 
-use crate::bounds::{shape_bounds, Aabb32};
+use crate::bounds::{distance_above_bounds, shape_bounds, Aabb32};
 use crate::dual::Dual;
 use crate::gradient as grad;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, f32x8x2, Lane, M3, V3};
@@ -255,6 +255,9 @@ struct Repeat {
     child_box: Aabb32,
     box_centre: Vec3,
     box_half: Vec3,
+    /// The child's distance is never below its box's signed distance
+    /// ([`distance_above_bounds`]): a copy's value is the child's, without the box's maximum.
+    child_tight: bool,
     /// Per axis, how many cells beyond its own a copy's box reaches (0 when copies fit their cells).
     reach: [i32; 3],
 }
@@ -1338,6 +1341,7 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                 child_box,
                 box_centre: (child_box.lo + child_box.hi) * 0.5,
                 box_half: (child_box.hi - child_box.lo) * 0.5,
+                child_tight: distance_above_bounds(child),
                 reach,
             };
             leaf(Repeated { rep: Arc::new(rep) }, &p, neg)
@@ -1388,6 +1392,9 @@ impl Repeat {
         let value = |o: [i32; 3]| {
             let q = V3::new(rel(0, o[0]), rel(1, o[1]), rel(2, o[2]));
             let c = child(q);
+            if self.child_tight {
+                return c;
+            }
             c.max(prim::cuboid(q - V3::splat(self.box_centre), self.box_half))
         };
         // Distance along axis `i` to the box of the copy at `own + o`, infinite if there is none.
