@@ -356,6 +356,17 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
 /// operand's), differences whose base has it (`max(a, -b) ≥ a`, and their box is the base's), and
 /// translated, rotated or uniformly scaled such shapes (rotation only grows the box). Intersections,
 /// smooth blends, non-uniform scales, repetitions and mirrors are not classified (false).
+///
+/// Two smooth blends are:
+/// - a smooth union of two such shapes: the polynomial smooth minimum is never below
+///   `min(a, c) − k/4`, each operand never below its box's distance, the distance to a box never
+///   below the distance to a box holding it, and growing a box by `δ` per side lowers its signed
+///   distance by at least `δ` everywhere (inside by exactly `δ`; outside, the grown box holds the
+///   `δ`-neighbourhood of the box) — and its box is the operands' union grown by `k/4`;
+/// - a smooth difference whose base is one: the smooth maximum is never below `max(a, −b) ≥ a`,
+///   and its box is the base's.
+///
+/// Smooth intersections are not (a box of an intersection can be farther than either operand's).
 pub fn distance_above_bounds(shape: &Shape) -> bool {
     match shape.node() {
         Node::Sphere { .. }
@@ -368,14 +379,13 @@ pub fn distance_above_bounds(shape: &Shape) -> bool {
         | Node::Torus { .. }
         | Node::Cone { .. } => true,
         Node::Union(children) => children.iter().all(distance_above_bounds),
-        Node::Subtract(a, _) => distance_above_bounds(a),
+        Node::Subtract(a, _) | Node::SmoothSubtract(a, _, _) => distance_above_bounds(a),
+        Node::SmoothUnion(a, c, _) => distance_above_bounds(a) && distance_above_bounds(c),
         Node::Translate(_, c) | Node::Rotate(_, c) | Node::Scale(_, c) | Node::Material(_, c) => {
             distance_above_bounds(c)
         }
         Node::Intersect(..)
-        | Node::SmoothUnion(..)
         | Node::SmoothIntersect(..)
-        | Node::SmoothSubtract(..)
         | Node::ScaleXyz(..)
         | Node::Repeat { .. }
         | Node::Mirror(..) => false,

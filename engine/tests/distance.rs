@@ -186,7 +186,21 @@ fn shapes_classified_above_their_box_never_go_below_its_distance() {
     use engine::bounds::{distance_above_bounds, shape_bounds};
     let mut rng = Rng(11);
     let mut classified = Vec::new();
-    for (name, s) in all_shapes() {
+    // Also blends whose bulge is widest for their size: two unit spheres 2.5 apart blended over
+    // a radius of 2 (the bulge between them reaches k/4 = 0.5 past the sharp union), and a
+    // smooth union of smooth unions.
+    let ball = |x: f64| {
+        Shape::sphere(1.0)
+            .unwrap()
+            .translate(DVec3::new(x, 0.0, 0.0))
+            .unwrap()
+    };
+    let wide = ball(-1.25).smooth_union(&ball(1.25), 2.0).unwrap();
+    let nested = wide
+        .smooth_union(&ball(0.0).scale(0.5).unwrap(), 1.0)
+        .unwrap();
+    let extra = [("wide smooth_union", wide), ("nested smooth_union", nested)];
+    for (name, s) in all_shapes().into_iter().chain(extra) {
         let b = shape_bounds(&s);
         if !distance_above_bounds(&s) || !b.is_finite() {
             continue;
@@ -202,14 +216,25 @@ fn shapes_classified_above_their_box_never_go_below_its_distance() {
             );
         }
     }
-    // Exact primitives, unions, differences and rigid transforms are; blends and scales per axis not.
+    // Exact primitives, unions, differences (also smooth ones), smooth unions and rigid transforms
+    // are; intersections (also smooth ones), scales per axis and mirrors not.
     for name in [
-        "sphere", "box", "torus", "union", "subtract", "rotate", "scale",
+        "sphere",
+        "box",
+        "torus",
+        "union",
+        "subtract",
+        "smooth_union",
+        "smooth_subtract",
+        "wide smooth_union",
+        "nested smooth_union",
+        "rotate",
+        "scale",
     ] {
         assert!(classified.contains(&name), "{name} is classified");
     }
     for (name, s) in all_shapes() {
-        if ["smooth_union", "intersect", "scale_xyz", "mirror"].contains(&name) {
+        if ["intersect", "smooth_intersect", "scale_xyz", "mirror"].contains(&name) {
             assert!(!distance_above_bounds(&s), "{name} is not classified");
         }
     }
