@@ -351,22 +351,28 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
 
 /// Is `shape`'s distance never below the signed distance to its [`shape_bounds`] box? Then a field
 /// that takes `max(distance, box distance)` can skip the box: the maximum is the distance itself.
-/// True for exact distances (the box holds the shape, so it is never farther, and inside the shape
-/// its surface is never farther than the box's), unions of such shapes (their box holds every
-/// operand's), differences whose base has it (`max(a, -b) ≥ a`, and their box is the base's), and
-/// translated, rotated or uniformly scaled such shapes (rotation only grows the box). Intersections,
-/// smooth blends, non-uniform scales, repetitions and mirrors are not classified (false).
-///
-/// Two smooth blends are:
-/// - a smooth union of two such shapes: the polynomial smooth minimum is never below
+/// True for:
+/// - exact distances (the box holds the shape, so it is never farther, and inside the shape its
+///   surface is never farther than the box's);
+/// - unions of such shapes (their box holds every operand's), and differences whose base is one
+///   (`max(a, −b) ≥ a`, and their box is the base's);
+/// - smooth unions of two such shapes: the polynomial smooth minimum is never below
 ///   `min(a, c) − k/4`, each operand never below its box's distance, the distance to a box never
 ///   below the distance to a box holding it, and growing a box by `δ` per side lowers its signed
 ///   distance by at least `δ` everywhere (inside by exactly `δ`; outside, the grown box holds the
-///   `δ`-neighbourhood of the box) — and its box is the operands' union grown by `k/4`;
-/// - a smooth difference whose base is one: the smooth maximum is never below `max(a, −b) ≥ a`,
-///   and its box is the base's.
+///   `δ`-neighbourhood of the box) — and their box is the operands' union grown by `k/4`;
+/// - smooth differences whose base is one: the smooth maximum is never below `max(a, −b) ≥ a`,
+///   and their box is the base's;
+/// - translated, rotated or uniformly scaled such shapes (rotation only grows the box);
+/// - mirrors of such shapes: their box holds the child's and its reflection, and is symmetric;
+/// - repetitions of such a shape whose copies fit their cells: each term of the bound (the own
+///   copy, the box distances of its neighbours, and per-axis gaps to the boxes beyond, each no less
+///   than the gap to the whole repetition's box along that axis) is at least the distance to the
+///   box holding every copy.
 ///
-/// Smooth intersections are not (a box of an intersection can be farther than either operand's).
+/// Not classified (false): intersections, also smooth ones (the box of an intersection can be
+/// farther than either operand's), non-uniform scales, and repetitions whose copies reach into
+/// neighbouring cells (their bound beyond the copies looked at counts the gap along one axis only).
 pub fn distance_above_bounds(shape: &Shape) -> bool {
     match shape.node() {
         Node::Sphere { .. }
@@ -384,11 +390,20 @@ pub fn distance_above_bounds(shape: &Shape) -> bool {
         Node::Translate(_, c) | Node::Rotate(_, c) | Node::Scale(_, c) | Node::Material(_, c) => {
             distance_above_bounds(c)
         }
-        Node::Intersect(..)
-        | Node::SmoothIntersect(..)
-        | Node::ScaleXyz(..)
-        | Node::Repeat { .. }
-        | Node::Mirror(..) => false,
+        Node::Mirror(_, c) => distance_above_bounds(c),
+        Node::Repeat {
+            spacing,
+            count,
+            child,
+        } => {
+            // (The cells a copy's box reaches beyond its own, as the evaluator counts them: none.)
+            let cb = shape_bounds(child);
+            let fits = (0..3).all(|i| {
+                count[i] <= 1 || cb.lo[i].abs().max(cb.hi[i].abs()) <= 0.5 * spacing[i] as f64
+            });
+            fits && distance_above_bounds(child)
+        }
+        Node::Intersect(..) | Node::SmoothIntersect(..) | Node::ScaleXyz(..) => false,
     }
 }
 

@@ -199,7 +199,28 @@ fn shapes_classified_above_their_box_never_go_below_its_distance() {
     let nested = wide
         .smooth_union(&ball(0.0).scale(0.5).unwrap(), 1.0)
         .unwrap();
-    let extra = [("wide smooth_union", wide), ("nested smooth_union", nested)];
+    // Repetitions: of a box whose copies fit their cells (also mirrored), and of one whose copies
+    // overlap their neighbours (not classified).
+    let cube = Shape::cuboid(Vec3::new(0.4, 0.3, 0.2)).unwrap();
+    let rows = cube.repeat(Vec3::new(1.0, 0.7, 1.0), [5, 3, 1]).unwrap();
+    let blended_rows = wide
+        .clone()
+        .scale(0.2)
+        .unwrap()
+        .repeat(Vec3::new(1.2, 0.8, 1.0), [4, 4, 2]);
+    let mirrored = rows
+        .translate(DVec3::new(1.0, 0.5, 0.0))
+        .unwrap()
+        .mirror([true, false, true]);
+    let overlapping = cube.repeat(Vec3::new(0.5, 0.7, 1.0), [5, 3, 1]).unwrap();
+    let extra = [
+        ("wide smooth_union", wide),
+        ("nested smooth_union", nested),
+        ("repeat", rows),
+        ("repeat of blends", blended_rows.unwrap()),
+        ("mirrored repeat", mirrored),
+        ("overlapping repeat", overlapping),
+    ];
     for (name, s) in all_shapes().into_iter().chain(extra) {
         let b = shape_bounds(&s);
         if !distance_above_bounds(&s) || !b.is_finite() {
@@ -216,8 +237,9 @@ fn shapes_classified_above_their_box_never_go_below_its_distance() {
             );
         }
     }
-    // Exact primitives, unions, differences (also smooth ones), smooth unions and rigid transforms
-    // are; intersections (also smooth ones), scales per axis and mirrors not.
+    // Exact primitives, unions, differences (also smooth ones), smooth unions, rigid transforms,
+    // mirrors and repetitions of copies within their cells are; intersections (also smooth ones),
+    // scales per axis and overlapping repetitions not.
     for name in [
         "sphere",
         "box",
@@ -228,13 +250,18 @@ fn shapes_classified_above_their_box_never_go_below_its_distance() {
         "smooth_subtract",
         "wide smooth_union",
         "nested smooth_union",
+        "repeat",
+        "repeat of blends",
+        "mirrored repeat",
+        "mirror",
         "rotate",
         "scale",
     ] {
         assert!(classified.contains(&name), "{name} is classified");
     }
+    assert!(!classified.contains(&"overlapping repeat"));
     for (name, s) in all_shapes() {
-        if ["intersect", "smooth_intersect", "scale_xyz", "mirror"].contains(&name) {
+        if ["intersect", "smooth_intersect", "scale_xyz"].contains(&name) {
             assert!(!distance_above_bounds(&s), "{name} is not classified");
         }
     }
