@@ -545,3 +545,71 @@ fn cone_passes_a_surface_the_sphere_tracer_hits() {
         bad.len()
     );
 }
+
+/// A case `cone_depth_is_never_behind_sphere_depth` found (in about one run of ten): a small sphere
+/// seen past a nearer one. A packet ray that had stepped over-relaxed landed past the small
+/// sphere's near side, where its reach ahead was infinite (the ray was moving away from it), and
+/// the step was kept as if that reach also held behind the sample: two holes in the sphere, one
+/// of them off its silhouette. Every method now sees what `sphere` sees there.
+#[test]
+fn a_relaxed_packet_step_never_jumps_a_small_spheres_near_side() {
+    let ball = |r: f32, x: f64, y: f64, z: f64| {
+        Shape::sphere(r)
+            .unwrap()
+            .translate(DVec3::new(x, y, z))
+            .unwrap()
+    };
+    let shapes = vec![
+        ball(
+            0.24426165,
+            -0.640324056148529,
+            -1.15300714969635,
+            -1.0636892318725586,
+        ),
+        ball(
+            0.38232982,
+            2.4100751876831055,
+            -2.3350112438201904,
+            -1.4145026206970215,
+        ),
+        Shape::cuboid(Vec3::new(0.77250665, 1.2314458, 1.0989419))
+            .unwrap()
+            .translate(DVec3::new(-1.3909404277801514, -2.9238243103027344, 0.0))
+            .unwrap(),
+    ];
+    let cam = Camera {
+        position: DVec3::new(-8.90913578193186, 4.516748959560042, 0.7139360352244057),
+        forward: Vec3::new(0.88965374, -0.45103619, -0.071292646),
+        up: Vec3::Z,
+        hfov_deg: 35.559788,
+    };
+    let (w, h) = (48u32, 32u32);
+    let scene = Scene::new(shapes, Environment::default()).unwrap();
+    let q = Quality {
+        max_steps: 1000,
+        ..Quality::default()
+    };
+    let (sph, _) = render_with(&scene, &cam, Method::Sphere, q, w, h).unwrap();
+    // The pixel that showed the background through the far sphere.
+    assert_eq!(
+        sph.object[24 * 48 + 30],
+        1,
+        "sphere sees the far sphere there"
+    );
+    for m in [Method::Relaxed, Method::Cone, Method::ConeLerp] {
+        for tile in [64, 32, 16, 8, 4] {
+            let (f, _) = render_with(&scene, &cam, m, Quality { tile, ..q }, w, h).unwrap();
+            for i in 0..f.object.len() {
+                assert!(
+                    (f.object[i] == Frame::MISS) == (sph.object[i] == Frame::MISS)
+                        || near_edge(&sph.object, w, h, i, 1),
+                    "{m:?}, tiles of {tile}: pixel ({}, {}) is {} where sphere sees {}",
+                    i % 48,
+                    i / 48,
+                    f.object[i],
+                    sph.object[i]
+                );
+            }
+        }
+    }
+}

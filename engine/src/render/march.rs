@@ -55,8 +55,9 @@
 //! ray the field provably stays above (just under) the hit epsilon, from directional bounds of
 //! planes, infinite cylinders and box slabs combined through the CSG tree. The ray steps by the
 //! reach or its distance, whichever is longer; a reach is not over-relaxed (it is already as
-//! long as the bounds allow), and like a ball it certifies backward too, so the overlap test below
-//! applies to both. Elsewhere the field's distance alone is cheaper (a reach costs a reciprocal
+//! long as the bounds allow). A reach certifies forward only (a sphere's or a cylinder's is where
+//! the ray first meets its grown surface ahead), so the overlap test above takes the landing
+//! sample's ball backward, whatever its reach ahead. Elsewhere the field's distance alone is cheaper (a reach costs a reciprocal
 //! per bound). A quad's march always steps by its cone's reach, which is the ball step `(d − r) /
 //! (1 + s)` where no directional bound helps. Rays along the seed demo's tunnels land on the wall
 //! instead of creeping toward it: seed demo `cone-lerp` 0.494 → 0.387 evaluations per pixel, `cone`
@@ -1577,14 +1578,18 @@ impl Marcher<'_, '_> {
             // where a reach stops short of it).
             let r = r.max(d);
             steps = steps + (march & one);
-            // A step longer than the last certified sample's reach is certified only if the two
-            // reaches overlap (a reach holds backward too: its bounds do not depend on the sign of
-            // the direction); otherwise the ray falls back to the end of the last one.
-            // (Positions, not lengths: a plain step lands exactly on the frontier, whatever the
-            // rounding of `t − tp`.)
+            // A step longer than the last certified sample's reach is certified only if this
+            // sample's ball reaches back to where that reach ended; otherwise the ray falls back to
+            // the end of it. (The ball, not the reach: a reach certifies forward only. A sphere's
+            // or a cylinder's is where the ray first meets the grown surface ahead, infinite on a
+            // ray moving away from it, however near the surface is behind. Taking the reach here
+            // let relaxed steps jump a small sphere's near side: holes in it, found by
+            // `cone_depth_is_never_behind_sphere_depth` in about one run of ten.) (Positions, not
+            // lengths: a plain step lands exactly on the frontier, whatever the rounding of
+            // `t − tp`.)
             let s = t - tp;
             let back = tp + dp;
-            let bad = march & t.cmp_gt(back) & (t - r).cmp_gt(back);
+            let bad = march & t.cmp_gt(back) & (t - d).cmp_gt(back);
             let good = march & !bad;
             // Marching rays that hit are done; the others step on.
             let hit = good & d.cmp_lt(eps(t));
