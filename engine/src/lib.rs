@@ -22,6 +22,7 @@ pub mod camera;
 pub mod dual;
 pub mod field;
 pub mod gradient;
+pub mod guard;
 pub mod outline;
 pub mod primitive;
 pub mod query;

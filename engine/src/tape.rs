@@ -45,6 +45,7 @@
 use crate::bounds::{distance_above_bounds, shape_bounds, Aabb32};
 use crate::dual::Dual;
 use crate::gradient as grad;
+use crate::guard::Guard;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, f32x8x2, Lane, M3, V3};
 use crate::reach::{self, Ray};
 use crate::shape::{Node, Shape, ShapeError};
@@ -832,8 +833,19 @@ enum Op {
 }
 
 impl Op {
-    fn build<L: TapeLane>(&self, mut cs: Vec<Operand<Sdf<L>>>, shift: Option<Vec3>) -> Sdf<L> {
+    /// The operator's value tree over the children's (`cs`), skipping an operand where its guard
+    /// (`guards[i]` for `cs[i]`, see [`crate::guard`]) shows it cannot change the value.
+    fn build<L: TapeLane>(
+        &self,
+        mut cs: Vec<Operand<Sdf<L>>>,
+        guards: &[Option<Guard>],
+        shift: Option<Vec3>,
+    ) -> Sdf<L> {
         debug_assert!(shift.is_none() || cs.iter().all(|c| c.leaf.is_some()));
+        debug_assert_eq!(cs.len(), guards.len());
+        if guards.iter().skip(1).any(Option::is_some) {
+            return self.build_guarded(cs, guards.to_vec(), shift);
+        }
         match *self {
             Op::Min => min_all(cs, shift),
             Op::Max => max_all(cs, shift),
@@ -875,6 +887,72 @@ impl Op {
                     prim::smooth_max(a.at(x, y, z), -b.at(x, y, z), r)
                 })
             }
+        }
+    }
+
+    /// [`Op::build`] where some operand after the first has a guard: the operands in order, each
+    /// guarded one evaluated only where its guard does not already show the value (at the point
+    /// as the operator receives it, before any `shift`).
+    fn build_guarded<L: TapeLane>(
+        &self,
+        mut cs: Vec<Operand<Sdf<L>>>,
+        guards: Vec<Option<Guard>>,
+        shift: Option<Vec3>,
+    ) -> Sdf<L> {
+        let sh = Shift::new(shift);
+        match *self {
+            Op::Min => Arc::new(move |x, y, z| {
+                let (sx, sy, sz) = sh.apply(x, y, z);
+                let mut acc = cs[0].at(sx, sy, sz);
+                for (c, g) in cs[1..].iter().zip(&guards[1..]) {
+                    if !g.is_some_and(|g| g.above(x, y, z, acc)) {
+                        acc = acc.min(c.at(sx, sy, sz));
+                    }
+                }
+                acc
+            }),
+            Op::Subtract => {
+                let cut = cs.split_off(1);
+                let a = cs.pop().expect("a base");
+                Arc::new(move |x, y, z| {
+                    let (sx, sy, sz) = sh.apply(x, y, z);
+                    let a = a.at(sx, sy, sz);
+                    // (`min_all`'s order: the cut's union, then its negation against the base.)
+                    let mut u = L::splat(f32::INFINITY);
+                    for (c, g) in cut.iter().zip(&guards[1..]) {
+                        if !g.is_some_and(|g| g.above(x, y, z, -a)) {
+                            u = u.min(c.at(sx, sy, sz));
+                        }
+                    }
+                    a.max(-u)
+                })
+            }
+            Op::SmoothMin(r) => {
+                let [a, b] = two(cs);
+                let g = guards[1].expect("a guard");
+                Arc::new(move |x, y, z| {
+                    let (sx, sy, sz) = sh.apply(x, y, z);
+                    let a = a.at(sx, sy, sz);
+                    if g.above(x, y, z, a + L::splat(r)) {
+                        return a;
+                    }
+                    prim::smooth_min(a, b.at(sx, sy, sz), r)
+                })
+            }
+            Op::SmoothSubtract(r) => {
+                let [a, b] = two(cs);
+                let g = guards[1].expect("a guard");
+                Arc::new(move |x, y, z| {
+                    let (sx, sy, sz) = sh.apply(x, y, z);
+                    let a = a.at(sx, sy, sz);
+                    if g.above(x, y, z, L::splat(r) - a) {
+                        return a;
+                    }
+                    prim::smooth_max(a, -b.at(sx, sy, sz), r)
+                })
+            }
+            // Intersections take no guards (a box bounds an operand from below, not above).
+            Op::Max | Op::SmoothMax(_) => unreachable!("intersections have no guards"),
         }
     }
 
@@ -978,11 +1056,17 @@ impl Op {
 
     /// The operator over `cs`, for every lane type, its reach for polarity `neg`; with a `shift`,
     /// at the point moved by it (see [`Shift`]).
-    fn apply(&self, cs: Vec<Tape>, neg: bool, shift: Option<Vec3>) -> Tape {
-        let f = self.build(operands(&cs, |c| c.f.clone()), shift);
-        let f4 = self.build(operands(&cs, |c| c.f4.clone()), shift);
-        let f8 = self.build(operands(&cs, |c| c.f8.clone()), shift);
-        let f16 = self.build(operands(&cs, |c| c.f16.clone()), shift);
+    fn apply(
+        &self,
+        cs: Vec<Tape>,
+        guards: &[Option<Guard>],
+        neg: bool,
+        shift: Option<Vec3>,
+    ) -> Tape {
+        let f = self.build(operands(&cs, |c| c.f.clone()), guards, shift);
+        let f4 = self.build(operands(&cs, |c| c.f4.clone()), guards, shift);
+        let f8 = self.build(operands(&cs, |c| c.f8.clone()), guards, shift);
+        let f16 = self.build(operands(&cs, |c| c.f16.clone()), guards, shift);
         Tape {
             r: self.build_reach(operands(&cs, |c| c.r.clone()), f.clone(), neg, shift),
             r4: self.build_reach(operands(&cs, |c| c.r4.clone()), f4.clone(), neg, shift),
@@ -1195,6 +1279,12 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             .collect::<Result<_, _>>()?;
         Ok((tapes, shift))
     };
+    // The operands' guards (see [`crate::guard`]), at the points this node's closure receives.
+    let guards = |cs: &[&Shape]| -> Vec<Option<Guard>> {
+        cs.iter()
+            .map(|c| Guard::new(c, p.m, p.t, p.scale))
+            .collect()
+    };
     if let Some(b) = basic_formula(s) {
         return Ok(basic(b, &p, neg));
     }
@@ -1223,14 +1313,15 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             }
         }
         Node::Union(cs) => {
+            let gs = guards(&cs.iter().collect::<Vec<_>>());
             let (cs, shift) = all(cs)?;
-            Op::Min.apply(cs, neg, shift)
+            Op::Min.apply(cs, &gs, neg, shift)
         }
         Node::Intersect(..) => {
             let mut parts = Vec::new();
             intersect_chain(s, &mut parts);
             let (cs, shift) = all(&parts)?;
-            Op::Max.apply(cs, neg, shift)
+            Op::Max.apply(cs, &vec![None; parts.len()], neg, shift)
         }
         Node::Subtract(..) => {
             let (base, cut) = subtract_chain(s);
@@ -1243,25 +1334,28 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                     _ => parts.push(c),
                 }
             }
+            let gs = guards(&parts);
             let (p, shift) = shared(&parts);
             let cs = parts
                 .iter()
                 .enumerate()
                 .map(|(i, c)| node(c, p, d, neg != (i > 0)))
                 .collect::<Result<_, _>>()?;
-            Op::Subtract.apply(cs, neg, shift)
+            Op::Subtract.apply(cs, &gs, neg, shift)
         }
         Node::SmoothUnion(a, b, r) => {
+            let gs = guards(&[a, b]);
             let (cs, shift) = all(&[a.clone(), b.clone()])?;
-            Op::SmoothMin(k(*r)).apply(cs, neg, shift)
+            Op::SmoothMin(k(*r)).apply(cs, &gs, neg, shift)
         }
         Node::SmoothIntersect(a, b, r) => {
             let (cs, shift) = all(&[a.clone(), b.clone()])?;
-            Op::SmoothMax(k(*r)).apply(cs, neg, shift)
+            Op::SmoothMax(k(*r)).apply(cs, &[None, None], neg, shift)
         }
         Node::SmoothSubtract(a, b, r) => {
+            let gs = guards(&[a, b]);
             let (cs, shift) = all(&[a.clone(), b.clone()])?;
-            Op::SmoothSubtract(k(*r)).apply(cs, neg, shift)
+            Op::SmoothSubtract(k(*r)).apply(cs, &gs, neg, shift)
         }
         Node::Translate(o, c) => node(c, Pending { t: p.t - *o, ..p }, depth, neg)?,
         Node::Rotate(q, c) => {

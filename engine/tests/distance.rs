@@ -520,6 +520,44 @@ fn varied_shapes() -> Vec<(&'static str, Shape, DVec3)> {
         .mirror([true, false, true])
         .rotate(v(1.0, 0.0, 1.0), -25.0)
         .unwrap();
+    let balls = sphere
+        .scale(0.3)
+        .unwrap()
+        .repeat(v(1.0, 1.0, 1.0), [3, 2, 1])
+        .unwrap();
+    let blob = sphere.smooth_union(&t(&cube, 0.8, 0.0, 0.0), 0.4).unwrap();
+    let guarded_union = t(&balls, -3.0, 0.0, 0.0)
+        .union(&t(&blob, 3.0, 0.0, 0.0))
+        .union(&t(&cube.subtract(&sphere), 0.0, 3.0, 0.0));
+    let column = t(&Shape::cylinder(0.3, 1.0).unwrap(), 0.0, 0.0, 1.0)
+        .smooth_union(
+            &t(&Shape::cuboid(v(0.5, 0.5, 0.1)).unwrap(), 0.0, 0.0, 0.1),
+            0.1,
+        )
+        .unwrap()
+        .repeat(v(2.0, 4.0, 1.0), [4, 2, 1])
+        .unwrap();
+    let beam =
+        t(&Shape::cuboid(v(4.0, 0.3, 0.2)).unwrap(), 0.0, 2.0, 2.2).mirror([false, true, false]);
+    let arch = t(&Shape::cuboid(v(1.0, 0.2, 0.4)).unwrap(), 0.0, 0.0, 1.8)
+        .subtract(&t(
+            &Shape::infinite_cylinder(Axis::Y, 0.7).unwrap(),
+            0.0,
+            0.0,
+            1.3,
+        ))
+        .repeat(v(2.0, 4.0, 1.0), [3, 2, 1])
+        .unwrap();
+    let guarded_blend = column
+        .smooth_union(&beam, 0.3)
+        .unwrap()
+        .smooth_union(&arch, 0.2)
+        .unwrap();
+    let guarded_cut = Shape::cuboid(v(3.0, 2.0, 1.0))
+        .unwrap()
+        .subtract(&t(&balls, -1.0, 0.0, 1.0))
+        .smooth_subtract(&t(&blob, 2.5, 1.5, 0.0), 0.3)
+        .unwrap();
     vec![
         ("sphere", sphere.clone(), o),
         ("box", cube.clone(), o),
@@ -665,6 +703,26 @@ fn varied_shapes() -> Vec<(&'static str, Shape, DVec3)> {
             DVec3::new(1e5 + 2.0, -2e5 - 1.0, 3e4),
         ),
         ("seed", seed.scale(0.05).unwrap(), o),
+        // Operators over compound operands, which box guards skip where their boxes are far
+        // enough (see `engine::guard`): unions, blends and cuts, also under a similarity and
+        // under a per-axis scale (which takes no guards).
+        ("guarded_union", guarded_union.clone(), o),
+        ("guarded_blend", guarded_blend.clone(), o),
+        (
+            "guarded_blend_moved",
+            guarded_blend
+                .rotate(v(0.3, 1.0, 0.2), 50.0)
+                .unwrap()
+                .scale(0.7)
+                .unwrap(),
+            o,
+        ),
+        ("guarded_cut", guarded_cut, o),
+        (
+            "guarded_scale_xyz",
+            guarded_union.scale_xyz(v(1.5, 0.5, 1.0)).unwrap(),
+            o,
+        ),
         (
             "material",
             sphere
