@@ -135,23 +135,7 @@ fn compound(s: &Shape) -> bool {
         | Node::Scale(_, c)
         | Node::ScaleXyz(_, c)
         | Node::Material(_, c) => compound(c),
-        Node::Sphere { .. }
-        | Node::Box { .. }
-        | Node::RoundBox { .. }
-        | Node::Plane { .. }
-        | Node::Capsule { .. }
-        | Node::Cylinder { .. }
-        | Node::InfiniteCylinder { .. }
-        | Node::Torus { .. }
-        | Node::Cone { .. } => false,
-        Node::Union(_)
-        | Node::Intersect(..)
-        | Node::Subtract(..)
-        | Node::SmoothUnion(..)
-        | Node::SmoothIntersect(..)
-        | Node::SmoothSubtract(..)
-        | Node::Repeat { .. }
-        | Node::Mirror(..) => true,
+        n => !n.is_primitive(),
     }
 }
 

@@ -177,6 +177,37 @@ fn positive_vec(what: &str, v: Vec3) -> Result<Vec3, ShapeError> {
     Ok(v)
 }
 
+impl Node {
+    /// Is this a primitive (a node without children: an exact distance)?
+    pub fn is_primitive(&self) -> bool {
+        match self {
+            Node::Sphere { .. }
+            | Node::Box { .. }
+            | Node::RoundBox { .. }
+            | Node::Plane { .. }
+            | Node::Capsule { .. }
+            | Node::Cylinder { .. }
+            | Node::InfiniteCylinder { .. }
+            | Node::Torus { .. }
+            | Node::Cone { .. } => true,
+            // (Spelt out, so a new kind of node has to say whether it is one.)
+            Node::Union(_)
+            | Node::Intersect(..)
+            | Node::Subtract(..)
+            | Node::SmoothUnion(..)
+            | Node::SmoothIntersect(..)
+            | Node::SmoothSubtract(..)
+            | Node::Translate(..)
+            | Node::Rotate(..)
+            | Node::Scale(..)
+            | Node::ScaleXyz(..)
+            | Node::Repeat { .. }
+            | Node::Mirror(..)
+            | Node::Material(..) => false,
+        }
+    }
+}
+
 impl Shape {
     fn new(n: Node) -> Shape {
         Shape(Arc::new(n))
