@@ -57,8 +57,8 @@
 //! reach or its distance, whichever is longer; a reach is not over-relaxed (it is already as
 //! long as the bounds allow). A reach certifies forward only (a sphere's or a cylinder's is where
 //! the ray first meets its grown surface ahead), so the overlap test above takes the landing
-//! sample's ball backward, whatever its reach ahead. Elsewhere the field's distance alone is cheaper (a reach costs a reciprocal
-//! per bound). A quad's march always steps by its cone's reach, which is the ball step `(d − r) /
+//! sample's ball backward, whatever its reach ahead. Elsewhere the field's distance alone is
+//! cheaper (a reach costs a reciprocal per bound). A quad's march always steps by its cone's reach, which is the ball step `(d − r) /
 //! (1 + s)` where no directional bound helps. Rays along the seed demo's tunnels land on the wall
 //! instead of creeping toward it: seed demo `cone-lerp` 0.494 → 0.387 evaluations per pixel, `cone`
 //! 1.888 → 1.682, against `sphere` 48.1 → 48.4 dB and 48.8 → 48.3 dB; `proc:1` `cone` 4.99 → 4.94.
