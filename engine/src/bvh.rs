@@ -94,6 +94,11 @@ impl Bvh {
         self.split(left + 1, b, boxes);
     }
 
+    /// Ids of the unbounded objects, ascending.
+    pub fn unbounded(&self) -> &[u32] {
+        &self.unbounded
+    }
+
     /// Ids of all objects whose box passes `keep` (unbounded objects always), in ascending order.
     pub fn query(&self, mut keep: impl FnMut(&Aabb) -> bool, out: &mut Vec<u32>) {
         out.clear();

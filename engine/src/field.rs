@@ -16,19 +16,26 @@
 //! best found, every lane's distance and object equal `nearest` at that lane's point, bit for bit.
 
 use crate::bounds::Aabb32;
+use crate::cells::Cells;
 use crate::dual::Dual;
 use crate::primitive::{self as prim, f32x16, f32x4, f32x8, Lane, V3};
 use crate::reach::{self, Ray};
 use crate::scene::Scene;
 use crate::shape::Material;
-use crate::tape::{self, GradLane, Tape, TapeLane};
+use crate::tape::{GradLane, Tape, TapeLane};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// One compiled object.
 #[derive(Clone, Debug)]
 pub struct FieldObject {
-    pub tape: Tape,
+    /// The object's tape, shared with the scene (compiled relative to its anchor).
+    pub tape: Arc<Tape>,
+    /// Added to a point relative to the field's origin to make it relative to the tape's anchor.
+    pub shift: Vec3,
+    /// The tape pruned per cell of a grid over the object (see [`crate::cells`]).
+    pub cells: Option<Arc<Cells>>,
     /// Box relative to the origin.
     pub bounds: Aabb32,
     /// The box as centre and half-extent (for its signed distance on the hot path).
@@ -52,8 +59,9 @@ pub struct Field {
     pub origin: DVec3,
     pub objects: Vec<FieldObject>,
     /// Per object, its box centre and half-extent, packed for the scan in [`Field::nearest`]
-    /// (infinite objects have an infinite half-extent, so their box never prunes them).
-    boxes: Vec<[Vec3; 2]>,
+    /// (infinite objects have an infinite half-extent, so their box never prunes them), and its
+    /// tape's shift.
+    boxes: Vec<[Vec3; 3]>,
     /// Per object, its `tight` flag, packed for the scan.
     tight: Vec<bool>,
     /// Per object, its box for the per-quad cone tests: the box itself, or all of space for an
@@ -68,13 +76,25 @@ pub type Local = u16;
 pub const MAX_FIELD_OBJECTS: usize = u16::MAX as usize;
 
 impl Field {
-    /// Compile the objects `ids` of `scene` relative to `origin` (at most [`MAX_FIELD_OBJECTS`]).
+    /// The objects `ids` of `scene` for evaluation at points relative to `origin` (at most
+    /// [`MAX_FIELD_OBJECTS`]). Nothing is compiled here but the unbounded objects at an anchor
+    /// not seen lately: each bounded object's tape was compiled once with the scene, relative to
+    /// its own anchor, and takes the offset from `origin` to that anchor (rounded to `f32` from
+    /// `f64`, so as precise as compiling relative to `origin`, which folded the same offset into
+    /// the tape's own translation).
     pub fn compile(scene: &Scene, origin: DVec3, ids: &[u32]) -> Field {
-        // Objects compile independently, on the current rayon pool (a frame's only serial stage
-        // otherwise: `proc:1`, 418 objects, took 1.1–1.3 ms of a 14–16 ms two-thread frame).
-        let objects = ids[..ids.len().min(MAX_FIELD_OBJECTS)]
+        let ids = &ids[..ids.len().min(MAX_FIELD_OBJECTS)];
+        let unbounded = if ids
+            .iter()
+            .any(|&id| scene.objects()[id as usize].tape.is_none())
+        {
+            Some(scene.unbounded_tapes(origin))
+        } else {
+            None
+        };
+        let objects = ids
             .par_iter()
-            .with_min_len(16)
+            .with_min_len(256)
             .map(|&id| {
                 let o = &scene.objects()[id as usize];
                 let bounds = o.bounds.relative_to(origin);
@@ -84,14 +104,23 @@ impl Field {
                 } else {
                     (Vec3::ZERO, Vec3::ZERO)
                 };
+                let (tape, anchor) = match (&o.tape, &unbounded) {
+                    (Some(t), _) => (t.clone(), o.anchor),
+                    (None, Some((anchor, tapes))) => {
+                        let i = tapes.partition_point(|(i, _)| *i < id);
+                        (tapes[i].1.clone(), *anchor)
+                    }
+                    (None, None) => unreachable!("unbounded tapes are fetched for unbounded ids"),
+                };
                 FieldObject {
-                    // Every object compiled once when the scene was built, so this cannot fail.
-                    tape: tape::compile(&o.shape, origin).unwrap_or_default(),
+                    tape,
+                    shift: (origin - anchor).as_vec3(),
+                    cells: o.cells.clone(),
                     bounds,
                     center,
                     half,
                     bounded,
-                    tight: crate::bounds::distance_above_bounds(&o.shape),
+                    tight: o.tight,
                     material: o.material,
                     scene_id: id,
                     outline: o.outline.clone(),
@@ -102,9 +131,9 @@ impl Field {
             .iter()
             .map(|o| {
                 if o.bounded {
-                    [o.center, o.half]
+                    [o.center, o.half, o.shift]
                 } else {
-                    [Vec3::ZERO, Vec3::INFINITY]
+                    [Vec3::ZERO, Vec3::INFINITY, o.shift]
                 }
             })
             .collect();
@@ -170,11 +199,12 @@ impl Field {
         if let [i] = list {
             // One object: nothing to prune, but its box still tightens a loose bound far away.
             let i = *i as usize;
-            let f = self.objects[i].tape.eval_lanes(p);
+            let [c, h, shift] = self.boxes[i];
+            let q = p + V3::splat(shift);
+            let f = self.tape(i, q).eval_lanes(q);
             if self.tight[i] {
                 return (f, L::only(i as Local));
             }
-            let [c, h] = self.boxes[i];
             return (
                 f.max(prim::cuboid(p - V3::splat(c), h)),
                 L::only(i as Local),
@@ -183,14 +213,15 @@ impl Field {
         let mut best = L::splat(f32::INFINITY);
         let mut who = L::only(Local::MAX);
         for &i in list {
-            let [c, h] = self.boxes[i as usize];
+            let [c, h, shift] = self.boxes[i as usize];
             let q = (p - V3::splat(c)).abs() - V3::splat(h);
             // Squared distance outside the box: prune without a square root (where all lanes agree).
             let out2 = q.max(V3::zero()).length_squared();
             if L::all(out2.cmp_gt(zero) & (best.cmp_le(zero) | out2.cmp_ge(best * best))) {
                 continue;
             }
-            let mut d = self.objects[i as usize].tape.eval_lanes(p);
+            let q = p + V3::splat(shift);
+            let mut d = self.tape(i as usize, q).eval_lanes(q);
             if !self.tight[i as usize] {
                 // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
                 d = d.max(out2.sqrt() + q.max_element().min(zero));
@@ -202,16 +233,30 @@ impl Field {
         (best, who)
     }
 
+    /// Object `i`'s tape for the lanes of `q` (relative to its anchor): its cell's pruned tape
+    /// where it has a grid and the lanes share a cell, else the whole tape. Either gives the
+    /// same values and gradients, bit for bit (see [`crate::prune`]); reaches take the whole
+    /// tape, since they look beyond the cell.
+    #[inline(always)]
+    fn tape<L: FieldLane>(&self, i: usize, q: V3<L>) -> &Tape {
+        let o = &self.objects[i];
+        match &o.cells {
+            Some(c) => c.pick(q),
+            None => &o.tape,
+        }
+    }
+
     /// Object `i`'s field at the lanes of `p` (exactly [`Field::scan`] over that object alone)
     /// with its gradient: the surface normal, from one evaluation of its gradient tree.
     #[inline(always)]
-    pub(crate) fn gradient<L: GradLane>(&self, p: V3<L>, i: Local) -> Dual<L> {
+    pub(crate) fn gradient<L: GradLane + FieldLane>(&self, p: V3<L>, i: Local) -> Dual<L> {
         let i = i as usize;
-        let f = self.objects[i].tape.gradient_lanes(p);
+        let [c, h, shift] = self.boxes[i];
+        let q = p + V3::splat(shift);
+        let f = self.tape(i, q).gradient_lanes(q);
         if self.tight[i] {
             return f;
         }
-        let [c, h] = self.boxes[i];
         f.max(crate::gradient::cuboid(p - V3::splat(c), h))
     }
 
@@ -237,11 +282,11 @@ impl Field {
         let zero = L::splat(0.0);
         if let [i] = list {
             let i = *i as usize;
-            let (f, r) = self.objects[i].tape.reach_lanes(p, ray);
+            let [c, h, shift] = self.boxes[i];
+            let (f, r) = self.objects[i].tape.reach_lanes(p + V3::splat(shift), ray);
             if self.tight[i] {
                 return (f, L::only(i as Local), r);
             }
-            let [c, h] = self.boxes[i];
             let b = prim::cuboid(p - V3::splat(c), h);
             return (
                 f.max(b),
@@ -254,7 +299,7 @@ impl Field {
         let mut who = L::only(Local::MAX);
         let grow = L::splat(1.0) + ray.c1;
         for &i in list {
-            let [c, h] = self.boxes[i as usize];
+            let [c, h, shift] = self.boxes[i as usize];
             let q = (p - V3::splat(c)).abs() - V3::splat(h);
             let out2 = q.max(V3::zero()).length_squared();
             // Beyond the best distance (as `scan` prunes) and beyond where the best reach ends.
@@ -265,7 +310,9 @@ impl Field {
             if L::all(far) {
                 continue;
             }
-            let (mut d, mut r) = self.objects[i as usize].tape.reach_lanes(p, ray);
+            let (mut d, mut r) = self.objects[i as usize]
+                .tape
+                .reach_lanes(p + V3::splat(shift), ray);
             if !self.tight[i as usize] {
                 let b = out2.sqrt() + q.max_element().min(zero);
                 d = d.max(b);
@@ -283,6 +330,8 @@ impl Field {
 /// What [`Field::scan`] needs beyond a tape's lanes: per-lane object indices.
 pub(crate) trait FieldLane: TapeLane {
     type Who: Copy;
+    /// The first lane's value.
+    fn first(v: Self) -> f32;
     /// `i` in every lane.
     fn only(i: Local) -> Self::Who;
     /// `i` where `m` holds, else `who`.
@@ -291,6 +340,10 @@ pub(crate) trait FieldLane: TapeLane {
 
 impl FieldLane for f32 {
     type Who = Local;
+    #[inline(always)]
+    fn first(v: f32) -> f32 {
+        v
+    }
     #[inline(always)]
     fn only(i: Local) -> Local {
         i
@@ -310,6 +363,10 @@ macro_rules! simd_field_lane {
     ($t:ident) => {
         impl FieldLane for $t {
             type Who = $t;
+            #[inline(always)]
+            fn first(v: $t) -> f32 {
+                v.as_array()[0]
+            }
             #[inline(always)]
             fn only(i: Local) -> $t {
                 $t::splat(i as f32)

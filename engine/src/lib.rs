@@ -19,12 +19,14 @@
 pub mod bounds;
 pub mod bvh;
 pub mod camera;
+pub mod cells;
 pub mod dual;
 pub mod field;
 pub mod gradient;
 pub mod guard;
 pub mod outline;
 pub mod primitive;
+pub mod prune;
 pub mod query;
 pub mod reach;
 pub mod render;

@@ -9,9 +9,10 @@ use crate::bvh::Bvh;
 use crate::camera::{Camera, CameraPath};
 use crate::render::Quality;
 use crate::shape::{Material, Node, Shape, ShapeError};
-use crate::tape;
+use crate::tape::{self, Tape};
 use glam::{DVec3, Vec3};
 use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 
 /// Most top-level objects a scene may hold.
 pub const MAX_OBJECTS: usize = 100_000;
@@ -24,7 +25,22 @@ pub struct Object {
     /// World-space box around the whole solid.
     pub bounds: Aabb,
     /// What the solid is inside a given box (for certifying interpolated patches).
-    pub outline: std::sync::Arc<crate::outline::Outline>,
+    pub outline: Arc<crate::outline::Outline>,
+    /// The shape compiled once, when the scene is built, for points relative to `anchor`
+    /// (world = point + anchor): every frame and the collision queries reuse it, adding the
+    /// offset from their own origin to the anchor. `None` for an unbounded object, which has no
+    /// place of its own to be anchored at (see [`Scene::unbounded_tapes`]).
+    pub tape: Option<Arc<Tape>>,
+    /// Where `tape`'s coordinates are zero: the object's own placement (its top-level
+    /// translation, so the tape adds none of its own) or else its box's centre, so points near
+    /// the object are small numbers wherever it stands in the world.
+    pub anchor: DVec3,
+    /// The tape is never below the box's signed distance
+    /// ([`crate::bounds::distance_above_bounds`]), so evaluations need not take that maximum.
+    pub tight: bool,
+    /// The tape pruned cell by cell over the object's box (see [`crate::cells`]), where the
+    /// shape has enough structure for that to pay.
+    pub cells: Option<Arc<crate::cells::Cells>>,
 }
 
 /// Directional light plus ambient term: `colour × (ambient + diffuse · max(0, n · sun))`.
@@ -91,7 +107,25 @@ impl Default for Environment {
 pub struct Scene {
     objects: Vec<Object>,
     bvh: Bvh,
+    /// The unbounded objects' tapes for the last few anchors asked for (shared by clones).
+    unbounded: Arc<Mutex<Vec<UnboundedTapes>>>,
     pub env: Environment,
+}
+
+/// Side of the grid that unbounded objects are anchored on: an evaluation origin is rounded to
+/// its nearest node, so points near it stay within `ANCHOR_GRID` of the anchor and keep their
+/// precision however far from the world origin (a plane's value is exact to a few ulps of that).
+pub const ANCHOR_GRID: f64 = 16.0;
+
+/// Anchors whose unbounded tapes are kept: a camera pacing across a grid line does not
+/// recompile them every time it crosses.
+const UNBOUNDED_ANCHORS: usize = 8;
+
+/// The unbounded objects' tapes at one anchor, by object id.
+#[derive(Debug)]
+struct UnboundedTapes {
+    anchor: DVec3,
+    tapes: Arc<Vec<(u32, Arc<Tape>)>>,
 }
 
 impl Scene {
@@ -113,8 +147,61 @@ impl Scene {
         Scene {
             bvh: Bvh::build(&boxes),
             objects,
+            unbounded: Arc::default(),
             env,
         }
+    }
+
+    /// The unbounded objects' tapes (by object id) for evaluation at points relative to
+    /// `origin`, and the anchor they are compiled at: `origin` rounded to the [`ANCHOR_GRID`].
+    /// Compiled the first time an anchor is asked for, and kept for the last few anchors.
+    pub fn unbounded_tapes(&self, origin: DVec3) -> (DVec3, Arc<Vec<(u32, Arc<Tape>)>>) {
+        let anchor = (origin / ANCHOR_GRID).round() * ANCHOR_GRID;
+        let mut cache = self.unbounded.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = cache.iter().position(|u| u.anchor == anchor) {
+            let hit = cache.remove(i);
+            let tapes = hit.tapes.clone();
+            cache.push(hit);
+            return (anchor, tapes);
+        }
+        let tapes: Arc<Vec<(u32, Arc<Tape>)>> = Arc::new(
+            self.bvh
+                .unbounded()
+                .iter()
+                .map(|&id| {
+                    let shape = &self.objects[id as usize].shape;
+                    // Every object compiled when the scene was built, so this cannot fail.
+                    (
+                        id,
+                        Arc::new(tape::compile(shape, anchor).unwrap_or_default()),
+                    )
+                })
+                .collect(),
+        );
+        if cache.len() >= UNBOUNDED_ANCHORS {
+            cache.remove(0);
+        }
+        cache.push(UnboundedTapes {
+            anchor,
+            tapes: tapes.clone(),
+        });
+        (anchor, tapes)
+    }
+
+    /// This scene with its objects' cell grids (see [`crate::cells`]) built, or dropped: the
+    /// same images either way, bit for bit; without them every sample runs an object's whole
+    /// tape (to measure what pruning saves). Scenes are built with them.
+    pub fn with_pruning(mut self, on: bool) -> Scene {
+        for o in &mut self.objects {
+            o.cells = if on {
+                o.tape.as_ref().and_then(|t| {
+                    crate::cells::Cells::new(&o.shape, &o.bounds, o.anchor, t.clone()).map(Arc::new)
+                })
+            } else {
+                None
+            };
+        }
+        self
     }
 
     pub fn objects(&self) -> &[Object] {
@@ -151,13 +238,28 @@ pub fn split_object(
         let material = material
             .or_else(|| first_material(&shape))
             .unwrap_or_default();
-        tape::compile(&shape, DVec3::ZERO)?;
         let bounds = shape_bounds(&shape);
+        let finite = bounds.is_finite();
+        let anchor = if finite {
+            placement(&shape).unwrap_or((bounds.lo + bounds.hi) * 0.5)
+        } else {
+            DVec3::ZERO
+        };
+        // Compiling checks the shape (e.g. its nesting depth) whether or not the tape is kept.
+        let tape = tape::compile(&shape, anchor)?;
         if bounds.is_empty() {
             continue; // e.g. an intersection of disjoint boxes: nothing to draw.
         }
+        let tape = finite.then(|| Arc::new(tape));
         out.push(Object {
-            outline: std::sync::Arc::new(crate::outline::Outline::new(&shape)),
+            outline: Arc::new(crate::outline::Outline::new(&shape)),
+            cells: tape
+                .as_ref()
+                .and_then(|t| crate::cells::Cells::new(&shape, &bounds, anchor, t.clone()))
+                .map(Arc::new),
+            tape,
+            anchor,
+            tight: crate::bounds::distance_above_bounds(&shape),
             shape,
             material,
             bounds,
@@ -214,6 +316,16 @@ fn distribute(
         }
     }
     Ok(())
+}
+
+/// The translation that places `s` in the world, if its top is one (through materials): compiled
+/// relative to it, the object's tape has no translation of its own left to add.
+fn placement(s: &Shape) -> Option<DVec3> {
+    match s.node() {
+        Node::Translate(o, c) => Some(*o + placement(c).unwrap_or(DVec3::ZERO)),
+        Node::Material(_, c) => placement(c),
+        _ => None,
+    }
 }
 
 /// The first material met going down the first operands.

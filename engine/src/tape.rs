@@ -760,6 +760,21 @@ fn basic_formula(s: &Shape) -> Option<Basic> {
     })
 }
 
+/// The value of `s` at `q` in its own frame if it is a primitive (a leaf without children, or a
+/// plane): the formula its tape evaluates, on one `f32` point.
+pub(crate) fn primitive_at(s: &Shape, q: Vec3) -> Option<f32> {
+    if let Some(b) = basic_formula(s) {
+        let q = V3::new(q.x, q.y, q.z);
+        return Some(on_basic!(&b, f => f.at(q)));
+    }
+    match s.node() {
+        Node::Plane { normal, offset } => {
+            Some((normal.as_dvec3().dot(q.as_dvec3()) - offset) as f32)
+        }
+        _ => None,
+    }
+}
+
 /// Operands of a chain of the same binary operator, flattened (`(a - b) - c` → `a`, `[b, c]`).
 fn subtract_chain(s: &Shape) -> (Shape, Vec<Shape>) {
     let mut cut = Vec::new();

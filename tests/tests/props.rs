@@ -5,6 +5,7 @@
 
 use engine::field::Field;
 use engine::outline::{Outline, Solid};
+use engine::primitive::{f32x4, V3};
 use engine::{tape, Camera, Environment, Frame, Method, Quality, Scene, Shape};
 use glam::{DVec3, Vec3};
 use proptest::prelude::*;
@@ -610,6 +611,68 @@ fn a_relaxed_packet_step_never_jumps_a_small_spheres_near_side() {
                     sph.object[i]
                 );
             }
+        }
+    }
+}
+
+/// Points in the ball of radius `r` around `c`: its centre, the ends of its axes, and `n` more
+/// spread through it (a fixed sequence, so failures reproduce with the case).
+fn ball_points(c: Vec3, r: f32, n: usize) -> Vec<Vec3> {
+    let mut pts = vec![c];
+    for a in [Vec3::X, Vec3::Y, Vec3::Z] {
+        pts.push(c + a * r * 0.999);
+        pts.push(c - a * r * 0.999);
+    }
+    let mut s = 0x2545_f491_u32;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 17;
+        s ^= s << 5;
+        s as f32 / u32::MAX as f32 * 2.0 - 1.0
+    };
+    while pts.len() < n {
+        let d = Vec3::new(u(), u(), u());
+        if d.length() <= 1.0 {
+            pts.push(c + d * r);
+        }
+    }
+    pts
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1024, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A shape pruned for a ball gives the whole shape's values and gradients, bit for bit, at
+    /// points in the ball, on one lane and on four (the promise of `engine::prune`).
+    #[test]
+    fn a_pruned_shape_equals_the_whole_inside_its_ball(
+        s in outlined(),
+        c in v3(-4.0..4.0),
+        r in 0.01f32..3.0,
+    ) {
+        let pruned = engine::prune::prune(&s, c.as_dvec3(), r as f64);
+        let (full, part) = (
+            tape::compile(&s, DVec3::ZERO).unwrap(),
+            tape::compile(&pruned.shape, DVec3::ZERO).unwrap(),
+        );
+        let pts = ball_points(c, r, 40);
+        for p in &pts {
+            let (a, b) = (full.eval(*p), part.eval(*p));
+            prop_assert!(a.to_bits() == b.to_bits(), "{a} != {b} at {p} (dropped {}): {s:?}", pruned.dropped);
+            let v = V3::new(p.x, p.y, p.z);
+            let (ga, gb) = (full.gradient_lanes(v), part.gradient_lanes(v));
+            prop_assert!(
+                [ga.g.x, ga.g.y, ga.g.z].map(f32::to_bits) == [gb.g.x, gb.g.y, gb.g.z].map(f32::to_bits),
+                "gradients differ at {p}: {:?} != {:?}: {s:?}", ga.g, gb.g
+            );
+            let (lo, hi) = pruned.range;
+            prop_assert!((lo..=hi).contains(&(a as f64)), "{a} outside the range {lo}..{hi} at {p}: {s:?}");
+        }
+        for q in pts.chunks_exact(4) {
+            let lanes = |i: usize| f32x4::new([q[0][i], q[1][i], q[2][i], q[3][i]]);
+            let (x, y, z) = (lanes(0), lanes(1), lanes(2));
+            let (a, b) = (full.eval4(x, y, z), part.eval4(x, y, z));
+            prop_assert!(a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
         }
     }
 }

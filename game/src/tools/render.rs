@@ -30,6 +30,19 @@ pub struct RenderArgs {
     /// Debug view instead of shading: steps | patches | normals | objects.
     #[arg(long, value_parser = parse_debug)]
     pub debug: Option<DebugView>,
+    /// Prune objects cell by cell (on) or run every object's whole tape (off): the images are
+    /// the same, the speed is not.
+    #[arg(long, default_value = "on", value_parser = parse_switch, action = clap::ArgAction::Set)]
+    pub prune: bool,
+}
+
+/// `on` or `off`.
+pub fn parse_switch(s: &str) -> Result<bool, String> {
+    match s {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err(format!("expected on or off, got {s:?}")),
+    }
 }
 
 pub fn parse_debug(s: &str) -> Result<DebugView, String> {
@@ -94,7 +107,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if args.frames == 0 {
         return Err("--frames must be at least 1".into());
     }
-    let scene = crate::level::load(&args.level)?;
+    let scene = crate::level::load(&args.level)?.with_pruning(args.prune);
     let pool = pool(args.threads)?;
     let settings = RenderSettings {
         method: args.method,
@@ -190,6 +203,7 @@ mod tests {
             out: None,
             stats: Some(stats.clone()),
             debug: None,
+            prune: true,
         };
         run(&args).unwrap();
         let s: serde_json::Value =

@@ -1,0 +1,188 @@
+//! A world-space grid over one object's box whose cells hold the object's tape pruned to what
+//! the cell requires (see [`crate::prune`]): a sample inside a cell runs only the operands that
+//! can change the field there, and gets the full tape's value and gradient bit for bit.
+//!
+//! Cells are pruned the first time a sample lands in them, from any thread, and keep their
+//! tape for the scene's life: every frame and the collision queries share them. Cells that prune
+//! alike share one compiled tape (their pruning keys are equal), so an object compiles a handful
+//! of tapes however many cells it has: the colonnade's stone (columns, beams and arches in one
+//! smooth blend) has a few distinct prunings over its hundreds of cells. A cell where nothing can
+//! be dropped shares the full tape.
+//!
+//! Only objects with enough structure to prune get a grid ([`MIN_NODES`]): for a primitive or a
+//! box minus three cylinders, finding the cell would cost about what it saves.
+//!
+//! **Edits.** Since a cell's tape depends only on the object's shape and the cell's ball, an
+//! edit that changes an object (a moved part, a carved hole) invalidates exactly the cells whose
+//! balls its box reaches: clearing those slots (and the variants no cell uses any more) makes
+//! them prune again on their next sample; every other cell keeps its tape.
+
+use crate::bounds::Aabb;
+use crate::field::FieldLane;
+use crate::primitive::V3;
+use crate::prune::prune;
+use crate::shape::Shape;
+use crate::tape::{self, Tape};
+use glam::{DVec3, Vec3};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Fewest nodes an object's shape has for it to get a grid.
+pub const MIN_NODES: usize = 8;
+
+/// Cells along the grid's longest axis.
+pub const CELLS_ALONG: u32 = 16;
+
+/// The grid of one object.
+pub struct Cells {
+    /// The grid's low corner relative to the object's anchor, the cells' side and its inverse.
+    lo: Vec3,
+    side: f32,
+    inv: f32,
+    dims: [u32; 3],
+    /// The object's shape in world coordinates, its anchor and its full tape.
+    shape: Shape,
+    anchor: DVec3,
+    full: Arc<Tape>,
+    /// Each cell's tape, once a sample has landed in it.
+    slots: Vec<OnceLock<Arc<Tape>>>,
+    /// The distinct prunings compiled so far, by key.
+    variants: Mutex<HashMap<Vec<u64>, Arc<Tape>>>,
+}
+
+impl std::fmt::Debug for Cells {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cells")
+            .field("dims", &self.dims)
+            .field("side", &self.side)
+            .finish()
+    }
+}
+
+/// What a grid has built so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CellStats {
+    pub cells: usize,
+    /// Cells whose tape has been pruned.
+    pub built: usize,
+    /// Distinct pruned tapes compiled (cells that drop nothing share the full tape).
+    pub variants: usize,
+}
+
+impl Cells {
+    /// A grid over `bounds` (the object's world box) for `shape` compiled as `full` relative to
+    /// `anchor`, or `None` where a grid would not pay (a small or unbounded shape).
+    pub fn new(shape: &Shape, bounds: &Aabb, anchor: DVec3, full: Arc<Tape>) -> Option<Cells> {
+        if !bounds.is_finite() || shape.node_count() < MIN_NODES {
+            return None;
+        }
+        let size = bounds.hi - bounds.lo;
+        let side = size.max_element() / CELLS_ALONG as f64;
+        if side <= 0.0 || !side.is_finite() {
+            return None;
+        }
+        let dims = (size / side).ceil().max(DVec3::ONE).as_uvec3().to_array();
+        let count = dims.iter().map(|&d| d as usize).product();
+        Some(Cells {
+            lo: (bounds.lo - anchor).as_vec3(),
+            side: side as f32,
+            inv: (1.0 / side) as f32,
+            dims,
+            shape: shape.clone(),
+            anchor,
+            full,
+            slots: (0..count).map(|_| OnceLock::new()).collect(),
+            variants: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The cell that holds every lane of `q` (relative to the anchor), if one does.
+    #[inline(always)]
+    pub(crate) fn locate<L: FieldLane>(&self, q: V3<L>) -> Option<usize> {
+        let inv = L::splat(self.inv);
+        let g = V3::new(
+            (q.x - L::splat(self.lo.x)) * inv,
+            (q.y - L::splat(self.lo.y)) * inv,
+            (q.z - L::splat(self.lo.z)) * inv,
+        );
+        let c = [L::first(g.x), L::first(g.y), L::first(g.z)].map(f32::floor);
+        let [dx, dy, dz] = self.dims;
+        if !(c[0] >= 0.0
+            && c[1] >= 0.0
+            && c[2] >= 0.0
+            && c[0] < dx as f32
+            && c[1] < dy as f32
+            && c[2] < dz as f32)
+        {
+            return None;
+        }
+        let inside = g.x.cmp_ge(L::splat(c[0]))
+            & g.y.cmp_ge(L::splat(c[1]))
+            & g.z.cmp_ge(L::splat(c[2]))
+            & g.x.cmp_lt(L::splat(c[0] + 1.0))
+            & g.y.cmp_lt(L::splat(c[1] + 1.0))
+            & g.z.cmp_lt(L::splat(c[2] + 1.0));
+        if !L::all(inside) {
+            return None;
+        }
+        Some(c[0] as usize + dx as usize * (c[1] as usize + dy as usize * c[2] as usize))
+    }
+
+    /// The tape of cell `i` (pruned on first use).
+    #[inline(always)]
+    pub(crate) fn tape(&self, i: usize) -> &Tape {
+        self.slots[i].get_or_init(|| self.build(i))
+    }
+
+    /// The tape for the lanes of `q` (relative to the anchor): their cell's, or the full one
+    /// where they are not all in one cell.
+    #[inline(always)]
+    pub(crate) fn pick<L: FieldLane>(&self, q: V3<L>) -> &Tape {
+        match self.locate(q) {
+            Some(i) => self.tape(i),
+            None => &self.full,
+        }
+    }
+
+    /// Cell `i`'s centre in world coordinates, and the radius of the ball around it that holds
+    /// the cell.
+    pub fn ball(&self, i: usize) -> (DVec3, f64) {
+        let [dx, dy, _] = self.dims.map(|d| d as usize);
+        let c = DVec3::new(
+            (i % dx) as f64,
+            ((i / dx) % dy) as f64,
+            (i / (dx * dy)) as f64,
+        );
+        let side = 1.0 / self.inv as f64;
+        let centre = self.anchor + self.lo.as_dvec3() + (c + 0.5) * side;
+        (centre, side * 3f64.sqrt() * 0.5)
+    }
+
+    fn build(&self, i: usize) -> Arc<Tape> {
+        let (centre, r) = self.ball(i);
+        let pruned = prune(&self.shape, centre, r);
+        if pruned.dropped == 0 {
+            return self.full.clone();
+        }
+        let mut variants = self.variants.lock().unwrap_or_else(|e| e.into_inner());
+        variants
+            .entry(pruned.key)
+            .or_insert_with(|| {
+                // A pruned shape is a part of one that compiled, so it compiles too.
+                Arc::new(
+                    tape::compile(&pruned.shape, self.anchor)
+                        .unwrap_or_else(|_| (*self.full).clone()),
+                )
+            })
+            .clone()
+    }
+
+    /// How much of the grid has been built.
+    pub fn stats(&self) -> CellStats {
+        CellStats {
+            cells: self.slots.len(),
+            built: self.slots.iter().filter(|s| s.get().is_some()).count(),
+            variants: self.variants.lock().map(|v| v.len()).unwrap_or(0),
+        }
+    }
+}
