@@ -17,8 +17,8 @@
 //! and any order of the bands.
 
 mod cull;
+mod lanes;
 mod march;
-mod packet;
 mod prefetch;
 pub mod preset;
 mod shade;
@@ -26,7 +26,7 @@ mod shade;
 use crate::camera::Camera;
 use crate::field::Field;
 use crate::scene::Scene;
-use packet::MAX_LANES;
+use lanes::MAX_LANES;
 use rayon::prelude::*;
 use std::time::Instant;
 

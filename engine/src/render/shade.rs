@@ -7,8 +7,8 @@
 //! interpolates their colours, as the seed demo does; [`Shader::resolve_tile`] then copies a tile's
 //! RGBA8 rows, depth and object ids into the frame, or draws a counter-based debug view.
 
+use super::lanes::{Packet, MAX_LANES};
 use super::march::GBuffer;
-use super::packet::{Packet, MAX_LANES};
 use super::DebugView;
 use crate::field::Field;
 use crate::primitive::{Lane, V3};

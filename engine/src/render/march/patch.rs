@@ -1,0 +1,484 @@
+//! Patches (`cone-lerp`): a quad whose traced corners (and centre) hit one object on one plane is
+//! interpolated instead of traced, colours bilinearly and depths against that plane; a larger quad
+//! whose corners hit one flat face that the objects' outlines prove every ray sees is a proved
+//! patch, filled from its corners alike (fogged per pixel where interpolating the fog would be
+//! off). See **Patches** and **Proved patches** in [`super`].
+
+use super::cone::{hit_slope, Quad, Span};
+use super::gbuffer::fill;
+use super::{Marcher, IOTA, IOTA8, MAX_LANES, NO_HIT};
+use crate::bounds::{Aabb, Aabb32};
+use crate::field::Local;
+use crate::outline::Solid;
+use crate::primitive::{f32x8, V3};
+use crate::render::lanes::Packet;
+use crate::render::shade::{pack_lanes, Shader};
+use glam::Vec3;
+use wide::i32x8;
+
+/// Bilinear colours of a patch of `w × h` pixels whose top-left is `rgba[i0]` (rows `stride` apart)
+/// from its corner colours `fixed` (top-left, top-right, bottom-left, bottom-right; 16.16 fixed
+/// point of 0..=255 per channel) at relative positions `column · inv_w`, `row · inv_h`, packed as
+/// opaque RGBA8. Each row's left end and step are found in floating point, eight rows at a time
+/// (no integer division per row); along the row the colour is integer multiply-adds and packing is
+/// shifts, eight columns at a time, with no float-to-byte conversion per pixel.
+#[allow(clippy::too_many_arguments)]
+fn lerp_rows(
+    rgba: &mut [u32],
+    i0: usize,
+    stride: usize,
+    w: usize,
+    h: usize,
+    fixed: [Vec3; 4],
+    inv_w: f32,
+    inv_h: f32,
+) {
+    let s = f32x8::splat;
+    for y0 in (0..h).step_by(8) {
+        let v = (<f32x8 as Packet>::load(&IOTA) + s(y0 as f32)) * s(inv_h);
+        // Per channel, the rows' left ends and steps.
+        let (mut c0, mut dc) = ([[0i32; 8]; 3], [[0i32; 8]; 3]);
+        for ch in 0..3 {
+            let (f0, f1, f2, f3) = (fixed[0][ch], fixed[1][ch], fixed[2][ch], fixed[3][ch]);
+            let cl = s(f0) + s(f2 - f0) * v;
+            let cr = s(f1) + s(f3 - f1) * v;
+            c0[ch] = cl.fast_trunc_int().to_array();
+            dc[ch] = ((cr - cl) * s(inv_w)).fast_trunc_int().to_array();
+        }
+        for y in 0..(h - y0).min(8) {
+            let start = i0 + (y0 + y) * stride;
+            let k = |ch: usize| (i32x8::splat(c0[ch][y]), i32x8::splat(dc[ch][y]));
+            let ((r0, dr), (g0, dg), (b0, db)) = (k(0), k(1), k(2));
+            for (j, out) in rgba[start..start + w].chunks_mut(8).enumerate() {
+                let k = IOTA8 + i32x8::splat(8 * j as i32);
+                let (r, g, b) = (r0 + dr * k, g0 + dg * k, b0 + db * k);
+                let px = (r >> 16) | (g >> 16) << 8 | (b >> 16) << 16 | i32x8::splat(-0x0100_0000);
+                let px: [u32; 8] = bytemuck::cast(px);
+                match <&mut [u32; 8]>::try_from(&mut *out) {
+                    // A whole vector store (a slice copy would call `memcpy` per row).
+                    Ok(whole) => *whole = px,
+                    Err(_) => {
+                        for (o, p) in out.iter_mut().zip(px) {
+                            *o = p;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Bilinear interpolation of corner values `a` (top-left, top-right, bottom-left, bottom-right)
+/// at `(u, v)` in the unit square.
+#[inline]
+fn bilerp(a: &[f32; 4], u: f32, v: f32) -> f32 {
+    (a[0] * (1.0 - u) + a[1] * u) * (1.0 - v) + (a[2] * (1.0 - u) + a[3] * u) * v
+}
+
+/// Shade the pixels `rgba` of one row of a flat face as traced pixels would be: the ray of pixel
+/// `k` is `d0 + k·dx` (unnormalised) and its depth `|d0 + k·dx| / (g0 + k·dg)` (see
+/// [`Marcher::fill_patch`]), clamped to `range`; its colour is the face's lit colour `lit` seen
+/// through the fog at that depth. Eight pixels at a time.
+fn fog_plane_row(
+    shader: &Shader,
+    rgba: &mut [u32],
+    (d0, dx): (Vec3, Vec3),
+    (g0, dg): (f32, f32),
+    lit: Vec3,
+    (near, far): (f32, f32),
+) {
+    let s = f32x8::splat;
+    let (q0, q1, q2) = (d0.length_squared(), 2.0 * d0.dot(dx), dx.length_squared());
+    let lit = V3::new(s(lit.x), s(lit.y), s(lit.z));
+    for (j, out) in rgba.chunks_mut(8).enumerate() {
+        let k = <f32x8 as Packet>::load(&IOTA) + s(8.0 * j as f32);
+        let len = (s(q0) + k * (s(q1) + k * s(q2))).sqrt();
+        let t = (len / (s(g0) + s(dg) * k)).max(s(near)).min(s(far));
+        let px = pack_lanes(shader.fogged_lanes(lit, t));
+        out.copy_from_slice(&px[..out.len()]);
+    }
+}
+
+/// The traced corners of a patch that passed its tests: pixels and tile indices, the object hit,
+/// the first corner's normal and the mean one, the first hit point, the hit distances and the
+/// farthest of them, and the tolerance of the plane test.
+struct Corners {
+    corners: [(u32, u32); 4],
+    at: [usize; 4],
+    who: Local,
+    n0: Vec3,
+    n: Vec3,
+    p0: Vec3,
+    ts: [f32; 4],
+    t_max: f32,
+    tol: f32,
+}
+
+/// The box around the cone of unit axis `dir` and radius `a·s + pad` at `a` along it, for `a` in
+/// `[near, far]` (the box of its two end discs).
+fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
+    // A disc of radius ρ around `c`, perpendicular to `dir`, reaches `ρ·√(1 − dir_i²)` along axis i.
+    let spread = (Vec3::ONE - dir * dir)
+        .max(Vec3::ZERO)
+        .to_array()
+        .map(f32::sqrt);
+    let spread = Vec3::from_array(spread);
+    let disc = |a: f32| {
+        let r = spread * (a * s + pad);
+        (dir * a - r, dir * a + r)
+    };
+    let ((l0, h0), (l1, h1)) = (disc(near), disc(far));
+    Aabb32 {
+        lo: l0.min(l1),
+        hi: h0.max(h1),
+    }
+}
+
+/// Proved patches' corner normals agree to this dot product (about 0.8°) and their hit points lie
+/// on one plane within twice the hit epsilon plus this fraction of the diagonal: one flat face.
+const PROVED_NORMAL_DOT: f32 = 0.9999;
+const PROVED_SLACK: f32 = 1e-3;
+
+impl Marcher<'_, '_> {
+    /// When the children of a quad will try to be patches, trace all their corners and centres now,
+    /// as one packet from the parent's span (their rays are inside its cone, and its list holds
+    /// theirs): one wide packet instead of a scalar trace or two per child, and each child can be
+    /// tested before it narrows its list or marches (most pass, and then need neither). It counts
+    /// more lanes than scalar traces would (seed demo 0.60 → 0.75 evaluations per pixel) and is
+    /// faster (0.87x frame time there, 0.79x on `proc:1`).
+    pub(super) fn trace_child_corners(&mut self, children: &[Quad], span: &Span) {
+        if children.len() != 4 || !children.iter().all(|c| self.ctx.patch_sized(c)) {
+            return;
+        }
+        // With the one-pixel apron, the children's corners are a 3x3 grid: the top-left pixels of
+        // the first and last child, and the pixel past the last one's far corner.
+        debug_assert_eq!(children[0].apron, 1, "patch-sized quads have the apron");
+        let (a, d) = (&children[0], &children[3]);
+        let xs = [a.x0, d.x0, d.x0 + d.w];
+        let ys = [a.y0, d.y0, d.y0 + d.h];
+        let mut px = [(0, 0); MAX_LANES];
+        for (k, p) in px.iter_mut().take(9).enumerate() {
+            *p = (xs[k % 3], ys[k / 3]);
+        }
+        let mut n = 9;
+        for c in children.iter().filter_map(Quad::centre) {
+            px[n] = c;
+            n += 1;
+        }
+        debug_assert!(children
+            .iter()
+            .all(|c| c.corners().iter().all(|p| px[..9].contains(p))));
+        self.trace_pixels(&px[..n], span, true);
+    }
+
+    /// Were the corners of a patch of this quad traced, and did they all miss?
+    pub(super) fn corners_miss(&self, quad: &Quad) -> bool {
+        let g = &*self.gb;
+        quad.corners().iter().all(|&(x, y)| {
+            let i = g.index(x - self.x0, y - self.y0);
+            g.done.get(i) && g.who[i] == NO_HIT
+        })
+    }
+
+    /// Are the corners (and centre) a patch of this quad tests all traced already?
+    pub(super) fn patch_traced(&self, quad: &Quad) -> bool {
+        let done = |(x, y): (u32, u32)| self.gb.done.get(self.gb.index(x - self.x0, y - self.y0));
+        let [a, b, c, d] = quad.corners();
+        done(a) && done(b) && done(c) && done(d) && quad.centre().is_none_or(done)
+    }
+
+    /// The corners of a patch of `quad`, traced (from `span`) and tested: they hit one object, their
+    /// normals agree with the first one's to `normal_dot`, and their hit points lie on the plane
+    /// of their mean normal within `2·eps + slack·|diagonal|` (no step or thin object between).
+    fn patch_corners(
+        &mut self,
+        quad: &Quad,
+        span: &Span,
+        normal_dot: f32,
+        slack: f32,
+    ) -> Option<Corners> {
+        let corners = quad.corners();
+        // Traced pixels are cached, so when a test fails the children reuse these results.
+        self.trace_pixels(&corners, span, true);
+        // The corners' results, read straight from the G-buffer's arrays.
+        let at = corners.map(|(x, y)| self.gb.index(x - self.x0, y - self.y0));
+        let g = &*self.gb;
+        let who = g.who[at[0]];
+        if who == NO_HIT || at.iter().any(|&i| g.who[i] != who) {
+            return None;
+        }
+        let normals = at.map(|i| g.normal[i]);
+        let n0 = normals[0];
+        if normals.iter().any(|m| m.dot(n0) < normal_dot) {
+            return None;
+        }
+        let pts = at.map(|i| g.point[i]);
+        let ts = at.map(|i| g.t[i]);
+        let n = (normals[0] + normals[1] + normals[2] + normals[3]).normalize_or_zero();
+        let t_max = ts.iter().fold(0.0, |a, &t| f32::max(a, t));
+        let tol = 2.0 * self.eps(t_max) + slack * (pts[3] - pts[0]).length();
+        if pts.iter().any(|p| (*p - pts[0]).dot(n).abs() > tol) {
+            return None;
+        }
+        Some(Corners {
+            corners,
+            at,
+            who,
+            n0,
+            n,
+            p0: pts[0],
+            ts,
+            t_max,
+            tol,
+        })
+    }
+
+    /// Try to shade a quad whose rays all enter solid soon by interpolation; true if it did.
+    pub(super) fn patch(&mut self, quad: &Quad, span: &Span) -> bool {
+        let q = self.ctx.quality;
+        let Some(c) = self.patch_corners(quad, span, q.patch_normal_dot, 0.02) else {
+            return false;
+        };
+        // Patches with interior pixels also trace their centre pixel: it must hit the same object on
+        // the same plane (this catches a thin object or a hole in the middle).
+        let centre = quad.centre();
+        if let Some((cx, cy)) = centre {
+            match self.pixel(cx, cy, span) {
+                Some(h) if h.who == c.who => {
+                    if (h.point - c.p0).dot(c.n).abs() > c.tol
+                        || h.normal.dot(c.n0) < q.patch_normal_dot
+                    {
+                        return false;
+                    }
+                }
+                _ => return false,
+            }
+        }
+        self.fill_patch(quad, span, &c, centre, None);
+        true
+    }
+
+    /// Try to shade a quad larger than a patch by interpolation, where that is provably exact: its
+    /// corners hit one flat face (normals within [`PROVED_NORMAL_DOT`], points on one plane), and
+    /// inside the box around its cone from its start to just past the farthest corner the hit
+    /// object's solid is one convex solid and every other object of its list is absent
+    /// ([`crate::outline`]). Then every ray of the quad lies between the corner rays, so it meets the
+    /// convex hull of the corner hits, which is on that face; no surface is in front of it (the
+    /// cone is empty up to its start, and the face's plane supports the convex solid), so the ray
+    /// hits the face there: at the plane's depth, with the face's colour (the corners', which
+    /// differ at most by their normals' rounding, interpolated).
+    pub(super) fn proved_patch(&mut self, quad: &Quad, span: &Span) -> bool {
+        let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
+            return false;
+        };
+        // (A camera inside a solid sees it at distance 0: no face in front of it.)
+        if c.ts.iter().any(|&t| t <= 0.0) {
+            return false;
+        }
+        let t_max = c.t_max;
+        let q = self.ctx.quality;
+        let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
+        // A pixel ray at distance `t` is at least `t / √(1 + s²)` along the axis; hits are within
+        // their epsilon of the surface.
+        let near = span.t / (1.0 + quad.s * quad.s).sqrt();
+        let far = t_max + 2.0 * self.eps(t_max);
+        let region = cone_box(quad.dir, s_hit, q.eps_min, near, far);
+        let field = self.ctx.field;
+        let world = Aabb {
+            lo: region.lo.as_dvec3() + field.origin,
+            hi: region.hi.as_dvec3() + field.origin,
+        };
+        // `f32` rounding of the camera-relative coordinates.
+        let world =
+            world.expand(1e-6 * (region.lo.abs().max(region.hi.abs()).max_element() as f64));
+        let objects = &self.lists.arena[span.list.clone()];
+        let absent = |i: Local| {
+            let b = &field.culling[i as usize];
+            b.lo.cmpgt(region.hi).any()
+                || b.hi.cmplt(region.lo).any()
+                || field.objects[i as usize].outline.solid_in(&world) == Solid::Absent
+        };
+        if field.objects[c.who as usize].outline.solid_in(&world) != Solid::Convex
+            || objects.iter().any(|&i| i != c.who && !absent(i))
+        {
+            return false;
+        }
+        self.fill_patch(quad, span, &c, None, Some(near));
+        true
+    }
+
+    /// Interpolate `quad` from its tested corners `c` (and its traced `centre`, which keeps its
+    /// own result). A proved patch (of a flat face) passes the nearest depth a pixel can have,
+    /// `proved`. Its depths are interpolated perspective-correctly: on a plane `p·n = c` a ray
+    /// `D` (unnormalised) meets it at `t = c·|D| / (D·n)`, so `|D| / t` is an affine function of
+    /// the pixel, and bilinear interpolation of its corner values is exact (and needs no normal,
+    /// whose error would grow as `1 / (D·n)` at grazing angles). Under fog, whose colour depends
+    /// on the depth, each pixel is lit at its depth with the mean normal where interpolating the
+    /// colour would be off.
+    fn fill_patch(
+        &mut self,
+        quad: &Quad,
+        span: &Span,
+        c: &Corners,
+        centre: Option<(u32, u32)>,
+        proved: Option<f32>,
+    ) {
+        let view = self.ctx.view;
+        let (at, ts, n, who, t_max) = (c.at, c.ts, c.n, c.who, c.t_max);
+        let (fw, fh) = quad.patch_extent();
+        let steps = span.steps.min(u16::MAX as u32) as u16;
+        let objects = span.list.len().min(u16::MAX as usize) as u16;
+        // The traced pixels (corners, and the centre if traced) keep their own results.
+        let mut keep = [(0usize, 0.0f32, 0u32, 0u16); 5];
+        let mut kept = 0;
+        let inside = |&(x, y): &(u32, u32)| x < quad.x0 + quad.w && y < quad.y0 + quad.h;
+        for (x, y) in c.corners.into_iter().chain(centre).filter(inside) {
+            let i = self.gb.index(x - self.x0, y - self.y0);
+            let g = &*self.gb;
+            keep[kept] = (i, g.t[i], g.rgba[i], g.steps[i]);
+            kept += 1;
+        }
+        let dx = view.ray_dx();
+        let w = quad.w as usize;
+        let (inv_w, inv_h) = (1.0 / fw, 1.0 / fh);
+        let i0 = self.gb.index(quad.x0 - self.x0, quad.y0 - self.y0);
+        let stride = self.gb.side;
+        // For proved patches, `|D| / t` at the corners (interpolated bilinearly between them).
+        let ray_at =
+            |u: f32, v: f32| view.ray(quad.x0 as f32 + 0.5 + u * fw, quad.y0 as f32 + 0.5 + v * fh);
+        let corner_uv = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+        let inv: [f32; 4] = match proved {
+            Some(_) => std::array::from_fn(|i| {
+                let (u, v) = corner_uv[i];
+                ray_at(u, v).length() / ts[i]
+            }),
+            None => [0.0; 4],
+        };
+        // A proved patch under fog whose interpolated fog is off by half a level somewhere (checked
+        // at its centre and edge midpoints) is shaded per pixel.
+        let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, fog)| {
+            let m = self.ctx.field.objects[who as usize].material;
+            let v = |c: Vec3| V3::new(c.x, c.y, c.z);
+            let lit = self.ctx.shader.lit_lanes(v(m.color), m.emissive, v(n));
+            let lit = Vec3::new(lit.x, lit.y, lit.z);
+            let weight = |t: f32| crate::render::shade::exp(-fog.density * t);
+            let corner = ts.map(weight);
+            let spread = (lit - fog.color).abs().max_element();
+            let off = [(0.5, 0.5), (0.5, 0.0), (0.5, 1.0), (0.0, 0.5), (1.0, 0.5)]
+                .iter()
+                .any(|&(u, v): &(f32, f32)| {
+                    let t = (ray_at(u, v).length() / bilerp(&inv, u, v)).clamp(near, t_max);
+                    (weight(t) - bilerp(&corner, u, v)).abs() * spread * 255.0 > 0.5
+                });
+            off.then_some((near, lit))
+        });
+        match shaded {
+            Some((near, lit)) => {
+                for y in quad.y0..quad.y0 + quad.h {
+                    let i = self.gb.index(quad.x0 - self.x0, y - self.y0);
+                    let v = (y - quad.y0) as f32 * inv_h;
+                    let g = (
+                        bilerp(&inv, 0.0, v),
+                        (bilerp(&inv, 1.0, v) - bilerp(&inv, 0.0, v)) * inv_w,
+                    );
+                    let rgba = &mut self.gb.rgba[i..i + w];
+                    let range = (near, t_max);
+                    fog_plane_row(self.ctx.shader, rgba, (ray_at(0.0, v), dx), g, lit, range);
+                }
+            }
+            None => {
+                let px = at.map(|i| self.gb.rgba[i]);
+                if px.iter().all(|&p| p == px[0]) {
+                    // One colour (a flat face without fog, lit alike at every corner): rows of it.
+                    for y in 0..quad.h as usize {
+                        let i = i0 + y * stride;
+                        fill(&mut self.gb.rgba[i..i + w], px[0]);
+                    }
+                } else {
+                    // Corner colours in 16.16 fixed point of 0..=255 per channel.
+                    let g = &mut *self.gb;
+                    let fixed =
+                        at.map(|i| g.color[i].clamp(Vec3::ZERO, Vec3::ONE) * (255.0 * 65536.0));
+                    lerp_rows(
+                        &mut g.rgba,
+                        i0,
+                        stride,
+                        w,
+                        quad.h as usize,
+                        fixed,
+                        inv_w,
+                        inv_h,
+                    );
+                }
+            }
+        }
+        for y in 0..quad.h as usize {
+            let i = i0 + y * stride;
+            let (row, g) = (i..i + w, &mut *self.gb);
+            g.done.set_run(i, w);
+            if self.ctx.counters {
+                g.steps[row.clone()].fill(steps);
+                g.objects[row.clone()].fill(objects);
+                g.interpolated[row].fill(true);
+            }
+        }
+        if self.ctx.aux {
+            self.fill_patch_depths(quad, c, &inv, proved);
+        }
+        for &(i, t, px, st) in &keep[..kept] {
+            let g = &mut *self.gb;
+            (g.t[i], g.rgba[i], g.steps[i], g.interpolated[i]) = (t, px, st, false);
+        }
+        self.stats.interpolated += (quad.w * quad.h) as u64 - kept as u64;
+    }
+
+    /// The depths and objects of a patch [`Marcher::fill_patch`] fills (for a frame with depth and
+    /// object buffers), `inv` the corners' `|D| / t` of a proved patch.
+    fn fill_patch_depths(&mut self, quad: &Quad, c: &Corners, inv: &[f32; 4], proved: Option<f32>) {
+        let view = self.ctx.view;
+        let (ts, n, t_max) = (c.ts, c.n, c.t_max);
+        let t_lo = ts.iter().fold(f32::INFINITY, |a, &t| f32::min(a, t));
+        let (fw, fh) = quad.patch_extent();
+        let inv_h = 1.0 / fh;
+        let scene_id = self.ctx.field.objects[c.who as usize].scene_id;
+        // Row by row. Along a row the bilinear weights are linear in the column `k`, and for the
+        // unnormalised ray `D = D₀ + k·dx` both `D·n` and `|D|²` are polynomials in `k`, so each
+        // pixel costs a few multiply-adds and a square root (the loop vectorises).
+        let plane_d = c.p0.dot(n);
+        let dx = view.ray_dx();
+        let (bn, q2) = (dx.dot(n), dx.length_squared());
+        let w = quad.w as usize;
+        for y in quad.y0..quad.y0 + quad.h {
+            let i0 = self.gb.index(quad.x0 - self.x0, y - self.y0);
+            let row = i0..i0 + w;
+            let g = &mut *self.gb;
+            g.object[row.clone()].fill(scene_id);
+            let v = (y - quad.y0) as f32 * inv_h;
+            let tl = ts[0] + (ts[2] - ts[0]) * v;
+            let tr = ts[1] + (ts[3] - ts[1]) * v;
+            let d0 = view.ray(quad.x0 as f32 + 0.5, y as f32 + 0.5);
+            let (an, q0, q1) = (d0.dot(n), d0.length_squared(), 2.0 * d0.dot(dx));
+            // (Proved patches: `|D| / t` at this row's ends.)
+            let ends = proved.map(|near| (near, bilerp(inv, 0.0, v), bilerp(inv, 1.0, v)));
+            for (k, t) in g.t[row].iter_mut().enumerate() {
+                let k = k as f32;
+                let lerp_t = tl + (tr - tl) * (k / fw);
+                // Depth from the pixel ray against the patch's plane (exact for flat patches, also at
+                // grazing angles where bilinear depth is not); bilinear if the ray is parallel to it.
+                // On a plane the depth stays between the corners' depths (clamp to that range); on a
+                // curved patch the plane is a chord behind the surface, so keep the nearer estimate.
+                let along = an + bn * k;
+                let len = (q0 + k * (q1 + k * q2)).sqrt();
+                let plane_t = plane_d * len / along;
+                let exact = plane_t.is_finite() && along.abs() > 1e-6 * len;
+                *t = match ends {
+                    // A proved patch is flat: every ray meets its plane between its start and the
+                    // farthest corner.
+                    Some((near, g0, g1)) => (len / (g0 + (g1 - g0) * (k / fw))).clamp(near, t_max),
+                    None if exact => plane_t.clamp(t_lo, t_max).min(lerp_t),
+                    None => lerp_t,
+                };
+            }
+        }
+    }
+}
