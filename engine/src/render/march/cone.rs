@@ -78,6 +78,7 @@ pub(super) struct Quad {
 }
 
 impl Quad {
+    #[inline]
     pub(super) fn new(view: &View, x0: u32, y0: u32, w: u32, h: u32, apron: u32) -> Quad {
         let (dir, s) = view.quad_cone(x0, y0, w + apron, h + apron);
         Quad {
@@ -92,6 +93,7 @@ impl Quad {
     }
 
     /// The up to four halves of this quad (the first `n` of the array), in reading order.
+    #[inline]
     fn children(&self, view: &View) -> ([Quad; 4], usize) {
         let (wa, ha) = (self.w.div_ceil(2), self.h.div_ceil(2));
         let xs = [(self.x0, wa), (self.x0 + wa, self.w - wa)];

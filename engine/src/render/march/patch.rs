@@ -23,6 +23,7 @@ use wide::i32x8;
 /// (no integer division per row); along the row the colour is integer multiply-adds and packing is
 /// shifts, eight columns at a time, with no float-to-byte conversion per pixel.
 #[allow(clippy::too_many_arguments)]
+#[inline]
 fn lerp_rows(
     rgba: &mut [u32],
     i0: usize,
@@ -116,6 +117,7 @@ struct Corners {
 
 /// The box around the cone of unit axis `dir` and radius `a·s + pad` at `a` along it, for `a` in
 /// `[near, far]` (the box of its two end discs).
+#[inline]
 fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
     // A disc of radius ρ around `c`, perpendicular to `dir`, reaches `ρ·√(1 − dir_i²)` along axis i.
     let spread = (Vec3::ONE - dir * dir)
