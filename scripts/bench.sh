@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark table for the README: every method on a level at 1280x720, 1 and 2 threads, N frames each,
+# Benchmark table for docs/performance.md: every method on a level at 1280x720, 1 and 2 threads, N frames each,
 # via `render --stats`. Usage: scripts/bench.sh [LEVEL] [FRAMES]   (default: levels/seed_demo.rhai, 20)
 set -euo pipefail
 cd "$(dirname "$0")/.."
