@@ -1,8 +1,11 @@
 //! Headless play: the simulation driven by seeded random input (walking, sprinting into walls,
 //! jumping, crouching, turning) at randomly varying frame rates, with a JSON report of how the
-//! controller held up: deepest penetration, whether the player fell out, pickups collected.
+//! controller held up: deepest penetration, whether the player fell out, pickups collected. With
+//! `record_path` it also records the player's camera at every frame step ([`crate::recording`]),
+//! the views a frame-time capture can replay.
 
 use crate::procgen::rng::Rng;
+use crate::recording::{Recorder, Recording};
 use crate::sim::clock::TICK_DT;
 use crate::sim::{Event, Input, World};
 use glam::Vec2;
@@ -20,6 +23,8 @@ pub struct HeadlessConfig {
     pub report: PathBuf,
     /// Level script or `proc:SEED`; `None` plays the default procedural level.
     pub level: Option<String>,
+    /// Where to write the recording of the player's camera, if anywhere.
+    pub record_path: Option<PathBuf>,
 }
 
 /// What a run measured.
@@ -85,12 +90,23 @@ impl Driver {
 
 /// Run the simulation as configured and return the report (nothing is written).
 pub fn simulate(cfg: &HeadlessConfig) -> Result<Report, String> {
+    simulate_recorded(cfg, false).map(|(r, _)| r)
+}
+
+/// Run the simulation; with `record`, also return the recording of the camera at every frame step
+/// (at the level camera's field of view).
+pub fn simulate_recorded(
+    cfg: &HeadlessConfig,
+    record: bool,
+) -> Result<(Report, Option<Recording>), String> {
     let spec = cfg
         .level
         .clone()
         .unwrap_or_else(|| format!("proc:{}", crate::procgen::DEFAULT_SEED));
     let scene = crate::level::load(&spec)?;
+    let hfov = scene.env.camera.hfov_deg;
     let mut world = World::new(Arc::new(scene));
+    let mut recorder = record.then(|| Recorder::new(&spec, world.camera(hfov)));
     let mut driver = Driver {
         rng: Rng::new(cfg.random_input_seed),
         input: Input::default(),
@@ -119,7 +135,11 @@ pub fn simulate(cfg: &HeadlessConfig) -> Result<Report, String> {
         let left = (cfg.ticks - world.ticks()) as f64 * TICK_DT;
         let dt = frame_rng.range(1.0 / 240.0, 1.0 / 15.0).min(left + 1e-6);
         let input = driver.next(dt);
-        for e in world.update(&input, dt) {
+        let events = world.update(&input, dt);
+        if let Some(rec) = &mut recorder {
+            rec.advance(dt, world.camera(hfov));
+        }
+        for e in events {
             match e {
                 Event::Respawn => {
                     r.respawns += 1;
@@ -138,12 +158,22 @@ pub fn simulate(cfg: &HeadlessConfig) -> Result<Report, String> {
     r.max_penetration_m = world.max_penetration();
     r.pickups_collected = world.pickups_collected();
     r.final_position = world.position().to_array();
-    Ok(r)
+    Ok((r, recorder.map(Recorder::into_recording)))
 }
 
-/// Run the simulation and write the JSON report to `cfg.report`; prints a one-line summary.
+/// Run the simulation and write the JSON report to `cfg.report` (and the recording to
+/// `cfg.record_path`); prints a one-line summary.
 pub fn run(cfg: &HeadlessConfig) -> Result<(), String> {
-    let r = simulate(cfg)?;
+    let (r, recording) = simulate_recorded(cfg, cfg.record_path.is_some())?;
+    if let (Some(path), Some(rec)) = (&cfg.record_path, &recording) {
+        rec.save(path)?;
+        println!(
+            "recorded {} camera samples ({:.1} s) to {}",
+            rec.samples.len(),
+            rec.samples.last().map_or(0.0, |s| s.t),
+            path.display()
+        );
+    }
     let json =
         serde_json::to_string_pretty(&r).map_err(|e| format!("cannot encode report: {e}"))?;
     std::fs::write(&cfg.report, json + "\n")

@@ -9,7 +9,7 @@ mod app;
 mod tools;
 
 #[allow(unused_imports)]
-use game::{headless, level, procgen, sim};
+use game::{headless, level, procgen, recording, sim};
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

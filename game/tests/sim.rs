@@ -432,6 +432,7 @@ fn headless_random_play_stays_out_of_geometry() {
             random_input_seed: seed,
             report: std::env::temp_dir().join("unused.json"),
             level,
+            record_path: None,
         };
         let r = simulate(&cfg).unwrap();
         assert_eq!(r.ticks, cfg.ticks);
@@ -452,6 +453,7 @@ fn headless_writes_the_report() {
         random_input_seed: 9,
         report: path.clone(),
         level: None,
+        record_path: None,
     };
     game::headless::run(&cfg).unwrap();
     let v: serde_json::Value =

@@ -5,6 +5,7 @@
 //! `game` binary when `target/release/game` exists.
 
 use engine::{CameraPath, Keyframe, Method, Quality, Scene};
+use game::recording::PathFile;
 use glam::DVec3;
 use sdf_tests::frametime::{self, CaptureSettings, FrameRecord, Summary, CSV_COLUMNS};
 use sdf_tests::{assert_sane, load_level, pool};
@@ -47,14 +48,20 @@ fn capture_csv_has_one_row_per_frame_with_the_documented_columns() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "frame,ms,cull_ms,march_ms,shade_ms,evals_per_pixel,steps_per_pixel,cam_x,cam_y,cam_z,image_hash"
+        "frame,t_s,ms,cull_ms,march_ms,shade_ms,evals_per_pixel,steps_per_pixel,cam_x,cam_y,cam_z,image_hash"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), FRAMES);
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), CSV_COLUMNS.len(), "row {i}: {r:?}");
         assert_eq!(r[0].parse::<usize>().unwrap(), i);
-        let nums: Vec<f64> = r[1..10].iter().map(|v| v.parse::<f64>().unwrap()).collect();
+        // A level path is timed at 60 frames per second.
+        assert_eq!(
+            r[1].parse::<f64>().unwrap(),
+            i as f64 / 60.0,
+            "row {i}: {r:?}"
+        );
+        let nums: Vec<f64> = r[2..11].iter().map(|v| v.parse::<f64>().unwrap()).collect();
         assert!(nums.iter().all(|v| v.is_finite()), "row {i}: {r:?}");
         assert!(nums[..6].iter().all(|v| *v >= 0.0), "row {i}: {r:?}");
         // The orbit's keys lie on a horizontal circle of radius 200 (Catmull-Rom between them
@@ -62,8 +69,8 @@ fn capture_csv_has_one_row_per_frame_with_the_documented_columns() {
         let p = DVec3::new(nums[6], nums[7], nums[8]);
         assert!((p.truncate().length() - 199.0).abs() < 3.0, "row {i}: {p}");
         assert!(p.z.abs() < 1e-9, "row {i}: {p}");
-        assert_eq!(r[10].len(), 16, "hash column: {r:?}");
-        assert!(u64::from_str_radix(r[10], 16).is_ok());
+        assert_eq!(r[11].len(), 16, "hash column: {r:?}");
+        assert!(u64::from_str_radix(r[11], 16).is_ok());
     }
     // The path starts at the level's camera and closes the loop where it began.
     let first = recs[0].camera.position;
@@ -239,7 +246,7 @@ fn capture_binary_writes_csv_summary_and_plot() {
     assert!(ok, "capture failed: {err}");
     let csv = std::fs::read_to_string(dir.join("a.csv")).unwrap();
     assert_eq!(csv.lines().count(), 6);
-    assert!(csv.starts_with("frame,ms,cull_ms,march_ms,shade_ms,"));
+    assert!(csv.starts_with("frame,t_s,ms,cull_ms,march_ms,shade_ms,"));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("a.json")).unwrap()).unwrap();
     assert_eq!(json["frames"], 5);
@@ -322,18 +329,151 @@ fn capture_binary_proc_level_is_identical_across_thread_counts() {
     };
     assert_eq!(one.lines().count(), 5);
     assert_eq!(
-        cols(&one, 10),
-        cols(&two, 10),
+        cols(&one, 11),
+        cols(&two, 11),
         "image hashes differ across threads"
     );
     assert_eq!(
-        cols(&one, 5),
-        cols(&two, 5),
+        cols(&one, 6),
+        cols(&two, 6),
         "evaluation counts differ across threads"
     );
-    for e in cols(&one, 5) {
+    for e in cols(&one, 6) {
         let e: f64 = e.parse().unwrap();
         assert!((0.5..=40.0).contains(&e), "{e} evals/pixel");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A recorded play path replays exactly: `play --headless --ticks 3000 --random-input 2
+/// --record-path p.json`, then `capture proc:1 --path-file p.json` gives one CSV row per recorded
+/// view, at its recorded time and position, and each row's image hash is that of the recorded
+/// camera rendered here with the same settings (so the replay rendered the recorded cameras, not
+/// cameras interpolated or re-derived from them). `--frames 5` takes five views spread evenly.
+#[test]
+fn a_replayed_recording_renders_the_recorded_cameras_at_their_times() {
+    let Some(game) = game_binary() else { return };
+    let dir = tmp_dir("replay");
+    let (p, csv, summary) = (dir.join("p.json"), dir.join("c.csv"), dir.join("s.json"));
+    let out = Command::new(&game)
+        .args([
+            "play",
+            "--headless",
+            "--ticks",
+            "3000",
+            "--random-input",
+            "2",
+        ])
+        .arg("--report")
+        .arg(dir.join("report.json"))
+        .arg("--record-path")
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = match PathFile::load(&p).unwrap() {
+        PathFile::Recording(r) => r,
+        other => panic!("not a recording: {other:?}"),
+    };
+    assert_eq!(rec.level, "proc:1");
+    // 3000 ticks of 1/120 s, in frame steps of 1/240 to 1/15 s, plus the start view (the clock
+    // may hold up to a tick's worth of frame time it has not simulated yet).
+    let last = rec.samples.last().unwrap().t;
+    assert!(last > 25.0 - 1e-9 && last < 25.0 + 1.0 / 120.0, "{last}");
+    assert!(
+        rec.samples.len() > 375 && rec.samples.len() <= 6001,
+        "{}",
+        rec.samples.len()
+    );
+
+    let capture = |extra: &[&str]| {
+        let out = Command::new(&game)
+            .args(["capture", "proc:1", "--size", "64x36", "--path-file"])
+            .arg(&p)
+            .args(extra)
+            .arg("--csv")
+            .arg(&csv)
+            .arg("--summary")
+            .arg(&summary)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let rows: Vec<Vec<String>> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        rows
+    };
+    let rows = capture(&[]);
+    assert_eq!(rows.len(), rec.samples.len(), "one row per recorded view");
+
+    let scene = game::level::load("proc:1").unwrap();
+    let settings = CaptureSettings {
+        method: Method::ConeLerp,
+        quality: scene.env.quality,
+        width: 64,
+        height: 36,
+    };
+    let views: Vec<frametime::View> = rec
+        .samples
+        .iter()
+        .map(|s| frametime::View {
+            t_s: s.t,
+            camera: s.camera,
+        })
+        .collect();
+    let here =
+        pool(2).install(|| frametime::capture(&scene, &views, &settings, |_, _| {}).unwrap());
+    for ((row, s), mine) in rows.iter().zip(&rec.samples).zip(&here) {
+        let f = |k: usize| row[k].parse::<f64>().unwrap();
+        assert_eq!(f(1), s.t, "{row:?}");
+        let p = s.camera.position;
+        assert_eq!((f(8), f(9), f(10)), (p.x, p.y, p.z), "{row:?}");
+        assert_eq!(row[11], format!("{:016x}", mine.image_hash), "{row:?}");
+    }
+    // The views change along the recording (the hashes are not all one image).
+    let distinct: std::collections::HashSet<&str> = rows.iter().map(|r| r[11].as_str()).collect();
+    assert!(distinct.len() > 10, "{} distinct images", distinct.len());
+
+    let five = capture(&["--frames", "5"]);
+    let n = rec.samples.len();
+    let times: Vec<f64> = five.iter().map(|r| r[1].parse().unwrap()).collect();
+    let want: Vec<f64> = (0..5).map(|i| rec.samples[i * (n - 1) / 4].t).collect();
+    assert_eq!(times, want);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `levels/paths/` holds one recorded path per shipped level, each a valid recording of that level
+/// (times from 0, never going back, cameras that render) that replays through `capture`.
+#[test]
+fn every_shipped_level_has_a_recorded_path() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../levels/paths");
+    for (file, level) in [
+        ("proc_1.json", "proc:1"),
+        ("seed_demo.json", "seed_demo.rhai"),
+        ("colonnade.json", "colonnade.rhai"),
+        ("city_block.json", "city_block.rhai"),
+    ] {
+        let rec = match PathFile::load(&dir.join(file)).unwrap_or_else(|e| panic!("{e}")) {
+            PathFile::Recording(r) => r,
+            other => panic!("{file}: not a recording: {other:?}"),
+        };
+        assert!(rec.level.ends_with(level), "{file}: level {}", rec.level);
+        assert_eq!(rec.samples[0].t, 0.0, "{file}");
+        assert!(
+            rec.samples.len() >= 100,
+            "{file}: {} samples",
+            rec.samples.len()
+        );
+    }
 }

@@ -23,6 +23,8 @@ pub struct HudView<'a> {
     pub elapsed: f64,
     pub level_name: &'a str,
     pub crosshair: bool,
+    /// Seconds recorded so far while the camera is being recorded.
+    pub recording: Option<f64>,
 }
 
 /// Crosshair in the centre, pickups and timer at the top.
@@ -71,10 +73,19 @@ pub fn show(ctx: &egui::Context, v: &HudView) {
     painter.text(
         Pos2::new(rect.right() - 10.0, rect.bottom() - 8.0),
         Align2::RIGHT_BOTTOM,
-        format!("{}   Esc menu · F3 stats", v.level_name),
+        format!("{}   Esc menu · F3 stats · F6 record path", v.level_name),
         FontId::proportional(13.0),
         Color32::from_white_alpha(150),
     );
+    if let Some(t) = v.recording {
+        painter.text(
+            Pos2::new(rect.left() + 10.0, rect.top() + 8.0),
+            Align2::LEFT_TOP,
+            format!("● REC {t:.1} s (F6 stops)"),
+            FontId::proportional(16.0),
+            Color32::from_rgb(255, 80, 70),
+        );
+    }
 }
 
 /// Notices that fade after a few seconds, bottom left.

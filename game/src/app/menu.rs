@@ -170,7 +170,7 @@ pub fn show(ctx: &egui::Context, s: &mut Settings, info: &MenuInfo) -> Option<Me
             }
             ui.label(
                 egui::RichText::new(
-                    "WASD/arrows move · mouse look · Shift sprint · Space jump · Ctrl/C crouch · F3 stats",
+                    "WASD/arrows move · mouse look · Shift sprint · Space jump · Ctrl/C crouch · F3 stats · F6 record path",
                 )
                 .small()
                 .weak(),

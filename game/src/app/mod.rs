@@ -6,7 +6,9 @@
 //! up a finished frame from the render thread and swap it into the texture that fills the window,
 //! submit the current view for the next frame, then draw the HUD, overlays and menus with egui on top.
 //! The UI thread never waits for a frame: if rendering is slower than the display, the last finished
-//! image stays up while the HUD and menus keep responding.
+//! image stays up while the HUD and menus keep responding. F6 (or `--record-path`, from the start)
+//! records the camera of every played frame with its time ([`crate::recording`]), for
+//! `capture --path-file` to replay.
 //!
 //! Submodules: [`settings`] (persistent JSON), [`input`] (pure device → input mapping),
 //! [`gamepad`] (gilrs), [`audio`] and [`synth`] (rodio, generated sounds), [`render_thread`],
@@ -24,6 +26,7 @@ mod stats_overlay;
 #[cfg(test)]
 mod synth;
 
+use crate::recording::Recorder;
 use crate::sim;
 
 use clap::Args;
@@ -92,6 +95,10 @@ pub struct PlayArgs {
     /// Close after this many seconds and print frame-time measurements (benchmarks, screenshots).
     #[arg(long)]
     pub exit_after: Option<f64>,
+    /// Record the player's camera from the start into this JSON file, for `capture --path-file`
+    /// (in the window F6 starts and stops a recording; headless, every frame step is recorded).
+    #[arg(long)]
+    pub record_path: Option<PathBuf>,
 }
 
 fn parse_preset(s: &str) -> Result<Preset, String> {
@@ -160,6 +167,7 @@ pub fn run(args: &PlayArgs) -> Result<(), String> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("play-report.json")),
             level,
+            record_path: args.record_path.clone(),
         });
     }
     if let Some(s) = args.scale {
@@ -257,6 +265,10 @@ struct GameApp {
     last_frame_at: Option<Instant>,
     exit_after: Option<f64>,
     measure: Measurements,
+    /// The camera recording under way, and the file it goes to.
+    recorder: Option<(Recorder, PathBuf)>,
+    /// `--record-path`: where the first recording goes (the next ones get their own names).
+    record_path: Option<PathBuf>,
 }
 
 impl GameApp {
@@ -321,15 +333,56 @@ impl GameApp {
             last_frame_at: None,
             exit_after: args.exit_after,
             measure: Measurements::default(),
+            recorder: None,
+            record_path: args.record_path.clone(),
         })
+        .map(|mut app| {
+            if app.record_path.is_some() {
+                app.start_recording();
+            }
+            app
+        })
+    }
+
+    /// Start recording the camera, into `--record-path` the first time and into
+    /// `recording-SECONDS.json` in the working directory after that.
+    fn start_recording(&mut self) {
+        let path = self.record_path.take().unwrap_or_else(|| {
+            let secs = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs());
+            PathBuf::from(format!("recording-{secs}.json"))
+        });
+        let camera = self.world.camera(self.settings.fov_deg);
+        self.recorder = Some((Recorder::new(&self.source.spec(), camera), path));
+    }
+
+    /// Stop recording and write the file, with a notice either way.
+    fn stop_recording(&mut self) {
+        let Some((rec, path)) = self.recorder.take() else {
+            return;
+        };
+        let now = self.seconds(Instant::now());
+        let (n, t) = (rec.len(), rec.seconds());
+        match rec.into_recording().save(&path) {
+            Ok(()) => {
+                let msg = format!("Recorded {n} views ({t:.1} s) to {}", path.display());
+                eprintln!("{msg}");
+                self.notices.push(now, msg);
+            }
+            Err(e) => {
+                eprintln!("{e}");
+                self.notices.push(now, e);
+            }
+        }
     }
 
     fn seconds(&self, t: Instant) -> f64 {
         (t - self.start).as_secs_f64()
     }
 
-    /// Keyboard and mouse state from egui, plus the one-shot keys (Esc, F3).
-    fn read_egui(&mut self, ctx: &egui::Context) -> (input::Keys, glam::Vec2, bool, bool) {
+    /// Keyboard and mouse state from egui, plus the one-shot keys (Esc, F3, F6).
+    fn read_egui(&mut self, ctx: &egui::Context) -> (input::Keys, glam::Vec2, bool, bool, bool) {
         ctx.input(|i| {
             let down = |keys: &[Key]| keys.iter().any(|k| i.key_down(*k));
             let keys = input::Keys {
@@ -363,6 +416,7 @@ impl GameApp {
                 glam::Vec2::new(d.x, d.y),
                 i.key_pressed(Key::Escape),
                 i.key_pressed(Key::F3),
+                i.key_pressed(Key::F6),
             )
         })
     }
@@ -384,6 +438,8 @@ impl GameApp {
     fn load_level(&mut self, source: LevelSource, ctx: &egui::Context) {
         match source.load() {
             Ok(scene) => {
+                // A recording belongs to one level.
+                self.stop_recording();
                 self.world = sim::World::new(Arc::new(scene));
                 ctx.send_viewport_cmd(egui::ViewportCommand::Title(format!(
                     "SDF — {}",
@@ -587,9 +643,17 @@ impl eframe::App for GameApp {
         for n in pad_events.notices {
             self.notices.push(now, n);
         }
-        let (keys, mouse, esc, f3) = self.read_egui(&ctx);
+        let (keys, mouse, esc, f3, f6) = self.read_egui(&ctx);
         if f3 {
             self.show_stats = !self.show_stats;
+        }
+        if f6 {
+            if self.recorder.is_some() {
+                self.stop_recording();
+            } else {
+                self.start_recording();
+                self.notices.push(now, "Recording the camera (F6 stops)");
+            }
         }
         if esc || pad_events.menu {
             match self.mode {
@@ -613,6 +677,9 @@ impl eframe::App for GameApp {
             };
             let inp = input::map(&keys, mouse, &pad, &look, dt as f32);
             let events = self.world.update(&inp, dt);
+            if let Some((rec, _)) = &mut self.recorder {
+                rec.advance(dt, self.world.camera(self.settings.fov_deg));
+            }
             self.audio.events(&events);
             if self.world.is_complete() {
                 self.mode = Mode::Complete;
@@ -636,6 +703,7 @@ impl eframe::App for GameApp {
                     elapsed: self.world.elapsed(),
                     level_name: &self.source.name(),
                     crosshair: self.mode == Mode::Playing,
+                    recording: self.recorder.as_ref().map(|(r, _)| r.seconds()),
                 },
             );
         }
@@ -723,6 +791,7 @@ impl eframe::App for GameApp {
 
         if self.exit_after.is_some_and(|s| now >= s) {
             self.exit_after = None;
+            self.stop_recording();
             self.print_measurements();
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
@@ -732,6 +801,7 @@ impl eframe::App for GameApp {
     }
 
     fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
+        self.stop_recording();
         self.save_settings();
     }
 

@@ -1,16 +1,17 @@
 //! `capture LEVEL`: frame-time capture along a camera path. Renders `--frames` cameras spread evenly
-//! along a named path of the level (the first one by default) or a path file recorded by the game
-//! (`--path-file`, a JSON [`engine::CameraPath`]), and writes one CSV row per frame, a summary JSON
-//! (mean, median, p95, p99, max, fps and the settings used) and optionally a frame-time plot with median
-//! and p99 lines. A progress bar shows when stderr is a terminal. The rendering core is in
-//! [`super::frametime`].
+//! along a named path of the level (the first one by default), or replays a path file: a camera
+//! recording from the game or the headless player ([`game::recording`]), every recorded view at
+//! its recorded time, so a test measures the views players actually see; or a JSON keyframe path.
+//! Writes one CSV row per frame (with its time `t_s`), a summary JSON (mean, median, p95, p99, max,
+//! fps and the settings used) and optionally a frame-time plot with median and p99 lines. A
+//! progress bar shows when stderr is a terminal. The rendering core is in [`super::frametime`].
 
-use super::frametime::{self, CaptureSettings, FrameRecord, Summary};
+use super::frametime::{self, CaptureSettings, FrameRecord, Summary, View};
 use super::plot;
 use super::render::{parse_method, parse_size, pool, save_png};
 use clap::Args;
 use engine::{CameraPath, Keyframe, Method, Preset, Scene};
-use std::io::IsTerminal;
+use game::recording::{PathFile, Recording, Sample};
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -20,9 +21,13 @@ pub struct CaptureArgs {
     /// Camera path of the level (default: its first path, by name).
     #[arg(long)]
     pub path: Option<String>,
-    /// Camera path recorded by the game (JSON `CameraPath`), instead of a level path.
+    /// Camera recording (`play --record-path`) replayed at its recorded times, or a JSON keyframe
+    /// path (`{"keys": [{"position", "target"}]}`), instead of a level path.
     #[arg(long, conflicts_with = "path")]
     pub path_file: Option<PathBuf>,
+    /// Also write the views rendered as a camera recording (a level path becomes a path file).
+    #[arg(long)]
+    pub save_recording: Option<PathBuf>,
     /// sphere | relaxed | cone | cone-lerp (default: the preset's, else cone-lerp).
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
@@ -35,9 +40,10 @@ pub struct CaptureArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Frames along the path.
-    #[arg(long, default_value_t = 120)]
-    pub frames: usize,
+    /// Frames along the path [default: 120]; of a recording, this many of its views spread evenly
+    /// (default: every recorded view, at its recorded time).
+    #[arg(long)]
+    pub frames: Option<usize>,
     /// Per-frame CSV output.
     #[arg(long)]
     pub csv: PathBuf,
@@ -56,66 +62,112 @@ pub fn parse_preset(s: &str) -> Result<Preset, String> {
     Preset::parse(s).ok_or_else(|| format!("unknown preset `{s}` (low, medium, high, ultra)"))
 }
 
-/// A capture resolved from its arguments: the scene, the path and the render settings.
+/// A capture resolved from its arguments: the scene, the views and the render settings.
 pub struct Capture {
     pub scene: Scene,
     /// Name of the path (`file:NAME` for a path file, `camera` for the level camera).
     pub path_name: String,
-    pub path: CameraPath,
+    pub views: Vec<View>,
     pub settings: CaptureSettings,
 }
 
-/// The path a capture follows: a path file, the named level path, the first level path, or (for a level
-/// without paths) its start camera held still.
-pub fn resolve_path(
+/// Frames along a level or keyframe path when `--frames` is not given.
+pub const DEFAULT_FRAMES: usize = 120;
+
+/// The views a capture renders, and the name of where they came from: a path file (a recording,
+/// replayed at its recorded times, or keyframes), the named level path, the first level path, or
+/// (for a level without paths) its start camera held still. `frames` is how many views to take
+/// along a path ([`DEFAULT_FRAMES`] if `None`); of a recording, `None` takes every recorded view
+/// and `Some(n)` takes `n` of them evenly spread, each at its own recorded time.
+pub fn resolve_views(
     scene: &Scene,
     name: Option<&str>,
     file: Option<&Path>,
-) -> Result<(String, CameraPath), String> {
+    frames: Option<usize>,
+) -> Result<(String, Vec<View>), String> {
+    if frames == Some(0) {
+        return Err("--frames must be at least 1".into());
+    }
+    let hfov = scene.env.camera.hfov_deg;
+    let along = |label: String, path: &CameraPath| {
+        frametime::cameras(path, frames.unwrap_or(DEFAULT_FRAMES), hfov)
+            .map(|v| (label.clone(), v))
+            .map_err(|e| format!("{label}: {e}"))
+    };
     if let Some(file) = file {
-        let text = std::fs::read_to_string(file)
-            .map_err(|e| format!("{}: cannot read path file: {e}", file.display()))?;
-        let path: CameraPath = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: not a camera path: {e}", file.display()))?;
-        if path.keys.is_empty() {
-            return Err(format!(
-                "{}: the camera path has no keyframes",
-                file.display()
-            ));
-        }
-        return Ok((format!("file:{}", file.display()), path));
+        let label = format!("file:{}", file.display());
+        return match PathFile::load(file)? {
+            PathFile::Recording(rec) => Ok((label, recorded_views(&rec, frames))),
+            PathFile::Keys(path) => along(label, &path),
+        };
     }
     let paths = &scene.env.paths;
     match name {
-        Some(n) => paths
-            .get(n)
-            .map(|p| (n.to_string(), p.clone()))
-            .ok_or_else(|| {
+        Some(n) => match paths.get(n) {
+            Some(p) => along(n.to_string(), p),
+            None => {
                 let known: Vec<&str> = paths.keys().map(String::as_str).collect();
-                format!(
+                Err(format!(
                     "no camera path `{n}` in the level (it has: {})",
                     known.join(", ")
-                )
-            }),
+                ))
+            }
+        },
         None => match paths.iter().next() {
-            Some((n, p)) => Ok((n.clone(), p.clone())),
+            Some((n, p)) => along(n.clone(), p),
             None => {
                 let c = scene.env.camera;
                 let key = Keyframe {
                     position: c.position,
                     target: c.position + c.forward.as_dvec3(),
                 };
-                Ok(("camera".into(), CameraPath { keys: vec![key] }))
+                along("camera".into(), &CameraPath { keys: vec![key] })
             }
         },
     }
 }
 
+/// A recording's views at their recorded times: all of them, or `frames` spread evenly by index
+/// (first and last included).
+pub fn recorded_views(rec: &Recording, frames: Option<usize>) -> Vec<View> {
+    let all = rec.samples.iter().map(|s| View {
+        t_s: s.t,
+        camera: s.camera,
+    });
+    let n = rec.samples.len();
+    match frames {
+        Some(k) if k < n => {
+            let pick = |i: usize| if k == 1 { 0 } else { i * (n - 1) / (k - 1) };
+            let all: Vec<View> = all.collect();
+            (0..k).map(|i| all[pick(i)]).collect()
+        }
+        _ => all.collect(),
+    }
+}
+
+/// The views of a capture as a recording of `level` (for `--save-recording`).
+pub fn views_as_recording(level: &str, views: &[View]) -> Recording {
+    let mut rec = Recording::new(level);
+    rec.samples = views
+        .iter()
+        .map(|v| Sample {
+            t: v.t_s,
+            camera: v.camera,
+        })
+        .collect();
+    rec
+}
+
 impl Capture {
     pub fn from_args(args: &CaptureArgs) -> Result<Capture, String> {
         let scene = crate::level::load(&args.level)?;
-        let (path_name, path) =
-            resolve_path(&scene, args.path.as_deref(), args.path_file.as_deref())?;
+        let (path_name, views) = resolve_views(
+            &scene,
+            args.path.as_deref(),
+            args.path_file.as_deref(),
+            args.frames,
+        )
+        .map_err(|e| format!("{}: {e}", args.level))?;
         let base = scene.env.quality;
         let (method, quality, scale) = match args.preset {
             Some(p) => (p.method(), p.apply(base), p.resolution_scale()),
@@ -131,23 +183,10 @@ impl Capture {
         Ok(Capture {
             scene,
             path_name,
-            path,
+            views,
             settings,
         })
     }
-}
-
-fn progress(frames: usize) -> Option<indicatif::ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let bar = indicatif::ProgressBar::new(frames as u64);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}")
-    {
-        bar.set_style(style);
-    }
-    Some(bar)
 }
 
 /// The frame-time plot: ms per frame, with the median and p99 as horizontal lines.
@@ -196,21 +235,18 @@ pub fn plot_frame_times(
 }
 
 pub fn run(args: &CaptureArgs) -> Result<(), String> {
-    if args.frames == 0 {
-        return Err("--frames must be at least 1".into());
-    }
     let cap = Capture::from_args(args)?;
-    let hfov = cap.scene.env.camera.hfov_deg;
-    let cameras = frametime::cameras(&cap.path, args.frames, hfov)
-        .map_err(|e| format!("{} ({}): {e}", args.level, cap.path_name))?;
+    if let Some(p) = &args.save_recording {
+        views_as_recording(&args.level, &cap.views).save(p)?;
+    }
     let pool = pool(args.threads)?;
     if let Some(dir) = &args.frames_dir {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
-    let bar = progress(cameras.len());
+    let bar = super::progress(cap.views.len() as u64, "frames");
     let mut save_err = None;
     let records = pool.install(|| {
-        frametime::capture(&cap.scene, &cameras, &cap.settings, |rec, frame| {
+        frametime::capture(&cap.scene, &cap.views, &cap.settings, |rec, frame| {
             if let Some(b) = &bar {
                 b.set_message(format!("{:.1} ms", rec.stats.total_ms));
                 b.inc(1);
@@ -236,11 +272,13 @@ pub fn run(args: &CaptureArgs) -> Result<(), String> {
     settings["preset"] = args.preset.map(|p| p.name()).into();
     settings["window_width"] = args.size.0.into();
     settings["window_height"] = args.size.1.into();
+    let frame_ms: Vec<f64> = records.iter().map(|r| r.stats.total_ms).collect();
+    let mut json = summary.to_json(settings);
+    json["frame_ms"] = frame_ms.into();
     let write = |p: &Path, text: String| {
         std::fs::write(p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))
     };
     write(&args.csv, frametime::to_csv(&records))?;
-    let json = summary.to_json(settings);
     write(
         &args.summary,
         serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,

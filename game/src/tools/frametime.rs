@@ -1,6 +1,7 @@
-//! The engine-only core of the `capture` tool: cameras sampled along a path, one render per camera with
-//! its [`Stats`] and an image hash, the summary statistics (mean, median, p95, p99, max) and the CSV and
-//! JSON they are written as. No terminal, plotting or argument parsing lives here, so the `tests` crate
+//! The engine-only core of the `capture` tool: the views to render (cameras sampled along a path, or
+//! a recording's cameras at their recorded times), one render per view with its [`Stats`] and an
+//! image hash, the summary statistics (mean, median, p95, p99, max) and the CSV and JSON they are
+//! written as. No terminal, plotting or argument parsing lives here, so the `tests` crate
 //! includes this file (with `metrics.rs` next to it) and checks captures through the same code the
 //! tool runs.
 
@@ -22,18 +23,31 @@ pub struct CaptureSettings {
     pub height: u32,
 }
 
+/// One view to render: a camera and the time it is shown at, in seconds from the first view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub t_s: f64,
+    pub camera: Camera,
+}
+
+/// The frame rate at which a level path's views are timed (`t_s = i / PATH_FPS`).
+pub const PATH_FPS: f64 = 60.0;
+
 /// One rendered frame of a capture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameRecord {
     pub frame: usize,
+    /// When the view is shown, in seconds from the first one.
+    pub t_s: f64,
     pub camera: Camera,
     pub stats: Stats,
     /// FNV-1a hash of the frame's RGBA, depth and object buffers.
     pub image_hash: u64,
 }
 
-/// `frames` cameras at equal steps of the path parameter, first and last key included.
-pub fn cameras(path: &CameraPath, frames: usize, hfov_deg: f32) -> Result<Vec<Camera>, String> {
+/// `frames` cameras at equal steps of the path parameter, first and last key included, timed at
+/// [`PATH_FPS`].
+pub fn cameras(path: &CameraPath, frames: usize, hfov_deg: f32) -> Result<Vec<View>, String> {
     if frames == 0 {
         return Err("a capture needs at least one frame".into());
     }
@@ -52,7 +66,10 @@ pub fn cameras(path: &CameraPath, frames: usize, hfov_deg: f32) -> Result<Vec<Ca
                 .ok_or_else(|| "the camera path has no keyframes".to_string())?;
             cam.validate()
                 .map_err(|e| format!("camera {i} of the path: {e}"))?;
-            Ok(cam)
+            Ok(View {
+                t_s: i as f64 / PATH_FPS,
+                camera: cam,
+            })
         })
         .collect()
 }
@@ -78,10 +95,10 @@ pub fn frame_hash(frame: &Frame) -> u64 {
     h
 }
 
-/// Render `scene` from each camera on the current rayon pool; `on_frame` sees every record and image.
+/// Render `scene` from each view on the current rayon pool; `on_frame` sees every record and image.
 pub fn capture(
     scene: &Scene,
-    cameras: &[Camera],
+    views: &[View],
     settings: &CaptureSettings,
     mut on_frame: impl FnMut(&FrameRecord, &Frame),
 ) -> Result<Vec<FrameRecord>, String> {
@@ -91,12 +108,14 @@ pub fn capture(
         ..RenderSettings::default()
     };
     let mut frame = Frame::new(settings.width, settings.height);
-    let mut out = Vec::with_capacity(cameras.len());
-    for (i, cam) in cameras.iter().enumerate() {
-        let stats = render(scene, cam, &rs, &mut frame).map_err(|e| format!("frame {i}: {e}"))?;
+    let mut out = Vec::with_capacity(views.len());
+    for (i, view) in views.iter().enumerate() {
+        let stats =
+            render(scene, &view.camera, &rs, &mut frame).map_err(|e| format!("frame {i}: {e}"))?;
         let rec = FrameRecord {
             frame: i,
-            camera: *cam,
+            t_s: view.t_s,
+            camera: view.camera,
             stats,
             image_hash: frame_hash(&frame),
         };
@@ -178,8 +197,9 @@ pub fn settings_json(settings: &CaptureSettings, threads: usize) -> Value {
 }
 
 /// Column names of the capture CSV, in order.
-pub const CSV_COLUMNS: [&str; 11] = [
+pub const CSV_COLUMNS: [&str; 12] = [
     "frame",
+    "t_s",
     "ms",
     "cull_ms",
     "march_ms",
@@ -200,8 +220,9 @@ pub fn to_csv(records: &[FrameRecord]) -> String {
         let p = r.camera.position;
         let _ = writeln!(
             s,
-            "{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{:016x}",
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{:016x}",
             r.frame,
+            r.t_s,
             r.stats.total_ms,
             r.stats.cull_ms,
             r.stats.march_ms,

@@ -6,14 +6,13 @@
 //! per pixel and median frame time. The report (CSV, Markdown, Pareto plot) is written by
 //! [`super::tradeoff_report`].
 
-use super::capture::resolve_path;
-use super::frametime;
+use super::capture::resolve_views;
+
 use super::metrics::{self, DepthError};
 use super::render::{parse_size, pool};
 use super::tradeoff_report::{self, Row};
 use clap::Args;
 use engine::{render, Camera, Frame, Method, Preset, Quality, RenderSettings, Scene};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -224,9 +223,14 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
         return Err("--frames must be at least 1".into());
     }
     let scene = crate::level::load(&args.level)?;
-    let (path_name, path) = resolve_path(&scene, args.path.as_deref(), args.path_file.as_deref())?;
-    let cameras = frametime::cameras(&path, args.frames, scene.env.camera.hfov_deg)
-        .map_err(|e| format!("{} ({path_name}): {e}", args.level))?;
+    let (path_name, views) = resolve_views(
+        &scene,
+        args.path.as_deref(),
+        args.path_file.as_deref(),
+        Some(args.frames),
+    )
+    .map_err(|e| format!("{}: {e}", args.level))?;
+    let cameras: Vec<_> = views.iter().map(|v| v.camera).collect();
     let pool = pool(args.threads)?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let base = scene.env.quality;
@@ -237,8 +241,7 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
         ..RenderSettings::default()
     };
     let configs = configs(base, args.quick);
-    let bar = (std::io::stderr().is_terminal())
-        .then(|| indicatif::ProgressBar::new(((configs.len() + 1) * cameras.len()) as u64));
+    let bar = super::progress(((configs.len() + 1) * cameras.len()) as u64, "renders");
     let (rows, ref_ms) = pool.install(|| -> Result<_, String> {
         let mut reference = Vec::with_capacity(cameras.len());
         let mut ref_ms = Vec::new();
