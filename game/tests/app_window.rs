@@ -76,6 +76,7 @@ fn the_window_opens_renders_and_closes_under_xvfb() {
         return;
     };
     let settings = std::env::temp_dir().join(format!("sdf-app-window-{}.json", std::process::id()));
+    let recording = std::env::temp_dir().join(format!("sdf-app-rec-{}.json", std::process::id()));
     let out = game()
         .current_dir(repo())
         .args([
@@ -90,6 +91,8 @@ fn the_window_opens_renders_and_closes_under_xvfb() {
             "--settings",
         ])
         .arg(&settings)
+        .arg("--record-path")
+        .arg(&recording)
         .env("DISPLAY", &display)
         .env_remove("WAYLAND_DISPLAY")
         .output()
@@ -112,4 +115,15 @@ fn the_window_opens_renders_and_closes_under_xvfb() {
         .and_then(|n| n.parse().ok())
         .unwrap_or(0);
     assert!(shown >= 1, "{line}");
+    // `--record-path` recorded the played frames' cameras from the start and wrote them on exit.
+    let rec = match game::recording::PathFile::load(&recording) {
+        Ok(game::recording::PathFile::Recording(r)) => r,
+        other => panic!("no recording written: {other:?}\n{err}"),
+    };
+    let _ = std::fs::remove_file(&recording);
+    assert_eq!(rec.level, "levels/seed_demo.rhai");
+    assert!(rec.samples.len() >= 2, "{} samples", rec.samples.len());
+    let last = rec.samples.last().map_or(0.0, |s| s.t);
+    assert!(last > 1.0 && last < 4.5, "recorded {last} s of a 4 s run");
+    assert!(err.contains("Recorded "), "{err}");
 }
