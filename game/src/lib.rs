@@ -1,6 +1,7 @@
 //! The `game` crate as a library: the simulation, the procedural level, level loading, headless
-//! play and recorded play paths, shared by the `game` binary and the integration tests in `game/tests/`.
+//! play, recorded play paths and frame-time verdicts, shared by the `game` binary and the integration tests in `game/tests/`.
 
+pub mod compare;
 pub mod headless;
 pub mod level;
 pub mod procgen;

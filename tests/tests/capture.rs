@@ -477,3 +477,86 @@ fn every_shipped_level_has_a_recorded_path() {
         );
     }
 }
+
+/// Budgets and baselines through the binary: `--budget-p99-ms 0.01` fails the run with the one-line
+/// verdict (also in the summary), a generous budget passes; a baseline whose frames all took a
+/// second makes this run "faster" (exit 0), one whose frames took 0.1 µs makes it "slower" (exit
+/// non-zero); a baseline without a `frame_ms` series is a clear error. The verdicts between two
+/// real runs are not asserted (they depend on the machine); the statistic is tested on fixed
+/// series in `game::compare`.
+#[test]
+fn capture_budgets_and_baselines_set_the_exit_status_and_the_summary() {
+    let Some(game) = game_binary() else { return };
+    let dir = tmp_dir("budget");
+    let level = sdf_tests::level_path("seed_demo.rhai");
+    let summary = dir.join("s.json");
+    let run = |extra: &[&str]| {
+        let out = Command::new(&game)
+            .arg("capture")
+            .arg(&level)
+            .args(["--size", "48x27", "--frames", "5", "--threads", "1"])
+            .args(extra)
+            .arg("--csv")
+            .arg(dir.join("c.csv"))
+            .arg("--summary")
+            .arg(&summary)
+            .output()
+            .unwrap();
+        let json: Option<serde_json::Value> = std::fs::read_to_string(&summary)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+            json,
+        )
+    };
+    let (ok, _, err, json) = run(&["--budget-p99-ms", "0.01"]);
+    assert!(!ok, "a 0.01 ms budget passed");
+    let line = err.lines().last().unwrap_or("");
+    assert!(
+        line.starts_with("budget exceeded: p99 ") && line.ends_with(" ms > 0.01 ms"),
+        "{err}"
+    );
+    let json = json.unwrap();
+    assert_eq!(json["budget"]["passed"], false);
+    assert_eq!(json["budget"]["verdict"], line);
+    assert_eq!(json["frame_ms"].as_array().unwrap().len(), 5);
+
+    let (ok, out, err, json) = run(&["--budget-p99-ms", "100000", "--budget-median-ms", "100000"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("within budget: p99 "), "{out}");
+    assert_eq!(json.unwrap()["budget"]["passed"], true);
+
+    let base = dir.join("base.json");
+    let with_base = |ms: f64| {
+        std::fs::write(
+            &base,
+            serde_json::json!({ "frame_ms": vec![ms; 20] }).to_string(),
+        )
+        .unwrap();
+        run(&[
+            "--baseline",
+            base.to_str().unwrap(),
+            "--plot",
+            dir.join("p.png").to_str().unwrap(),
+        ])
+    };
+    let (ok, out, err, json) = with_base(1000.0);
+    assert!(ok, "{err}");
+    assert!(out.contains("faster than the baseline"), "{out}");
+    assert_eq!(json.unwrap()["baseline"]["verdict"], "faster");
+    let png = image::open(dir.join("p.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (960, 480));
+    let (ok, _, err, json) = with_base(1e-4);
+    assert!(!ok, "slower than a 0.1 us baseline passed");
+    assert!(err.contains("slower than the baseline"), "{err}");
+    assert_eq!(json.unwrap()["baseline"]["verdict"], "slower");
+
+    std::fs::write(&base, "{\"frames\": 3}").unwrap();
+    let (ok, _, err, _) = run(&["--baseline", base.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(err.contains("no `frame_ms` series"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

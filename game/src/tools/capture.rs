@@ -11,7 +11,9 @@ use super::plot;
 use super::render::{parse_method, parse_size, pool, save_png};
 use clap::Args;
 use engine::{CameraPath, Keyframe, Method, Preset, Scene};
+use game::compare::{self, Budget, Change, CompareConfig, Comparison};
 use game::recording::{PathFile, Recording, Sample};
+use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -56,6 +58,20 @@ pub struct CaptureArgs {
     /// Also write every frame as `DIR/frame_NNNN.png`.
     #[arg(long)]
     pub frames_dir: Option<PathBuf>,
+    /// Fail (exit non-zero, with a one-line verdict) when the p99 frame time exceeds this (ms).
+    #[arg(long)]
+    pub budget_p99_ms: Option<f64>,
+    /// Fail when the median frame time exceeds this (ms).
+    #[arg(long)]
+    pub budget_median_ms: Option<f64>,
+    /// Compare with an earlier capture's summary JSON: says whether the median moved beyond
+    /// run-to-run noise (bootstrap interval of the ratio of medians); fails when slower. With
+    /// `--plot`, both series are drawn on one chart.
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
+    /// Relative change of the median treated as run-to-run noise by `--baseline`, in percent.
+    #[arg(long, default_value_t = 5.0)]
+    pub noise_pct: f64,
 }
 
 pub fn parse_preset(s: &str) -> Result<Preset, String> {
@@ -189,16 +205,26 @@ impl Capture {
     }
 }
 
-/// The frame-time plot: ms per frame, with the median and p99 as horizontal lines.
+/// The frame-time series of a baseline summary, for the plot beside the new one.
+pub struct BaselineSeries<'a> {
+    pub frame_ms: &'a [f64],
+    pub median_ms: f64,
+}
+
+/// The frame-time plot: ms per frame, with the median and p99 as horizontal lines; with a
+/// baseline, its series and median in grey on the same axes.
 pub fn plot_frame_times(
     path: &Path,
     records: &[FrameRecord],
     s: &Summary,
     title: &str,
+    baseline: Option<&BaselineSeries>,
 ) -> Result<(), String> {
     use plotters::prelude::*;
-    let n = records.len().max(2) as f64;
-    let top = s.max_ms.max(s.p99_ms).max(1e-3) * 1.15;
+    let base_n = baseline.map_or(0, |b| b.frame_ms.len());
+    let n = records.len().max(base_n).max(2) as f64;
+    let base_max = baseline.map_or(0.0, |b| b.frame_ms.iter().copied().fold(0.0, f64::max));
+    let top = s.max_ms.max(s.p99_ms).max(base_max).max(1e-3) * 1.15;
     let axes = plot::Axes {
         title,
         x_label: "frame",
@@ -207,13 +233,27 @@ pub fn plot_frame_times(
         y: 0.0..top,
     };
     let (median, p99) = (RGBColor(220, 120, 0), RGBColor(200, 0, 0));
-    let legend = [
+    let grey = RGBColor(150, 150, 150);
+    let mut legend = vec![
         (BLUE, "frame time".to_string()),
         (median, format!("median {:.2} ms", s.median_ms)),
         (p99, format!("p99 {:.2} ms", s.p99_ms)),
     ];
+    if let Some(b) = baseline {
+        legend.push((grey, format!("baseline, median {:.2} ms", b.median_ms)));
+    }
     plot::chart(path, (960, 480), &axes, &legend, |c| {
         let e = |e: DrawingAreaErrorKind<_>| format!("{}: cannot draw: {e}", path.display());
+        if let Some(b) = baseline {
+            let pts = b.frame_ms.iter().enumerate().map(|(i, &v)| (i as f64, v));
+            c.draw_series(LineSeries::new(pts, grey.stroke_width(2)))
+                .map_err(e)?;
+            c.draw_series(LineSeries::new(
+                [(0.0, b.median_ms), (n - 1.0, b.median_ms)],
+                grey.stroke_width(1),
+            ))
+            .map_err(e)?;
+        }
         let pts: Vec<(f64, f64)> = records
             .iter()
             .map(|r| (r.frame as f64, r.stats.total_ms))
@@ -234,7 +274,57 @@ pub fn plot_frame_times(
     .map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// A baseline summary: its frame times (the `frame_ms` series) and what they were rendered along.
+pub struct Baseline {
+    pub frame_ms: Vec<f64>,
+    /// `settings.level` and `settings.path` of the baseline run.
+    pub level: Option<String>,
+    pub path: Option<String>,
+}
+
+/// Read a baseline summary written by `capture --summary`.
+pub fn read_baseline(path: &Path) -> Result<Baseline, String> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{name}: cannot read the baseline: {e}"))?;
+    let v: Value =
+        serde_json::from_str(&text).map_err(|e| format!("{name}: not a summary JSON: {e}"))?;
+    let series = v.get("frame_ms").and_then(Value::as_array).ok_or_else(|| {
+        format!("{name}: no `frame_ms` series (write the baseline with `capture --summary`)")
+    })?;
+    let frame_ms = series
+        .iter()
+        .map(|x| {
+            x.as_f64()
+                .ok_or_else(|| format!("{name}: `frame_ms` holds {x}, not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let text_of = |k: &str| v["settings"][k].as_str().map(String::from);
+    Ok(Baseline {
+        frame_ms,
+        level: text_of("level"),
+        path: text_of("path"),
+    })
+}
+
 pub fn run(args: &CaptureArgs) -> Result<(), String> {
+    let budget = Budget {
+        p99_ms: args.budget_p99_ms,
+        median_ms: args.budget_median_ms,
+    };
+    budget.validate()?;
+    let compare_cfg = CompareConfig {
+        noise: args.noise_pct / 100.0,
+        ..CompareConfig::default()
+    };
+    if !(args.noise_pct.is_finite() && (0.0..100.0).contains(&args.noise_pct)) {
+        return Err(format!(
+            "--noise-pct must be in [0, 100), got {}",
+            args.noise_pct
+        ));
+    }
+    // Read the baseline before the long run, so a bad file fails at once.
+    let baseline = args.baseline.as_deref().map(read_baseline).transpose()?;
     let cap = Capture::from_args(args)?;
     if let Some(p) = &args.save_recording {
         views_as_recording(&args.level, &cap.views).save(p)?;
@@ -274,7 +364,41 @@ pub fn run(args: &CaptureArgs) -> Result<(), String> {
     settings["window_height"] = args.size.1.into();
     let frame_ms: Vec<f64> = records.iter().map(|r| r.stats.total_ms).collect();
     let mut json = summary.to_json(settings);
-    json["frame_ms"] = frame_ms.into();
+    json["frame_ms"] = frame_ms.clone().into();
+    let mut failures = Vec::new();
+    let mut verdicts = Vec::new();
+    if budget.is_set() {
+        let v = budget.check(summary.p99_ms, summary.median_ms);
+        json["budget"] = budget.to_json(&v);
+        if !v.passed {
+            failures.push(v.line.clone());
+        }
+        verdicts.push(v.line);
+    }
+    let comparison: Option<Comparison> = match &baseline {
+        Some(old) => {
+            // Same level, path and frame count: frame i shows the same view in both runs.
+            let paired = old.level.as_deref() == Some(args.level.as_str())
+                && old.path.as_deref() == Some(cap.path_name.as_str())
+                && old.frame_ms.len() == frame_ms.len();
+            let cfg = CompareConfig {
+                paired,
+                ..compare_cfg
+            };
+            Some(
+                compare::compare(&old.frame_ms, &frame_ms, &cfg)
+                    .map_err(|e| format!("--baseline: {e}"))?,
+            )
+        }
+        None => None,
+    };
+    if let (Some(c), Some(p)) = (&comparison, &args.baseline) {
+        json["baseline"] = c.to_json(&p.display().to_string());
+        if c.change == Change::Slower {
+            failures.push(c.line());
+        }
+        verdicts.push(c.line());
+    }
     let write = |p: &Path, text: String| {
         std::fs::write(p, text).map_err(|e| format!("{}: cannot write: {e}", p.display()))
     };
@@ -288,7 +412,11 @@ pub fn run(args: &CaptureArgs) -> Result<(), String> {
             "{} {} {}x{}",
             args.level, cap.settings.method, cap.settings.width, cap.settings.height
         );
-        plot_frame_times(p, &records, &summary, &title)?;
+        let base = baseline.as_ref().map(|b| BaselineSeries {
+            frame_ms: &b.frame_ms,
+            median_ms: compare::median(&b.frame_ms),
+        });
+        plot_frame_times(p, &records, &summary, &title, base.as_ref())?;
     }
     println!(
         "{} ({}) {} {}x{} threads={} frames={}: median {:.2} ms ({:.1} fps), p95 {:.2}, p99 {:.2}, max {:.2} ms, {:.3} evals/pixel",
@@ -306,5 +434,11 @@ pub fn run(args: &CaptureArgs) -> Result<(), String> {
         summary.max_ms,
         summary.mean_evals_per_pixel,
     );
-    Ok(())
+    for v in &verdicts {
+        println!("{v}");
+    }
+    match failures.len() {
+        0 => Ok(()),
+        _ => Err(failures.join("\n")),
+    }
 }
