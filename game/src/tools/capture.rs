@@ -228,7 +228,7 @@ pub fn plot_frame_times(
     let axes = plot::Axes {
         title,
         x_label: "frame",
-        y_label: "ms",
+        y_label: "frame time (ms)",
         x: 0.0..(n - 1.0),
         y: 0.0..top,
     };

@@ -1,15 +1,19 @@
-//! Small PNG charts for the tools, drawn with plotters' bitmap backend: axes with "nice" ticks, grid,
-//! line and point series, and text.
+//! Small PNG charts for the tools, drawn with plotters' bitmap backend: axes with "nice" ticks and
+//! units, grid, line and point series, and a legend in its own band below the plot, so it never
+//! covers data.
 //!
-//! The workspace builds plotters without a font backend (no system fonts on a headless box), and its
-//! text drawing panics without one, so this module never asks plotters for text: labels are drawn with
-//! a built-in 5×7 pixel font ([`GLYPHS`]) as filled rectangles. Lower-case letters are drawn as capitals.
+//! Text is TrueType, rendered by plotters' `ab_glyph` backend from a font compiled into the binary
+//! (Ubuntu Light, from the `epaint_default_fonts` crate the window already links): no system fonts
+//! or fontconfig are needed, so charts look the same on a headless box as on a desktop, and plotters
+//! is never asked for a font it cannot find (which would panic).
 
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::{FontStyle, TextStyle};
 use std::ops::Range;
 use std::path::Path;
+use std::sync::OnceLock;
 
 /// The drawing area of a whole image.
 pub type Root<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
@@ -17,105 +21,48 @@ pub type Root<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 pub type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// A 5×7 glyph: seven rows, bit 4 is the leftmost column.
-type Glyph = [u8; 7];
+/// The font family the charts register and use.
+pub const FONT: &str = "sans-serif";
 
-/// The pixel font: upper-case letters, digits and the punctuation the charts use.
-pub const GLYPHS: &[(char, Glyph)] = &[
-    ('0', [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E]),
-    ('1', [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E]),
-    ('2', [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F]),
-    ('3', [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E]),
-    ('4', [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02]),
-    ('5', [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E]),
-    ('6', [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E]),
-    ('7', [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08]),
-    ('8', [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E]),
-    ('9', [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C]),
-    ('A', [0x0E, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11]),
-    ('B', [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E]),
-    ('C', [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E]),
-    ('D', [0x1C, 0x12, 0x11, 0x11, 0x11, 0x12, 0x1C]),
-    ('E', [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F]),
-    ('F', [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10]),
-    ('G', [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F]),
-    ('H', [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11]),
-    ('I', [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E]),
-    ('J', [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0C]),
-    ('K', [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11]),
-    ('L', [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F]),
-    ('M', [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11]),
-    ('N', [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11]),
-    ('O', [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E]),
-    ('P', [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10]),
-    ('Q', [0x0E, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0D]),
-    ('R', [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11]),
-    ('S', [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E]),
-    ('T', [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04]),
-    ('U', [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E]),
-    ('V', [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04]),
-    ('W', [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A]),
-    ('X', [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11]),
-    ('Y', [0x11, 0x11, 0x11, 0x0A, 0x04, 0x04, 0x04]),
-    ('Z', [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F]),
-    ('.', [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C]),
-    ('-', [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00]),
-    (':', [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x0C, 0x00]),
-    ('/', [0x00, 0x01, 0x02, 0x04, 0x08, 0x10, 0x00]),
-    ('%', [0x18, 0x19, 0x02, 0x04, 0x08, 0x13, 0x03]),
-    ('(', [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02]),
-    (')', [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08]),
-    ('=', [0x00, 0x00, 0x1F, 0x00, 0x1F, 0x00, 0x00]),
-    (',', [0x00, 0x00, 0x00, 0x00, 0x0C, 0x04, 0x08]),
-    ('_', [0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x1F]),
-    ('+', [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00]),
-    (' ', [0x00; 7]),
-    ('?', [0x0E, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04]),
-];
-
-fn glyph(c: char) -> Glyph {
-    let c = c.to_ascii_uppercase();
-    GLYPHS
-        .iter()
-        .find(|(g, _)| *g == c)
-        .or_else(|| GLYPHS.iter().find(|(g, _)| *g == '?'))
-        .map(|(_, g)| *g)
-        .unwrap_or([0; 7])
+/// Register the chart font with plotters (once per process).
+pub fn font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font(
+                FONT,
+                FontStyle::Normal,
+                epaint_default_fonts::UBUNTU_LIGHT,
+            )
+            .map_err(|_| "the chart font does not load".to_string())
+        })
+        .clone()
 }
 
-/// Width in pixels of `s` drawn at `scale` (6 columns per character, including the gap).
-pub fn text_width(s: &str, scale: i32) -> i32 {
-    s.chars().count() as i32 * 6 * scale
+fn style(size: u32, color: &RGBColor) -> TextStyle<'_> {
+    TextStyle::from((FONT, size as f64).into_font()).color(color)
 }
 
 fn err(e: impl std::fmt::Display) -> String {
     format!("cannot draw the chart: {e}")
 }
 
-/// Draw `s` with its top-left corner at `(x, y)`, each font pixel `scale × scale` image pixels.
+/// Width in pixels of `s` at `size` pixels.
+pub fn text_width(root: &Root, s: &str, size: u32) -> Result<i32, String> {
+    root.estimate_text_size(s, &style(size, &BLACK))
+        .map(|(w, _)| w as i32)
+        .map_err(err)
+}
+
+/// Draw `s` with its top-left corner at `(x, y)`, `size` pixels high.
 pub fn text(
     root: &Root,
     (x, y): (i32, i32),
     s: &str,
-    scale: i32,
+    size: u32,
     color: RGBColor,
 ) -> Result<(), String> {
-    for (k, c) in s.chars().enumerate() {
-        let g = glyph(c);
-        let cx = x + k as i32 * 6 * scale;
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..5 {
-                if bits & (0x10 >> col) != 0 {
-                    let px = cx + col * scale;
-                    let py = y + row as i32 * scale;
-                    for (dx, dy) in (0..scale).flat_map(|a| (0..scale).map(move |b| (a, b))) {
-                        root.draw_pixel((px + dx, py + dy), &color).map_err(err)?;
-                    }
-                }
-            }
-        }
-    }
-    Ok(())
+    root.draw_text(s, &style(size, &color), (x, y)).map_err(err)
 }
 
 /// About five round tick values covering `r`.
@@ -168,7 +115,7 @@ const GRID: RGBColor = RGBColor(225, 225, 225);
 const INK: RGBColor = RGBColor(30, 30, 30);
 
 /// Draw a chart into the PNG `path`: title, grid, tick labels and axis titles, then whatever `series`
-/// draws into the chart, then `legend` lines (colour, text) at the top right.
+/// draws into the chart, then the `legend` entries (colour, text) in rows in a band below the plot.
 pub fn chart(
     path: &Path,
     size: (u32, u32),
@@ -176,23 +123,37 @@ pub fn chart(
     legend: &[(RGBColor, String)],
     series: impl FnOnce(&mut Chart) -> Result<(), String>,
 ) -> Result<(), String> {
+    font()?;
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (w, _) = size;
-    text(
-        &root,
-        ((w as i32 - text_width(axes.title, 2)) / 2, 10),
-        axes.title,
-        2,
-        INK,
-    )?;
+    // Lay the legend out in rows first: the plot gets what is left above it.
+    let mut rows: Vec<Vec<(RGBColor, &str, i32)>> = vec![Vec::new()];
+    let mut used = 0;
+    for (color, s) in legend {
+        let width = text_width(&root, s, 14)? + 34;
+        if used + width > w as i32 - 80 && !rows[rows.len() - 1].is_empty() {
+            rows.push(Vec::new());
+            used = 0;
+        }
+        used += width;
+        let last = rows.len() - 1;
+        rows[last].push((*color, s.as_str(), width));
+    }
+    let band = if legend.is_empty() {
+        0
+    } else {
+        rows.len() as i32 * 20 + 8
+    };
+    let tw = text_width(&root, axes.title, 20)?;
+    text(&root, ((w as i32 - tw) / 2, 8), axes.title, 20, INK)?;
     let mut c = ChartBuilder::on(&root)
-        .margin_top(36)
-        .margin_right(24)
+        .margin_top(40)
+        .margin_right(28)
         .margin_left(12)
-        .margin_bottom(12)
-        .x_label_area_size(34)
-        .y_label_area_size(58)
+        .margin_bottom(12 + band as u32)
+        .x_label_area_size(44)
+        .y_label_area_size(62)
         .build_cartesian_2d(axes.x.clone(), axes.y.clone())
         .map_err(err)?;
     let (xs, ys) = (ticks(&axes.x), ticks(&axes.y));
@@ -213,40 +174,46 @@ pub fn chart(
     for &x in &xs {
         let (px, py) = c.backend_coord(&(x, y0));
         let s = tick_label(x);
-        text(&root, (px - text_width(&s, 1) / 2, py + 6), &s, 1, INK)?;
+        text(
+            &root,
+            (px - text_width(&root, &s, 13)? / 2, py + 5),
+            &s,
+            13,
+            INK,
+        )?;
     }
     for &y in &ys {
         let (px, py) = c.backend_coord(&(x0, y));
         let s = tick_label(y);
-        text(&root, (px - text_width(&s, 1) - 6, py - 3), &s, 1, INK)?;
+        text(
+            &root,
+            (px - text_width(&root, &s, 13)? - 6, py - 7),
+            &s,
+            13,
+            INK,
+        )?;
     }
     let (bl, br) = (c.backend_coord(&(x0, y0)), c.backend_coord(&(x1, y0)));
     let mid = (bl.0 + br.0) / 2;
-    text(
-        &root,
-        (mid - text_width(axes.x_label, 1) / 2, bl.1 + 20),
-        axes.x_label,
-        1,
-        INK,
-    )?;
+    let xw = text_width(&root, axes.x_label, 15)?;
+    text(&root, (mid - xw / 2, bl.1 + 22), axes.x_label, 15, INK)?;
     let top = c.backend_coord(&(x0, y1));
-    text(&root, (top.0 - 50, top.1 - 14), axes.y_label, 1, INK)?;
+    text(&root, (top.0 - 56, top.1 - 22), axes.y_label, 15, INK)?;
     series(&mut c)?;
-    let right = c.backend_coord(&(x1, y1));
-    let lw = legend
-        .iter()
-        .map(|(_, s)| text_width(s, 1))
-        .max()
-        .unwrap_or(0)
-        + 20;
-    for (k, (color, s)) in legend.iter().enumerate() {
-        let (lx, ly) = (right.0 - lw - 6, right.1 + 8 + 12 * k as i32);
-        root.draw(&Rectangle::new(
-            [(lx, ly), (lx + 10, ly + 6)],
-            color.filled(),
-        ))
-        .map_err(err)?;
-        text(&root, (lx + 16, ly), s, 1, INK)?;
+    let below = bl.1 + 46;
+    for (k, row) in rows.iter().enumerate() {
+        let total: i32 = row.iter().map(|e| e.2).sum();
+        let mut lx = mid - total / 2;
+        let ly = below + 20 * k as i32;
+        for (color, s, width) in row {
+            root.draw(&Rectangle::new(
+                [(lx, ly + 4), (lx + 14, ly + 12)],
+                color.filled(),
+            ))
+            .map_err(err)?;
+            text(&root, (lx + 20, ly), s, 14, INK)?;
+            lx += width;
+        }
     }
     root.present().map_err(err)?;
     Ok(())
@@ -269,13 +236,6 @@ mod tests {
         assert_eq!(tick_label(2.0), "2");
         assert_eq!(tick_label(2.5), "2.5");
         assert_eq!(tick_label(250.0), "250");
-    }
-
-    #[test]
-    fn every_glyph_fits_five_columns_and_fallback_exists() {
-        assert!(GLYPHS.iter().all(|(_, g)| g.iter().all(|r| *r < 0x20)));
-        assert_eq!(glyph('a'), glyph('A'));
-        assert_eq!(glyph('~'), glyph('?'));
     }
 
     #[test]
@@ -304,6 +264,14 @@ mod tests {
             .filter(|&(x, y)| img.get_pixel(x, y).0[0] < 80)
             .count();
         assert!(dark > 20, "no title drawn");
+        // The legend sits below the plot area: its swatch (red) is under the x axis title.
+        let red_rows: Vec<u32> = (0..200)
+            .filter(|&y| (0..320).any(|x| img.get_pixel(x, y).0 == [255, 0, 0]))
+            .collect();
+        assert!(
+            !red_rows.is_empty() && red_rows[0] > 150,
+            "legend rows {red_rows:?}"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -22,7 +22,8 @@ pub struct TradeoffArgs {
     /// Camera path of the level (default: its first path).
     #[arg(long)]
     pub path: Option<String>,
-    /// Camera path recorded by the game (JSON `CameraPath`), instead of a level path.
+    /// Camera recording (`play --record-path`; this many of its views spread evenly) or JSON keyframe
+    /// path, instead of a level path.
     #[arg(long, conflicts_with = "path")]
     pub path_file: Option<PathBuf>,
     /// Output directory for report.csv, report.md and pareto.png.
