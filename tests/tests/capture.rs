@@ -212,6 +212,17 @@ fn game_binary() -> Option<PathBuf> {
     }
 }
 
+/// Run `cmd`, failing the test with its stderr unless it succeeds.
+fn succeed(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn tmp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sdf-capture-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -355,25 +366,20 @@ fn a_replayed_recording_renders_the_recorded_cameras_at_their_times() {
     let Some(game) = game_binary() else { return };
     let dir = tmp_dir("replay");
     let (p, csv, summary) = (dir.join("p.json"), dir.join("c.csv"), dir.join("s.json"));
-    let out = Command::new(&game)
-        .args([
-            "play",
-            "--headless",
-            "--ticks",
-            "3000",
-            "--random-input",
-            "2",
-        ])
-        .arg("--report")
-        .arg(dir.join("report.json"))
-        .arg("--record-path")
-        .arg(&p)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        Command::new(&game)
+            .args([
+                "play",
+                "--headless",
+                "--ticks",
+                "3000",
+                "--random-input",
+                "2",
+            ])
+            .arg("--report")
+            .arg(dir.join("report.json"))
+            .arg("--record-path")
+            .arg(&p),
     );
     let rec = match PathFile::load(&p).unwrap() {
         PathFile::Recording(r) => r,
@@ -391,20 +397,15 @@ fn a_replayed_recording_renders_the_recorded_cameras_at_their_times() {
     );
 
     let capture = |extra: &[&str]| {
-        let out = Command::new(&game)
-            .args(["capture", "proc:1", "--size", "64x36", "--path-file"])
-            .arg(&p)
-            .args(extra)
-            .arg("--csv")
-            .arg(&csv)
-            .arg("--summary")
-            .arg(&summary)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        succeed(
+            Command::new(&game)
+                .args(["capture", "proc:1", "--size", "64x36", "--path-file"])
+                .arg(&p)
+                .args(extra)
+                .arg("--csv")
+                .arg(&csv)
+                .arg("--summary")
+                .arg(&summary),
         );
         let text = std::fs::read_to_string(&csv).unwrap();
         let rows: Vec<Vec<String>> = text
