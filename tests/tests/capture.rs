@@ -212,6 +212,16 @@ fn game_binary() -> Option<PathBuf> {
     }
 }
 
+/// `game capture` of the seed demo: 5 frames of 48x27 on one thread, then `extra`.
+fn seed_capture(game: &PathBuf, extra: &[&str]) -> Command {
+    let mut cmd = Command::new(game);
+    cmd.arg("capture")
+        .arg(sdf_tests::level_path("seed_demo.rhai"))
+        .args(["--size", "48x27", "--frames", "5", "--threads", "1"])
+        .args(extra);
+    cmd
+}
+
 /// Run `cmd`, failing the test with its stderr unless it succeeds.
 fn succeed(cmd: &mut Command) -> std::process::Output {
     let out = cmd.output().unwrap();
@@ -233,13 +243,8 @@ fn tmp_dir(name: &str) -> PathBuf {
 fn capture_binary_writes_csv_summary_and_plot() {
     let Some(game) = game_binary() else { return };
     let dir = tmp_dir("bin");
-    let level = sdf_tests::level_path("seed_demo.rhai");
     let run = |extra: &[&str], tag: &str| {
-        let out = Command::new(&game)
-            .arg("capture")
-            .arg(&level)
-            .args(["--size", "48x27", "--frames", "5", "--threads", "1"])
-            .args(extra)
+        let out = seed_capture(&game, extra)
             .arg("--csv")
             .arg(dir.join(format!("{tag}.csv")))
             .arg("--summary")
@@ -489,14 +494,9 @@ fn every_shipped_level_has_a_recorded_path() {
 fn capture_budgets_and_baselines_set_the_exit_status_and_the_summary() {
     let Some(game) = game_binary() else { return };
     let dir = tmp_dir("budget");
-    let level = sdf_tests::level_path("seed_demo.rhai");
     let summary = dir.join("s.json");
     let run = |extra: &[&str]| {
-        let out = Command::new(&game)
-            .arg("capture")
-            .arg(&level)
-            .args(["--size", "48x27", "--frames", "5", "--threads", "1"])
-            .args(extra)
+        let out = seed_capture(&game, extra)
             .arg("--csv")
             .arg(dir.join("c.csv"))
             .arg("--summary")
