@@ -3,14 +3,18 @@
 //! rodio's output stream lives on its own thread (it is not `Send` on every platform); the game sends
 //! it [`Cmd`]s over a channel, so playing a sound never blocks a frame. If no audio device can be
 //! opened the thread logs one line and ends, and every later call is a silent no-op — the game never
-//! panics for lack of sound. The sounds are the WAVs in `assets/` (made by `synth.rs`), embedded.
+//! panics for lack of sound. [`Audio::stop`] closes the channel, joins the thread and says how it
+//! ended ([`Ended`]) or what it panicked with. The sounds are the WAVs in `assets/` (made by
+//! `synth.rs`), embedded.
 
 use super::sim::Event;
+use rodio::mixer::Mixer;
 use rodio::{Decoder, OutputStreamBuilder, Sink, Source};
 use std::io::Cursor;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 
 const FOOTSTEP: &[u8] = include_bytes!("../../../assets/footstep.wav");
 const JUMP: &[u8] = include_bytes!("../../../assets/jump.wav");
@@ -72,10 +76,22 @@ pub fn sound_for(event: &Event, step: u32) -> Option<(Sound, f32, f32)> {
     }
 }
 
+/// How the audio thread ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ended {
+    /// It never started, or found no output device and served nothing.
+    Silent,
+    /// It played through a device until the game's handle closed the channel, after serving this
+    /// many commands.
+    Served { commands: usize },
+}
+
 /// The game's handle to the audio thread.
 pub struct Audio {
-    tx: Sender<Cmd>,
+    /// `None` once [`Audio::stop`] has closed the channel.
+    tx: Option<Sender<Cmd>>,
     live: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Ended>>,
     footsteps: u32,
 }
 
@@ -88,14 +104,38 @@ impl Audio {
         let spawned = std::thread::Builder::new()
             .name("audio".into())
             .spawn(move || run(rx, volume, &flag));
-        if let Err(e) = spawned {
-            eprintln!("audio: cannot start the audio thread ({e}); sound is off");
-        }
+        let thread = match spawned {
+            Ok(handle) => Some(handle),
+            Err(e) => {
+                eprintln!("audio: cannot start the audio thread ({e}); sound is off");
+                None
+            }
+        };
         Audio {
-            tx,
+            tx: Some(tx),
             live,
+            thread,
             footsteps: 0,
         }
+    }
+
+    /// Close the channel and wait for the audio thread to end: how it ended, or the message it
+    /// panicked with. Later calls, and every later command, do nothing.
+    pub fn stop(&mut self) -> Result<Ended, String> {
+        self.tx = None;
+        let Some(thread) = self.thread.take() else {
+            return Ok(Ended::Silent);
+        };
+        thread.join().map_err(|panic| {
+            let text = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned());
+            format!(
+                "the audio thread panicked: {}",
+                text.as_deref().unwrap_or("(no message)")
+            )
+        })
     }
 
     /// Whether an output device is open (false until the thread has opened it, and if it failed).
@@ -104,11 +144,18 @@ impl Audio {
     }
 
     pub fn set_volume(&self, volume: f32) {
-        let _ = self.tx.send(Cmd::Volume(volume));
+        self.send(Cmd::Volume(volume));
     }
 
     pub fn play(&self, sound: Sound, gain: f32, speed: f32) {
-        let _ = self.tx.send(Cmd::Play { sound, gain, speed });
+        self.send(Cmd::Play { sound, gain, speed });
+    }
+
+    /// A closed channel (no device, or stopped) drops the command: [`Audio::stop`] reports why.
+    fn send(&self, cmd: Cmd) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(cmd);
+        }
     }
 
     /// Play whatever sounds these simulation events make.
@@ -124,30 +171,40 @@ impl Audio {
     }
 }
 
-/// The audio thread: open the device, start the ambient loop, then serve commands until the game's
-/// handle is dropped.
-fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) {
+/// The audio thread: open the device, then serve commands until the game's handle closes the channel.
+fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) -> Ended {
     if no_device_visible() {
         eprintln!("audio: no sound card or sound server found; the game stays silent");
-        return;
+        return Ended::Silent;
     }
     let mut stream = match OutputStreamBuilder::open_default_stream() {
         Ok(s) => s,
         Err(e) => {
             eprintln!("audio: no output device ({e}); the game stays silent");
-            return;
+            return Ended::Silent;
         }
     };
     stream.log_on_drop(false);
+    let commands = serve(rx, volume, stream.mixer(), || {
+        live.store(true, Ordering::Relaxed)
+    });
+    Ended::Served { commands }
+}
+
+/// Start the ambient loop on `mixer` (then call `started`), and mix every commanded sound into it
+/// until the channel closes. Returns how many commands it served.
+fn serve(rx: Receiver<Cmd>, volume: f32, mixer: &Mixer, started: impl FnOnce()) -> usize {
     let mut volume = volume.clamp(0.0, 1.0);
-    let ambient = Sink::connect_new(stream.mixer());
+    let ambient = Sink::connect_new(mixer);
     match Decoder::new_looped(Cursor::new(AMBIENT)) {
         Ok(src) => ambient.append(src),
         Err(e) => eprintln!("audio: cannot decode the ambient loop ({e})"),
     }
     ambient.set_volume(volume * AMBIENT_GAIN);
-    live.store(true, Ordering::Relaxed);
+    started();
+    let mut commands = 0;
     for cmd in rx {
+        commands += 1;
         match cmd {
             Cmd::Volume(v) => {
                 volume = if v.is_finite() {
@@ -162,13 +219,12 @@ fn run(rx: Receiver<Cmd>, volume: f32, live: &AtomicBool) {
                     continue;
                 }
                 if let Ok(src) = Decoder::new(Cursor::new(sound.bytes())) {
-                    stream
-                        .mixer()
-                        .add(src.speed(speed.clamp(0.25, 4.0)).amplify(gain * volume));
+                    mixer.add(src.speed(speed.clamp(0.25, 4.0)).amplify(gain * volume));
                 }
             }
         }
     }
+    commands
 }
 
 /// Whether this machine visibly has no way to play sound (Linux: no ALSA card, no PulseAudio or
@@ -236,17 +292,55 @@ mod tests {
         }
     }
 
-    /// Plays every event through the real output path. Without a device this must not panic (the
-    /// thread logs one line and ends); with one (e.g. `ALSA_CONFIG_PATH` → `pcm.!default { type null }`)
-    /// the stream opens and the sounds are mixed.
+    /// Plays every event through the real output path, then stops the thread and asks how it
+    /// ended. Without a device it served nothing and was never live; with one (e.g.
+    /// `ALSA_CONFIG_PATH` → `pcm.!default { type null }`) it was live and served every command. A
+    /// panic on the thread fails here through the join.
     #[test]
-    fn playing_without_or_with_a_device_never_panics() {
+    fn playing_without_or_with_a_device_ends_the_thread_cleanly() {
         let mut audio = Audio::start(0.5);
         audio.events(&[Event::Footstep, Event::Jump, Event::Pickup]);
         audio.set_volume(0.0);
         audio.play(Sound::Land, 1.0, 1.0);
         audio.set_volume(f32::NAN);
-        std::thread::sleep(std::time::Duration::from_millis(300));
-        eprintln!("audio live: {}", audio.is_live());
+        let ended = audio.stop().unwrap_or_else(|e| panic!("{e}"));
+        eprintln!("audio ended: {ended:?}");
+        match ended {
+            Ended::Silent => assert!(!audio.is_live()),
+            Ended::Served { commands } => {
+                assert!(audio.is_live());
+                assert_eq!(commands, 6);
+            }
+        }
+    }
+
+    /// The command loop with a mixer of its own standing in for the device's: every command is
+    /// served, and the first tenth of a second of the mixed output is read back.
+    #[test]
+    fn commands_are_served_and_mixed_at_the_master_volume() {
+        let mix = |volume: f32, cmds: &[Cmd]| -> f32 {
+            let (mixer, output) = rodio::mixer::mixer(1, super::super::synth::RATE);
+            let (tx, rx) = channel();
+            for c in cmds {
+                tx.send(*c).unwrap();
+            }
+            drop(tx);
+            let mut started = false;
+            assert_eq!(serve(rx, volume, &mixer, || started = true), cmds.len());
+            assert!(started, "the ambient loop was not started");
+            let samples = super::super::synth::RATE as usize / 10;
+            output.take(samples).fold(0.0f32, |m, s| m.max(s.abs()))
+        };
+        let jump = Cmd::Play {
+            sound: Sound::Jump,
+            gain: 1.0,
+            speed: 1.0,
+        };
+        let loud = mix(0.5, &[jump]);
+        assert!(loud > 0.05, "a jump at half volume peaks at {loud}");
+        assert_eq!(mix(0.0, &[jump]), 0.0, "silent at volume 0");
+        assert_eq!(mix(0.5, &[Cmd::Volume(0.0), jump]), 0.0, "muted later");
+        let kept = mix(0.5, &[Cmd::Volume(f32::NAN), jump]);
+        assert_eq!(kept, loud, "a NaN volume keeps the last one");
     }
 }

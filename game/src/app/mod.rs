@@ -733,6 +733,9 @@ impl eframe::App for GameApp {
 
     fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
         self.save_settings();
+        if let Err(e) = self.audio.stop() {
+            eprintln!("audio: {e}");
+        }
     }
 
     fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
