@@ -183,7 +183,12 @@ fn render_job(job: &Job, pool: &rayon::ThreadPool, frame: &mut Frame) -> Result<
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::mpsc::{channel, RecvTimeoutError};
     use std::time::Duration;
+
+    /// How long a test waits for the render thread before calling it hung: far beyond any frame
+    /// these tests render (milliseconds), so it only turns a hang into a failure.
+    const HANG: Duration = Duration::from_secs(60);
 
     fn scene() -> Arc<Scene> {
         let s = engine::script::load_str(
@@ -194,14 +199,25 @@ mod tests {
         Arc::new(s)
     }
 
+    fn job(sc: &Arc<Scene>, width: u32, height: u32) -> Job {
+        Job {
+            camera: sc.env.camera,
+            scene: sc.clone(),
+            settings: RenderSettings::default(),
+            width,
+            height,
+        }
+    }
+
     fn wait(rt: &RenderThread) -> Result<Rendered, String> {
-        for _ in 0..500 {
+        let start = Instant::now();
+        while start.elapsed() < HANG {
             if let Some(r) = rt.take() {
                 return r;
             }
             std::thread::sleep(Duration::from_millis(10));
         }
-        panic!("no frame within 5 s");
+        panic!("no frame within {HANG:?}: the render thread hangs");
     }
 
     #[test]
@@ -213,26 +229,24 @@ mod tests {
         })
         .unwrap();
         let sc = scene();
-        rt.submit(Job {
-            camera: sc.env.camera,
-            scene: sc.clone(),
-            settings: RenderSettings::default(),
-            width: 64,
-            height: 36,
-        });
+        rt.submit(job(&sc, 64, 36));
         let r = wait(&rt).unwrap();
         assert_eq!(r.image.size, [64, 36]);
         assert_eq!(r.stats.pixels, 64 * 36);
         assert_eq!(r.stats.threads, 2);
         assert!(woken.load(Ordering::Relaxed) >= 1);
+        // The image is the engine's render of the job (bit-identical for any thread count), and
+        // the job's view is not blank: sky, floor and sphere give several colours.
+        let mut frame = Frame::image_only(64, 36);
+        engine::render(&sc, &sc.env.camera, &RenderSettings::default(), &mut frame).unwrap();
+        let expected = ColorImage::from_rgba_premultiplied([64, 36], &frame.rgba);
+        assert!(r.image.pixels == expected.pixels, "not the job's image");
+        let mut colours = r.image.pixels.clone();
+        colours.sort_by_key(|c| c.to_array());
+        colours.dedup();
+        assert!(colours.len() >= 3, "{} colours: {colours:?}", colours.len());
         // A new size is honoured.
-        rt.submit(Job {
-            camera: sc.env.camera,
-            scene: sc,
-            settings: RenderSettings::default(),
-            width: 32,
-            height: 20,
-        });
+        rt.submit(job(&sc, 32, 20));
         assert_eq!(wait(&rt).unwrap().image.size, [32, 20]);
     }
 
@@ -240,43 +254,59 @@ mod tests {
     fn a_bad_camera_is_an_error_not_a_panic() {
         let rt = RenderThread::start(Some(1), || {}).unwrap();
         let sc = scene();
-        let mut camera = sc.env.camera;
-        camera.hfov_deg = f32::NAN;
-        rt.submit(Job {
-            camera,
-            scene: sc,
-            settings: RenderSettings::default(),
-            width: 16,
-            height: 16,
-        });
+        let mut j = job(&sc, 16, 16);
+        j.camera.hfov_deg = f32::NAN;
+        rt.submit(j);
         assert!(wait(&rt).is_err());
     }
 
+    /// The thread is held in its wake-up call after each frame, so the test decides what is
+    /// pending when it next looks: of three jobs submitted while it is held, the newest is the next
+    /// one rendered (the two stale ones were replaced, not queued). Dropping the handle then waits for the
+    /// thread (drop has not returned while the thread is still held), and once it is released the
+    /// thread and everything it owned are gone by the time drop returns.
     #[test]
     fn stale_jobs_are_replaced_and_drop_joins() {
-        let rt = RenderThread::start(Some(1), || {}).unwrap();
+        let (held_tx, held) = channel();
+        let (release, released) = channel::<()>();
+        let owned = Arc::new(());
+        let alive = Arc::downgrade(&owned);
+        let rt = RenderThread::start(Some(1), move || {
+            let _owned = &owned;
+            held_tx.send(()).unwrap();
+            let _ = released.recv();
+        })
+        .unwrap();
         let sc = scene();
+        let ready = |rt: &RenderThread| {
+            let r = rt
+                .take()
+                .expect("a frame is ready while the thread is held");
+            r.unwrap().image.size
+        };
+        rt.submit(job(&sc, 48, 24));
+        held.recv_timeout(HANG).expect("no first frame");
+        assert_eq!(ready(&rt), [48, 24]);
         for size in [200u32, 150, 40] {
-            rt.submit(Job {
-                camera: sc.env.camera,
-                scene: sc.clone(),
-                settings: RenderSettings::default(),
-                width: size,
-                height: size / 2,
-            });
+            rt.submit(job(&sc, size, size / 2));
         }
-        // Whatever got started first, the last request is rendered eventually and nothing after it.
-        let mut last = None;
-        for _ in 0..300 {
-            if let Some(r) = rt.take() {
-                last = Some(r.unwrap().image.size);
-                if last == Some([40, 20]) {
-                    break;
-                }
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        assert_eq!(last, Some([40, 20]));
-        drop(rt);
+        release.send(()).unwrap();
+        held.recv_timeout(HANG).expect("no second frame");
+        assert_eq!(ready(&rt), [40, 20], "the next frame is not the newest job");
+
+        let (dropped_tx, dropped) = channel();
+        let dropper = std::thread::spawn(move || {
+            drop(rt);
+            dropped_tx.send(()).unwrap();
+        });
+        assert_eq!(
+            dropped.recv_timeout(Duration::from_millis(200)),
+            Err(RecvTimeoutError::Timeout),
+            "drop returned while the render thread was still running"
+        );
+        release.send(()).unwrap();
+        dropped.recv_timeout(HANG).expect("drop did not return");
+        dropper.join().unwrap();
+        assert!(alive.upgrade().is_none(), "the render thread outlived drop");
     }
 }
