@@ -3,7 +3,8 @@
 //!
 //! The synthesis is deterministic (a fixed-seed xorshift for noise), so the committed files can be
 //! checked against it: `cargo test --release -p game synth` fails if `assets/` is out of date, and
-//! `SDF_WRITE_SOUNDS=1 cargo test --release -p game synth` rewrites them.
+//! `SDF_WRITE_SOUNDS=1 cargo test --release -p game synth` rewrites the stale files (and still fails,
+//! naming them, so that only a run that found every file up to date passes).
 
 use std::f32::consts::TAU;
 
@@ -230,19 +231,27 @@ mod tests {
     #[test]
     fn committed_sounds_match_the_synthesizer() {
         let write = std::env::var_os("SDF_WRITE_SOUNDS").is_some();
+        let mut stale = Vec::new();
         for s in all() {
             let bytes = wav_bytes(&s.samples);
             let path = assets().join(s.file);
-            if write {
-                std::fs::write(&path, &bytes).unwrap();
+            if std::fs::read(&path).ok().as_ref() != Some(&bytes) {
+                if write {
+                    std::fs::write(&path, &bytes).unwrap();
+                }
+                stale.push(path.display().to_string());
             }
-            let on_disk = std::fs::read(&path).unwrap_or_default();
-            assert!(
-                on_disk == bytes,
-                "{} is out of date: run `SDF_WRITE_SOUNDS=1 cargo test --release -p game synth`",
-                path.display()
-            );
         }
+        let what = if write {
+            "rewritten now; run again without SDF_WRITE_SOUNDS to check them"
+        } else {
+            "run `SDF_WRITE_SOUNDS=1 cargo test --release -p game synth`"
+        };
+        assert!(
+            stale.is_empty(),
+            "out of date: {} ({what})",
+            stale.join(", ")
+        );
     }
 
     #[test]
@@ -255,18 +264,14 @@ mod tests {
         }
     }
 
+    /// The jump from the loop's last sample to its first is one step of a continuous signal, not a
+    /// click: at most 1 % of full scale. (Measured: 0.0054 at the seam, whose neighbours in the loop
+    /// step by at most about 0.007; without the wind's cross-fade the seam jumps by 0.041.)
     #[test]
     fn ambient_loop_has_no_click_at_the_seam() {
         let a = ambient();
         let seam = (a[a.len() - 1] - a[0]).abs();
-        let typical = a
-            .windows(2)
-            .map(|w| (w[1] - w[0]).abs())
-            .fold(0.0f32, f32::max);
-        assert!(
-            seam <= typical * 1.5,
-            "seam jump {seam} vs largest step {typical}"
-        );
+        assert!(seam <= 0.01, "seam jump {seam}");
     }
 
     #[test]
