@@ -74,7 +74,11 @@ impl Reloader {
 
     /// Call every frame: the result of a finished reload, if one finished since the last call.
     pub fn poll(&mut self) -> Option<Result<Scene, String>> {
-        let now = Instant::now();
+        self.poll_at(Instant::now())
+    }
+
+    /// [`Reloader::poll`] at the time `now` (never earlier than the last call's).
+    fn poll_at(&mut self, now: Instant) -> Option<Result<Scene, String>> {
         let mut changed = false;
         if let Some(rx) = &self.events {
             loop {
@@ -141,51 +145,114 @@ impl Reloader {
 mod tests {
     use super::*;
 
-    fn wait_for(r: &mut Reloader, limit: Duration) -> Option<(Result<Scene, String>, Duration)> {
-        let start = Instant::now();
-        while start.elapsed() < limit {
-            if let Some(res) = r.poll() {
-                return Some((res, start.elapsed()));
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        None
-    }
+    /// How long a test waits for a file event or a load before calling it hung: far beyond the
+    /// milliseconds they take, so it only turns a hang into a failure. The reloader's own timing
+    /// ([`SETTLE`], [`POLL_EVERY`]) runs on the test's clock, passed to [`Reloader::poll_at`].
+    const HANG: Duration = Duration::from_secs(60);
+    const MS: Duration = Duration::from_millis(1);
 
-    #[test]
-    fn reloads_within_a_second_and_reports_errors_with_position() {
-        let dir = std::env::temp_dir().join(format!("sdf-game-reload-{}", std::process::id()));
+    /// A fresh directory holding `level.rhai` with one sphere.
+    fn level(name: &str) -> (PathBuf, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("sdf-reload-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("level.rhai");
         std::fs::write(&path, "add(sphere(1));\n").unwrap();
+        (dir, path)
+    }
+
+    /// Poll at `now` until a file event has marked the level changed; when it was marked.
+    fn event_seen(r: &mut Reloader, now: Instant) -> Instant {
+        let start = Instant::now();
+        while start.elapsed() < HANG {
+            assert!(r.poll_at(now).is_none());
+            if let Some(t) = r.dirty_since {
+                return t;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("no file event within {HANG:?}");
+    }
+
+    /// Poll at `now` until the load it starts (or has started) finishes.
+    fn loaded(r: &mut Reloader, now: Instant) -> Result<Scene, String> {
+        let start = Instant::now();
+        while start.elapsed() < HANG {
+            if let Some(res) = r.poll_at(now) {
+                return res;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("no reload within {HANG:?}: the loader hangs");
+    }
+
+    /// Without file events (as where the watcher cannot start), the time stamp is compared every
+    /// `POLL_EVERY`, and a change is loaded once it has been quiet for `SETTLE`; an unchanged file
+    /// is never reloaded.
+    #[test]
+    fn without_file_events_a_change_is_seen_by_its_time_stamp_and_loaded_once_settled() {
+        let (dir, path) = level("stamp");
         let mut r = Reloader::watch(&path);
-        assert!(r.poll().is_none(), "no reload without a change");
+        (r._watcher, r.events) = (None, None);
+        let t0 = r.last_poll;
+        assert!(r.poll_at(t0 + POLL_EVERY).is_none());
+        assert!(r.poll_at(t0 + POLL_EVERY + SETTLE).is_none());
+        assert!(r.dirty_since.is_none() && r.loading.is_none(), "unchanged");
 
-        std::thread::sleep(Duration::from_millis(50));
         std::fs::write(&path, "add(sphere(1));\nadd(box(1, 1, 1).at(3, 0, 0));\n").unwrap();
-        let (res, took) = wait_for(&mut r, Duration::from_secs(3)).expect("no reload");
-        assert_eq!(res.unwrap().objects().len(), 2);
-        assert!(took < Duration::from_secs(1), "reload took {took:?}");
+        let t1 = t0 + POLL_EVERY * 2;
+        assert!(r.poll_at(t1 - MS).is_none());
+        assert!(r.dirty_since.is_none(), "compared sooner than POLL_EVERY");
+        assert!(r.poll_at(t1).is_none());
+        assert_eq!(r.dirty_since, Some(t1), "the new time stamp was not seen");
+        assert!(r.poll_at(t1 + SETTLE - MS).is_none());
+        assert!(
+            r.loading.is_none(),
+            "loaded before the change was quiet for SETTLE"
+        );
+        assert_eq!(loaded(&mut r, t1 + SETTLE).unwrap().objects().len(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
-        // A script error: file:line:col: message.
+    /// A save is seen through file events alone (the test's clock stays short of `POLL_EVERY`, so
+    /// the time stamp is never compared), loaded after `SETTLE`, and a script error comes back as
+    /// `file:line:col: message`.
+    #[test]
+    fn file_events_bring_a_script_error_with_its_position() {
+        let (dir, path) = level("error");
+        let mut r = Reloader::watch(&path);
+        assert!(r.events.is_some(), "the file watcher did not start");
+        let t0 = r.last_poll;
         std::fs::write(&path, "add(sphere(1));\nadd(sphere(\n").unwrap();
-        let (res, _) = wait_for(&mut r, Duration::from_secs(3)).expect("no reload");
-        let err = res.unwrap_err();
+        let t1 = event_seen(&mut r, t0 + MS);
+        assert!(r.poll_at(t1 + SETTLE - MS).is_none());
+        assert!(
+            r.loading.is_none(),
+            "loaded before the change was quiet for SETTLE"
+        );
+        let err = loaded(&mut r, t1 + SETTLE).unwrap_err();
         assert!(err.contains("level.rhai:"), "{err}");
         let pos: Vec<&str> = err.splitn(4, ':').collect();
         assert!(
             pos.len() == 4 && pos[1].trim().parse::<usize>().is_ok(),
             "{err}"
         );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
-        // Save by rename (how many editors write), then fix the error.
+    /// Saving by writing a temporary file and renaming it over the level (how many editors save)
+    /// is seen through file events too.
+    #[test]
+    fn file_events_bring_a_save_by_rename() {
+        let (dir, path) = level("rename");
+        let mut r = Reloader::watch(&path);
+        assert!(r.events.is_some(), "the file watcher did not start");
+        let t0 = r.last_poll;
         let tmp = dir.join(".level.rhai.swp");
-        std::fs::write(&tmp, "add(box(2, 2, 2));\n").unwrap();
+        std::fs::write(&tmp, "add(box(2, 2, 2));\nadd(sphere(1).at(5, 0, 0));\n").unwrap();
         std::fs::rename(&tmp, &path).unwrap();
-        let (res, took) = wait_for(&mut r, Duration::from_secs(3)).expect("no reload");
-        assert_eq!(res.unwrap().objects().len(), 1);
-        assert!(took < Duration::from_secs(1), "reload took {took:?}");
+        let t1 = event_seen(&mut r, t0 + MS);
+        assert_eq!(loaded(&mut r, t1 + SETTLE).unwrap().objects().len(), 2);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
