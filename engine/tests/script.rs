@@ -1,5 +1,5 @@
 //! Level scripts: every error case reports a clear message at the right `file:line:col`, the sandbox
-//! stops runaway scripts quickly, and the shipped levels load with sensible cameras and paths.
+//! stops runaway scripts with the error of the limit they broke, and the shipped levels load with sensible cameras and paths.
 
 use engine::script::{load_file, load_str, load_str_with, Limits, ScriptError};
 use engine::shape::Node;
@@ -108,22 +108,28 @@ fn errors_inside_functions_point_at_the_failing_call() {
     assert!(e.message.contains("in function pillar"), "{e}");
 }
 
+/// Which limit stops an endless loop is the test: the operation limit (here 100 000 operations,
+/// about a millisecond of script), with a clock limit a minute away, so a loop the operation limit
+/// missed ends with the clock's error instead and fails here.
 #[test]
-fn infinite_loop_stops_quickly() {
-    let t = Instant::now();
-    let e = err("let x = 0;\nloop { x += 1; }");
-    assert!(
-        t.elapsed() < Duration::from_secs(5),
-        "took {:?}",
-        t.elapsed()
-    );
+fn an_endless_loop_is_stopped_by_the_operation_limit() {
+    let limits = Limits {
+        max_operations: 100_000,
+        max_seconds: 60.0,
+        ..Limits::default()
+    };
+    let e = load_str_with("let x = 0;\nloop { x += 1; }", "t.rhai", &limits).unwrap_err();
     assert_eq!(e.line, 2, "{e}");
     assert!(
-        e.message.contains("ran too long") || e.message.contains("was stopped"),
+        e.message
+            .contains("script ran too long: more than 100000 operations"),
         "{e}"
     );
 }
 
+/// With no operation limit, the clock limit (0.2 s) stops the loop: its error, and not before the
+/// limit. The upper bound, 3 s, is 15 times the limit: it names the clock limit's promptness (the
+/// clock is read every 256 operations), not the machine's speed.
 #[test]
 fn wall_clock_guard_stops_slow_scripts() {
     let limits = Limits {
@@ -133,20 +139,22 @@ fn wall_clock_guard_stops_slow_scripts() {
     };
     let t = Instant::now();
     let e = load_str_with("while true { let s = sphere(1); }", "t.rhai", &limits).unwrap_err();
-    assert!(
-        t.elapsed() < Duration::from_secs(3),
-        "took {:?}",
-        t.elapsed()
-    );
+    let took = t.elapsed();
     assert_eq!(e.line, 1, "{e}");
     assert!(e.message.contains("ran for more than 0.2 s"), "{e}");
+    assert!(
+        took >= Duration::from_secs_f32(0.2),
+        "stopped early: {took:?}"
+    );
+    assert!(took < Duration::from_secs(3), "took {took:?}");
 }
 
+/// Rhai hands back a stack overflow as it is, not wrapped in the chain of calls that led to it, at
+/// the outermost call's position (line 4), not at the recursive call (line 2).
 #[test]
 fn deep_recursion_is_an_error() {
     let e = err("fn f(n) {\n    f(n + 1)\n}\nf(0);");
-    assert!(e.message.contains("nested too deeply"), "{e}");
-    assert!(e.line == 2 || e.line == 4, "{e}");
+    assert_err(&e, 4, 1, "nested too deeply (at most 64 levels");
 }
 
 #[test]
@@ -170,15 +178,11 @@ fn huge_array_is_an_error() {
     );
 }
 
+/// The object limit fires at the call that adds object 20 001 (its position is in the error), not
+/// after the loop: a script that ran through all million would end in another error or none.
 #[test]
-fn a_million_objects_fail_fast() {
-    let t = Instant::now();
+fn a_million_objects_stop_at_the_object_limit() {
     let e = err("for i in 0..1000000 {\n    add(sphere(1).at(i % 1000, i / 1000, 0));\n}");
-    assert!(
-        t.elapsed() < Duration::from_secs(5),
-        "took {:?}",
-        t.elapsed()
-    );
     assert_err(&e, 2, 5, "too many objects in the scene (at most 20000)");
 }
 
@@ -201,15 +205,11 @@ fn object_limit_is_configurable() {
     assert!(e.message.contains("too many objects"), "{e}");
 }
 
+/// A shape that doubles itself 64 times stops at the node limit, in the loop (at the doubling that
+/// passes it), rather than building 2^64 nodes.
 #[test]
 fn self_doubling_shape_hits_the_node_limit() {
-    let t = Instant::now();
     let e = err("let s = sphere(1);\nfor i in 0..64 {\n    s = s - s.at(0.5, 0, 0);\n}");
-    assert!(
-        t.elapsed() < Duration::from_secs(5),
-        "took {:?}",
-        t.elapsed()
-    );
     assert_err(&e, 3, 11, "too many nodes");
     let e = err("let s = sphere(1);\nfor i in 0..64 {\n    s = s | s.at(1, 0, 0);\n}");
     assert_err(&e, 3, 11, "too many nodes");
@@ -442,13 +442,7 @@ fn all_levels_load_with_their_paths() {
         ("colonnade.rhai", "walk"),
         ("city_block.rhai", "flyover"),
     ] {
-        let t = Instant::now();
         let s = load_file(&level(file)).unwrap_or_else(|e| panic!("{e}"));
-        assert!(
-            t.elapsed() < Duration::from_secs(2),
-            "{file} took {:?}",
-            t.elapsed()
-        );
         assert!(!s.objects().is_empty(), "{file}");
         assert!(s.env.paths[path].keys.len() >= 4, "{file}: path {path}");
         s.env.camera.validate().unwrap();
