@@ -149,29 +149,68 @@ impl Neg for f32x8x2 {
 mod tests {
     use super::*;
 
+    /// Every operation, lane by lane, against the same `f32` operation on that lane's values. The
+    /// operands differ in every lane but lane 10, where they are equal (so `<` and `<=`, `>` and
+    /// `>=` disagree there), and lane `i` of each half holds a different value from lane `i + 8`,
+    /// so a swap of the halves shows.
     #[test]
     fn lanes_keep_their_order_through_every_operation() {
         let a = f32x8x2::new(std::array::from_fn(|i| i as f32 - 7.5));
         let b = f32x8x2::new(std::array::from_fn(|i| (15 - i) as f32 * 0.5));
         let (av, bv) = (a.to_array(), b.to_array());
-        let sum = (a + b).to_array();
-        let lt = a.simd_lt(b);
-        let pick = lt.select(a, b).to_array();
-        for i in 0..16 {
-            assert_eq!(sum[i], av[i] + bv[i], "lane {i}");
-            assert_eq!(
-                pick[i],
-                if av[i] < bv[i] { av[i] } else { bv[i] },
-                "lane {i}"
-            );
-            assert_eq!(lt.to_bitmask() >> i & 1 == 1, av[i] < bv[i], "lane {i}");
+        assert_eq!(av[10], bv[10]);
+        let bits = |m: f32x8x2, f: fn(f32, f32) -> bool| {
+            let want = (0..16)
+                .filter(|&i| f(av[i], bv[i]))
+                .map(|i| 1u32 << i)
+                .sum::<u32>();
+            assert_eq!(m.to_bitmask(), want, "{m:?}");
+        };
+        bits(a.simd_lt(b), |x, y| x < y);
+        bits(a.simd_le(b), |x, y| x <= y);
+        bits(a.simd_gt(b), |x, y| x > y);
+        bits(a.simd_ge(b), |x, y| x >= y);
+        bits(a.simd_lt(b) | a.simd_gt(b), |x, y| x != y);
+        bits(a.simd_le(b) & a.simd_ge(b), |x, y| x == y);
+        let lanes = |v: f32x8x2, f: &dyn Fn(f32, f32) -> f32, what: &str| {
+            let got = v.to_array();
+            for i in 0..16 {
+                let want = f(av[i], bv[i]);
+                assert_eq!(got[i].to_bits(), want.to_bits(), "{what}, lane {i}");
+            }
+        };
+        lanes(a + b, &|x, y| x + y, "add");
+        lanes(a - b, &|x, y| x - y, "sub");
+        lanes(a * b, &|x, y| x * y, "mul");
+        lanes(a / b, &|x, y| x / y, "div");
+        lanes(-a, &|x, _| -x, "neg");
+        lanes(a.abs(), &|x, _| x.abs(), "abs");
+        lanes(a.abs().sqrt(), &|x, _| x.abs().sqrt(), "sqrt");
+        lanes(a.floor(), &|x, _| x.floor(), "floor");
+        // `recip` is the halves' approximate reciprocal (12 bits with AVX), lane for lane.
+        let half = |v: &[f32]| f32x8::new(v.try_into().unwrap()).recip().to_array();
+        let want: Vec<f32> = [half(&bv[..8]), half(&bv[8..])].concat();
+        assert_eq!(b.recip().to_array().to_vec(), want, "recip");
+        for (r, y) in b.recip().to_array().iter().zip(bv) {
+            let close = if y == 0.0 {
+                *r == f32::INFINITY
+            } else {
+                (r * y - 1.0).abs() < 1e-3
+            };
+            assert!(close, "recip of {y}: {r}");
         }
-        assert_eq!(a.abs().to_array()[0], 7.5);
-        assert!(a.simd_ge(a).all() && !a.simd_gt(a).any());
-        assert_eq!((a * b).to_array()[3], av[3] * bv[3]);
-        assert_eq!(a.floor().to_array()[0], av[0].floor());
+        lanes(a.fast_min(b), &|x, y| x.min(y), "fast_min");
+        lanes(a.fast_max(b), &|x, y| x.max(y), "fast_max");
+        lanes(
+            a.simd_lt(b).select(a, b),
+            &|x, y| if x < y { x } else { y },
+            "select",
+        );
+        assert!(a.simd_lt(b + f32x8x2::splat(100.0)).all());
+        assert!(!a.simd_lt(b).all() && a.simd_lt(b).any());
+        assert_eq!(f32x8x2::splat(2.5).to_array(), [2.5; 16]);
         let wide: f32x16 = a.into();
         assert_eq!(wide.to_array(), av);
-        assert_eq!(f32x8x2::from(wide), a);
+        assert_eq!(f32x8x2::from(wide).to_array(), av);
     }
 }

@@ -335,7 +335,16 @@ fn hot_reload_keeps_the_position_unless_inside() {
     ));
     run(&mut w, &Input::default(), 0.5, 60.0);
     assert!(clearance(&w) >= 0.0);
-    assert!(w.player().position.distance(p) < 5.0);
+    // Free floor is searched on rings 1 m apart around the player: the first ring lies inside the
+    // 1 m half-wide box or on its edge (closer than the 0.3 m radius), the second is clear. So the
+    // player lands outside the box (1.3 m at least) and no farther than the second ring, on the floor.
+    let q = w.player().position;
+    let moved = (q - p).truncate().length();
+    assert!(
+        moved > 1.3 && moved <= 2.0 + 1e-3,
+        "moved {moved} m: {p} -> {q}"
+    );
+    assert!((q.z - p.z).abs() < 1e-3, "{p} -> {q}");
 }
 
 #[test]

@@ -212,9 +212,18 @@ mod tests {
                 .map(|v| v.as_f64().unwrap())
                 .collect();
             assert_eq!(times.len(), 3, "{key}");
-            assert!(times.iter().all(|&t| t >= 0.0), "{key}: {times:?}");
+            // Of three values, the median is the middle one.
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
             let median = s[format!("{key}_median")].as_f64().unwrap();
-            assert_eq!(median, super::median(&times), "{key}");
+            assert_eq!(median, sorted[1], "{key}: {times:?}");
+        }
+        // Every frame took time, and its stages are parts of it.
+        let at = |key: &str, i: usize| s[key][i].as_f64().unwrap();
+        for i in 0..3 {
+            let stages = at("cull_ms", i) + at("march_ms", i) + at("shade_ms", i);
+            assert!(at("frame_ms", i) > 0.0, "frame {i}: {s}");
+            assert!(stages <= at("frame_ms", i), "frame {i}: {s}");
         }
         std::fs::remove_dir_all(&dir).ok();
     }
