@@ -6,6 +6,9 @@ use engine::{render, Camera, Frame, Method, RenderSettings, Scene, Stats};
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
 
+#[path = "../../tests/src/prerequisite.rs"]
+mod prerequisite;
+
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -95,12 +98,23 @@ fn silhouette_mismatch(a: &Frame, b: &Frame) -> f64 {
     d as f64 / a.object.len() as f64
 }
 
+/// The directory of reference renders: `SDF_REFERENCE_DIR`, or `shared/reference` beside the
+/// workspace.
+fn reference_dir() -> PathBuf {
+    std::env::var_os("SDF_REFERENCE_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo().join("../shared/reference"))
+}
+
 #[test]
 fn seed_demo_matches_the_reference_render() {
-    let path = repo().join("../shared/reference/seed-demo-sphere-1280x720.png");
-    let Ok(reference) = image::open(&path) else {
-        eprintln!("skipped: {} not present", path.display());
-        return;
+    let path = reference_dir().join("seed-demo-sphere-1280x720.png");
+    let reference = match image::open(&path) {
+        Ok(image) => image,
+        Err(e) => {
+            prerequisite::missing(&format!("reference image {}: {e}", path.display()));
+            return;
+        }
     };
     let reference = reference.to_rgba8();
     let scene = level("seed_demo.rhai");

@@ -1,10 +1,13 @@
 //! The windowed game end to end: argument errors are clean messages (never a panic), and, where an
-//! X server can be started (`Xvfb` installed), the real window opens, renders frames through the
+//! X server can be started (`Xvfb` installed; under CI it must be), the real window opens, renders frames through the
 //! render thread, and closes itself with `--exit-after`, printing its frame-time measurements.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+#[path = "../../tests/src/prerequisite.rs"]
+mod prerequisite;
 
 fn game() -> Command {
     Command::new(env!("CARGO_BIN_EXE_game"))
@@ -42,37 +45,37 @@ fn bad_play_arguments_are_reported_without_a_panic() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
 }
 
-/// Start `Xvfb` on a free display number; `None` if it is not installed.
+/// Start `Xvfb` on a free display number; `None` if it is not installed, exits, or has not made its
+/// socket within 30 s (it takes well under a second; the wait only keeps a stuck server from
+/// hanging the test).
 fn start_xvfb() -> Option<(std::process::Child, String)> {
-    for n in 140..160 {
-        if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-            continue;
+    let n = (140..160).find(|n| !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists())?;
+    let display = format!(":{n}");
+    let mut child = Command::new("Xvfb")
+        .args([display.as_str(), "-screen", "0", "1280x720x24"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .ok()?;
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(30) {
+        if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+            return Some((child, display));
         }
-        let display = format!(":{n}");
-        let child = Command::new("Xvfb")
-            .args([display.as_str(), "-screen", "0", "1280x720x24"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .ok()?;
-        for _ in 0..50 {
-            if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                return Some((child, display));
-            }
-            std::thread::sleep(Duration::from_millis(100));
+        if !matches!(child.try_wait(), Ok(None)) {
+            return None;
         }
-        let mut child = child;
-        let _ = child.kill();
-        let _ = child.wait();
-        return None;
+        std::thread::sleep(Duration::from_millis(100));
     }
+    let _ = child.kill();
+    let _ = child.wait();
     None
 }
 
 #[test]
 fn the_window_opens_renders_and_closes_under_xvfb() {
     let Some((mut xvfb, display)) = start_xvfb() else {
-        eprintln!("Xvfb is not installed: skipping the window test");
+        prerequisite::missing("no X server: Xvfb is not installed or did not start");
         return;
     };
     let settings = std::env::temp_dir().join(format!("sdf-app-window-{}.json", std::process::id()));

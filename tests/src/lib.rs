@@ -12,6 +12,8 @@ pub mod metrics;
 #[path = "../../game/src/tools/frametime.rs"]
 pub mod frametime;
 
+pub mod prerequisite;
+
 use engine::render::RenderError;
 use engine::{render, Camera, Frame, Method, Quality, RenderSettings, Scene, Stats};
 use std::path::PathBuf;
