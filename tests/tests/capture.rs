@@ -1,14 +1,15 @@
 //! Frame-time capture: a short capture along the seed demo's `orbit` path (through the same
 //! `frametime` code `game capture` runs) has the documented CSV and summary structure, evaluation counts
 //! within stated bounds, and bit-identical images across runs and thread counts. No wall-clock
-//! assertion: times are only checked to be finite and ordered. The end-to-end test drives the built
-//! `game` binary when `target/release/game` exists.
+//! assertion: times are only checked to be what the records hold and ordered. The end-to-end tests
+//! drive the built `game` binary beside this test's executable (`cargo test --workspace` builds it;
+//! under CI its absence is a failure).
 
-use engine::{CameraPath, Keyframe, Method, Quality, Scene};
+use engine::{CameraPath, Keyframe, Method, Scene};
 use glam::DVec3;
 use sdf_tests::frametime::{self, CaptureSettings, FrameRecord, Summary, CSV_COLUMNS};
-use sdf_tests::{assert_sane, load_level, pool};
-use std::path::PathBuf;
+use sdf_tests::{assert_sane, load_level, pool, prerequisite};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const FRAMES: usize = 6;
@@ -55,8 +56,29 @@ fn capture_csv_has_one_row_per_frame_with_the_documented_columns() {
         assert_eq!(r.len(), CSV_COLUMNS.len(), "row {i}: {r:?}");
         assert_eq!(r[0].parse::<usize>().unwrap(), i);
         let nums: Vec<f64> = r[1..10].iter().map(|v| v.parse::<f64>().unwrap()).collect();
-        assert!(nums.iter().all(|v| v.is_finite()), "row {i}: {r:?}");
-        assert!(nums[..6].iter().all(|v| *v >= 0.0), "row {i}: {r:?}");
+        // Times and counts are the frame's own, to the four decimals written.
+        let st = &recs[i].stats;
+        let own = [
+            st.total_ms,
+            st.cull_ms,
+            st.march_ms,
+            st.shade_ms,
+            st.evals_per_pixel(),
+            st.steps_per_pixel(),
+        ];
+        for (k, (v, o)) in nums.iter().zip(own).enumerate() {
+            assert!(
+                (v - o).abs() <= 0.5e-4,
+                "row {i} column {}: {v} vs {o}",
+                k + 1
+            );
+        }
+        // The stages are parts of the frame (each thread's march and shade times lie inside it).
+        assert!(st.total_ms > 0.0, "row {i}: {st:?}");
+        assert!(
+            st.cull_ms + st.march_ms + st.shade_ms <= st.total_ms,
+            "row {i}: {st:?}"
+        );
         // The orbit's keys lie on a horizontal circle of radius 200 (Catmull-Rom between them
         // cuts inside it by up to about 1 %).
         let p = DVec3::new(nums[6], nums[7], nums[8]);
@@ -112,17 +134,19 @@ fn capture_summary_json_has_the_statistics_and_settings() {
 
 /// Stated bounds on the SDF evaluations per pixel of the seed demo along `orbit` at 64x36. The hard
 /// ceiling is the engine's: `max_steps × levels` steps per pixel plus four probes (see `assert_sane`,
-/// run on every frame). The bands below are this scene's measured range with a wide margin (sphere
-/// tracing measures about 2-5, cone methods 0.7-3): a regression that, say, disables tile culling or
-/// cone stepping leaves them.
+/// run on every frame). The counts are deterministic (the same on every run and thread count, as
+/// the test below shows); the bands are the measured range over the six frames with 15 % either side
+/// (sphere 2.77-3.10, relaxed 2.93-3.46, cone 2.98-3.49, cone-lerp 3.08-3.99): a renderer change that
+/// moves a method's counts further is measured and the band restated, not passed unnoticed. (At this
+/// small size the cone methods count no fewer evaluations than sphere tracing.)
 #[test]
 fn capture_evaluation_counts_are_within_stated_bounds() {
     let scene = seed();
     for (method, lo, hi) in [
-        (Method::Sphere, 1.0, 12.0),
-        (Method::Relaxed, 1.0, 12.0),
-        (Method::Cone, 0.3, 6.0),
-        (Method::ConeLerp, 0.3, 6.0),
+        (Method::Sphere, 2.35, 3.57),
+        (Method::Relaxed, 2.49, 3.98),
+        (Method::Cone, 2.53, 4.01),
+        (Method::ConeLerp, 2.62, 4.59),
     ] {
         for r in run_capture(&scene, method, 2) {
             let e = r.stats.evals_per_pixel();
@@ -187,21 +211,67 @@ fn capture_rejects_empty_paths_and_zero_frames() {
     };
     let e = frametime::cameras(&bad, 2, 60.0).unwrap_err();
     assert!(e.contains("camera 0"), "{e}");
-    let _ = Quality::default();
 }
 
 // ---- end to end, through the binary ------------------------------------------------------------------
 
+/// The `game` binary of this build: in the profile directory above this test's `deps/` directory.
 fn game_binary() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/release/game");
+    let exe = std::env::current_exe().unwrap();
+    let p = exe.parent().and_then(Path::parent).unwrap().join("game");
     if p.exists() {
         Some(p)
     } else {
-        eprintln!(
-            "skipping: {} not built (run `cargo build --release` first)",
+        prerequisite::missing(&format!(
+            "{} not built (`cargo build --release` builds it)",
             p.display()
-        );
+        ));
         None
+    }
+}
+
+/// The frame-time plot shows the data: each frame's point is drawn in the series' blue where its time
+/// puts it on the chart's axes (found from the chart's frame: x from frame 0 at its left edge to the
+/// last frame at its right edge, y from 0 at its bottom to 1.15 times the slowest frame at its top),
+/// or, for a point on the median's or p99's line, which is drawn over the series, in that line's
+/// colour.
+fn assert_plot_shows(png: &Path, ms: &[f64], median: f64, p99: f64) {
+    let img = image::open(png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (960, 480));
+    let (w, h) = img.dimensions();
+    let ink = |x: u32, y: u32| img.get_pixel(x, y).0 == [30, 30, 30];
+    let rows: Vec<u32> = (0..h)
+        .filter(|&y| (0..w).filter(|&x| ink(x, y)).count() > w as usize / 2)
+        .collect();
+    let cols: Vec<u32> = (0..w)
+        .filter(|&x| (0..h).filter(|&y| ink(x, y)).count() > h as usize / 2)
+        .collect();
+    let (top, bottom) = (rows[0] as f64, *rows.last().unwrap() as f64);
+    let (left, right) = (cols[0] as f64, *cols.last().unwrap() as f64);
+    let high = ms.iter().copied().fold(p99, f64::max) * 1.15;
+    let y_of = |v: f64| bottom - v / high * (bottom - top);
+    let near = |x: f64, y: f64, rgb: [u8; 3]| {
+        let (x, y) = (x.round() as i64, y.round() as i64);
+        (x - 3..=x + 3)
+            .flat_map(|px| (y - 3..=y + 3).map(move |py| (px, py)))
+            .filter(|&(px, py)| px >= 0 && py >= 0 && px < w as i64 && py < h as i64)
+            .any(|(px, py)| img.get_pixel(px as u32, py as u32).0 == rgb)
+    };
+    for (i, &v) in ms.iter().enumerate() {
+        let x = left + i as f64 * (right - left) / (ms.len() - 1) as f64;
+        let y = y_of(v);
+        let colour = if (y - y_of(median)).abs() <= 3.0 {
+            [220, 120, 0]
+        } else if (y - y_of(p99)).abs() <= 3.0 {
+            [200, 0, 0]
+        } else {
+            [0, 0, 255]
+        };
+        assert!(
+            near(x, y, colour),
+            "frame {i} ({v} ms): no {colour:?} near ({x:.0}, {y:.0}) in {}",
+            png.display()
+        );
     }
 }
 
@@ -245,8 +315,16 @@ fn capture_binary_writes_csv_summary_and_plot() {
     assert_eq!(json["frames"], 5);
     assert_eq!(json["settings"]["path"], "orbit");
     assert_eq!(json["settings"]["threads"], 1);
-    let png = image::open(dir.join("a.png")).unwrap();
-    assert_eq!((png.width(), png.height()), (960, 480));
+    let ms: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let (median, p99) = (
+        json["median_ms"].as_f64().unwrap(),
+        json["p99_ms"].as_f64().unwrap(),
+    );
+    assert_plot_shows(&dir.join("a.png"), &ms, median, p99);
 
     // The same path as a recorded path file gives the same images (hash column).
     let path_file = dir.join("orbit.json");
@@ -281,8 +359,9 @@ fn capture_binary_writes_csv_summary_and_plot() {
 }
 
 /// The procedural level through the binary: a short capture along its default path on 1 and 2
-/// threads gives identical image hashes per frame, and evaluations per pixel within the stated band
-/// (measured about 8 at 160x90 for `proc:1`; 0.5-40 allowed).
+/// threads gives identical image hashes per frame, and evaluations per pixel within the stated band:
+/// the measured range of `proc:1`'s four frames at 64x36 (4.00-4.65) with 15 % either side, as for the
+/// seed demo above.
 #[test]
 fn capture_binary_proc_level_is_identical_across_thread_counts() {
     let Some(game) = game_binary() else { return };
@@ -333,7 +412,7 @@ fn capture_binary_proc_level_is_identical_across_thread_counts() {
     );
     for e in cols(&one, 5) {
         let e: f64 = e.parse().unwrap();
-        assert!((0.5..=40.0).contains(&e), "{e} evals/pixel");
+        assert!((3.4..=5.35).contains(&e), "{e} evals/pixel");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
