@@ -277,6 +277,9 @@ mod tests {
             let _ = released.recv();
         })
         .unwrap();
+        // Bound after `rt`, so dropped before it when an assertion fails: the thread is released
+        // and the unwinding drop's join returns, and the failure is reported instead of hanging.
+        let release = release;
         let sc = scene();
         let ready = |rt: &RenderThread| {
             let r = rt
