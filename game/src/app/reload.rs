@@ -161,6 +161,26 @@ mod tests {
         (dir, path)
     }
 
+    /// A reloader watching a fresh level, with file events, and its start time.
+    fn watched(name: &str) -> (PathBuf, PathBuf, Reloader, Instant) {
+        let (dir, path) = level(name);
+        let r = Reloader::watch(&path);
+        assert!(r.events.is_some(), "the file watcher did not start");
+        let t0 = r.last_poll;
+        (dir, path, r, t0)
+    }
+
+    /// The load of a change marked at `t`: not started just before `SETTLE` has passed, started
+    /// and finished at `t + SETTLE`.
+    fn settled(r: &mut Reloader, t: Instant) -> Result<Scene, String> {
+        assert!(r.poll_at(t + SETTLE - MS).is_none());
+        assert!(
+            r.loading.is_none(),
+            "loaded before the change was quiet for SETTLE"
+        );
+        loaded(r, t + SETTLE)
+    }
+
     /// Poll at `now` until a file event has marked the level changed; when it was marked.
     fn event_seen(r: &mut Reloader, now: Instant) -> Instant {
         let start = Instant::now();
@@ -205,12 +225,7 @@ mod tests {
         assert!(r.dirty_since.is_none(), "compared sooner than POLL_EVERY");
         assert!(r.poll_at(t1).is_none());
         assert_eq!(r.dirty_since, Some(t1), "the new time stamp was not seen");
-        assert!(r.poll_at(t1 + SETTLE - MS).is_none());
-        assert!(
-            r.loading.is_none(),
-            "loaded before the change was quiet for SETTLE"
-        );
-        assert_eq!(loaded(&mut r, t1 + SETTLE).unwrap().objects().len(), 2);
+        assert_eq!(settled(&mut r, t1).unwrap().objects().len(), 2);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -219,18 +234,10 @@ mod tests {
     /// `file:line:col: message`.
     #[test]
     fn file_events_bring_a_script_error_with_its_position() {
-        let (dir, path) = level("error");
-        let mut r = Reloader::watch(&path);
-        assert!(r.events.is_some(), "the file watcher did not start");
-        let t0 = r.last_poll;
+        let (dir, path, mut r, t0) = watched("error");
         std::fs::write(&path, "add(sphere(1));\nadd(sphere(\n").unwrap();
         let t1 = event_seen(&mut r, t0 + MS);
-        assert!(r.poll_at(t1 + SETTLE - MS).is_none());
-        assert!(
-            r.loading.is_none(),
-            "loaded before the change was quiet for SETTLE"
-        );
-        let err = loaded(&mut r, t1 + SETTLE).unwrap_err();
+        let err = settled(&mut r, t1).unwrap_err();
         assert!(err.contains("level.rhai:"), "{err}");
         let pos: Vec<&str> = err.splitn(4, ':').collect();
         assert!(
@@ -244,15 +251,12 @@ mod tests {
     /// is seen through file events too.
     #[test]
     fn file_events_bring_a_save_by_rename() {
-        let (dir, path) = level("rename");
-        let mut r = Reloader::watch(&path);
-        assert!(r.events.is_some(), "the file watcher did not start");
-        let t0 = r.last_poll;
+        let (dir, path, mut r, t0) = watched("rename");
         let tmp = dir.join(".level.rhai.swp");
         std::fs::write(&tmp, "add(box(2, 2, 2));\nadd(sphere(1).at(5, 0, 0));\n").unwrap();
         std::fs::rename(&tmp, &path).unwrap();
         let t1 = event_seen(&mut r, t0 + MS);
-        assert_eq!(loaded(&mut r, t1 + SETTLE).unwrap().objects().len(), 2);
+        assert_eq!(settled(&mut r, t1).unwrap().objects().len(), 2);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
