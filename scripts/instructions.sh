@@ -8,11 +8,24 @@
 #   e.g. scripts/instructions.sh levels/seed_demo.rhai cone-lerp
 #        scripts/instructions.sh proc:1 cone /tmp/old-game --size 640x360
 # BINARY defaults to target/release/game (build it first: cargo build --release). Needs valgrind.
+# valgrind cannot run AVX-512 code, which `target-cpu=native` emits on hosts that have it: there
+# the default binary is an x86-64-v3 (AVX2) build in target/v3, built here if missing, so counts
+# from such hosts compare with each other, not with counts of native builds elsewhere.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 level=${1:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
 method=${2:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
-bin=${3:-target/release/game}
+bin=${3:-}
+if [[ -z $bin ]]; then
+  if grep -qw avx512f /proc/cpuinfo 2>/dev/null; then
+    bin=target/v3/release/game
+    if [[ ! -x $bin ]]; then
+      RUSTFLAGS="-C target-cpu=x86-64-v3" cargo build --release -p game --target-dir target/v3 >&2
+    fi
+  else
+    bin=target/release/game
+  fi
+fi
 shift $(($# < 3 ? $# : 3))
 command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install valgrind)" >&2; exit 1; }
 work=$(mktemp -d)

@@ -30,8 +30,13 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// Fewest nodes an object's shape has for it to get a grid.
 pub const MIN_NODES: usize = 8;
 
+/// Cells sampled to decide whether a grid pays, and the share of the shape's nodes its pruned
+/// shapes may keep on average for it to (see [`Cells::pays`]).
+pub const SAMPLES: usize = 64;
+pub const KEEP_AT_MOST: f64 = 0.7;
+
 /// Cells along the grid's longest axis.
-pub const CELLS_ALONG: u32 = 16;
+pub const CELLS_ALONG: u32 = 32;
 
 /// The grid of one object.
 pub struct Cells {
@@ -62,6 +67,8 @@ impl std::fmt::Debug for Cells {
 /// What a grid has built so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CellStats {
+    /// Grids (one per object that has one).
+    pub grids: usize,
     pub cells: usize,
     /// Cells whose tape has been pruned.
     pub built: usize,
@@ -83,7 +90,7 @@ impl Cells {
         }
         let dims = (size / side).ceil().max(DVec3::ONE).as_uvec3().to_array();
         let count = dims.iter().map(|&d| d as usize).product();
-        Some(Cells {
+        let cells = Cells {
             lo: (bounds.lo - anchor).as_vec3(),
             side: side as f32,
             inv: (1.0 / side) as f32,
@@ -93,7 +100,25 @@ impl Cells {
             full,
             slots: (0..count).map(|_| OnceLock::new()).collect(),
             variants: Mutex::new(HashMap::new()),
-        })
+        };
+        cells.pays().then_some(cells)
+    }
+
+    /// Does pruning cut enough, judged on [`SAMPLES`] cells spread evenly through the grid? Finding
+    /// a sample's cell costs about what a few primitives do, so the pruned shapes must keep at most
+    /// [`KEEP_AT_MOST`] of the shape's nodes on average (the colonnade's stone keeps 98 % of its
+    /// nodes, and its grid cost 1.4 % more instructions per frame than its whole tape).
+    fn pays(&self) -> bool {
+        let n = self.slots.len();
+        let full = self.shape.node_count() as f64;
+        let samples = SAMPLES.min(n);
+        let kept: f64 = (0..samples)
+            .map(|k| {
+                let (centre, r) = self.ball(k * n / samples);
+                prune(&self.shape, centre, r).shape.node_count() as f64
+            })
+            .sum();
+        kept / samples as f64 <= KEEP_AT_MOST * full
     }
 
     /// The cell that holds every lane of `q` (relative to the anchor), if one does.
@@ -180,6 +205,7 @@ impl Cells {
     /// How much of the grid has been built.
     pub fn stats(&self) -> CellStats {
         CellStats {
+            grids: 1,
             cells: self.slots.len(),
             built: self.slots.iter().filter(|s| s.get().is_some()).count(),
             variants: self.variants.lock().map(|v| v.len()).unwrap_or(0),

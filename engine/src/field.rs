@@ -220,8 +220,8 @@ impl Field {
             if L::all(out2.cmp_gt(zero) & (best.cmp_le(zero) | out2.cmp_ge(best * best))) {
                 continue;
             }
-            let q = p + V3::splat(shift);
-            let mut d = self.tape(i as usize, q).eval_lanes(q);
+            let at = p + V3::splat(shift);
+            let mut d = self.tape(i as usize, at).eval_lanes(at);
             if !self.tight[i as usize] {
                 // Signed box distance (-inf for infinite objects, so `max` keeps the tape's value).
                 d = d.max(out2.sqrt() + q.max_element().min(zero));

@@ -5,8 +5,11 @@
 //!   materials), validated on construction; [`primitive`] holds the distance formulas;
 //! - [`scene`] — top-level objects with conservative [`bounds`] in a [`bvh`], plus camera
 //!   ([`camera`]), lighting, fog and camera paths;
-//! - [`tape`] — each object compiled into a tree of specialised closures relative to an origin
-//!   (sixteen-lane trees run on the two-half lanes of [`wide16`]);
+//! - [`tape`] — each object compiled once, with the scene, into a tree of specialised closures
+//!   relative to its own anchor (sixteen-lane trees run on the two-half lanes of [`wide16`]);
+//!   [`prune`] — a shape cut down to what a ball of space requires, the same field there bit for
+//!   bit; [`cells`] — a world-space grid over a compound object whose cells hold its pruned
+//!   tapes, built where samples land and kept for the scene's life;
 //!   [`field`] — the evaluator over a chosen subset of objects ("model only what a region requires");
 //!   [`reach`] — how far along a ray a bound provably stays above a threshold (directional steps);
 //! - [`render`] — frustum culling, per-quad cone culling, per-pixel sphere tracing, over-relaxed

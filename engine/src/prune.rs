@@ -16,8 +16,8 @@
 //!   is `a`; a smooth difference drops `b` where `−lo_b ≤ lo_a − k`, a smooth intersection where
 //!   `hi_b ≤ lo_a − k`. Their intervals are the sharp operator's, widened by the bulge `k / 4`;
 //! - a finite repetition is at most its own copy's value (its bound starts from that copy and
-//!   only goes down), so where the whole ball stays in one copy's cell its `hi` is that copy's;
-//!   its `lo` is its box's distance where it never goes below it
+//!   only goes down), so its `hi` is the largest `hi` of the copies whose cells the ball reaches
+//!   (at most [`MAX_COPIES`] of them); its `lo` is its box's distance where it never goes below it
 //!   ([`crate::bounds::distance_above_bounds`]), else `−∞`. Nothing inside a repetition is
 //!   pruned (its child is evaluated for neighbouring copies too).
 //!
@@ -37,6 +37,9 @@ use crate::shape::{Node, Shape};
 use crate::tape;
 use glam::DVec3;
 use std::sync::Arc;
+
+/// Most copies of a repetition whose ranges are taken for its upper bound over a ball.
+pub const MAX_COPIES: f64 = 8.0;
 
 /// What [`prune`] found for one ball.
 #[derive(Clone, Debug)]
@@ -94,7 +97,7 @@ fn make(n: Node) -> Shape {
 impl Walk {
     /// Record one decision.
     fn decide(&mut self, keep: bool) -> bool {
-        if self.bits % 64 == 0 {
+        if self.bits.is_multiple_of(64) {
             self.key.push(0);
         }
         if keep {
@@ -254,8 +257,9 @@ impl Walk {
         (shape, lo, hi)
     }
 
-    /// A repetition: not pruned inside; at most its own copy's value where the ball stays in
-    /// that copy's cell, and at least its box's distance where it never goes below it.
+    /// A repetition: not pruned inside; at most the largest of its own copies' values over the
+    /// cells the ball reaches (each point's value is at most its own copy's), and at least its
+    /// box's distance where it never goes below it.
     fn repeat(
         &mut self,
         s: &Shape,
@@ -273,29 +277,47 @@ impl Walk {
                 .floor()
                 .clamp(0.0, count[i] as f64 - 1.0)
         };
-        let mut own = DVec3::ZERO;
-        let mut one_cell = true;
-        for i in 0..3 {
-            let (a, b) = (cell(q[i] - r, i), cell(q[i] + r, i));
-            one_cell &= a == b;
-            own[i] = (a - mid[i]) * spacing[i];
-        }
-        let hi = if one_cell {
-            // The own copy's value: its child's (and its box's, unless the child is above it).
-            let rel = q - own;
-            let mut sub = Walk {
-                r: self.r,
-                key: Vec::new(),
-                bits: 0,
-                dropped: 0,
-            };
-            let (_, _, hi) = sub.node(child, rel, scale);
-            if distance_above_bounds(child) {
-                hi
-            } else {
-                let b = box_distance(&shape_bounds(child), rel) * scale;
-                hi.max(b + self.r + margin(self.r, rel, scale, b))
+        // The copies whose cells the ball reaches, per axis (few: a ball wider than a handful
+        // of cells gets no upper bound).
+        let range: [(f64, f64); 3] =
+            std::array::from_fn(|i| (cell(q[i] - r, i), cell(q[i] + r, i)));
+        let copies: f64 = range.iter().map(|(a, b)| b - a + 1.0).product();
+        let hi = if copies <= MAX_COPIES {
+            let mut hi = f64::NEG_INFINITY;
+            let tight = distance_above_bounds(child);
+            let child_box = shape_bounds(child);
+            let mut k = [range[0].0, range[1].0, range[2].0];
+            loop {
+                // This copy's value bounds the repetition's wherever it is the own copy.
+                let own = DVec3::from_array(std::array::from_fn(|i| (k[i] - mid[i]) * spacing[i]));
+                let rel = q - own;
+                let mut sub = Walk {
+                    r: self.r,
+                    key: Vec::new(),
+                    bits: 0,
+                    dropped: 0,
+                };
+                let (_, _, mut h) = sub.node(child, rel, scale);
+                if !tight {
+                    let b = box_distance(&child_box, rel) * scale;
+                    h = h.max(b + self.r + margin(self.r, rel, scale, b));
+                }
+                hi = hi.max(h);
+                // The next copy, axis 0 fastest.
+                let mut i = 0;
+                while i < 3 {
+                    if k[i] < range[i].1 {
+                        k[i] += 1.0;
+                        break;
+                    }
+                    k[i] = range[i].0;
+                    i += 1;
+                }
+                if i == 3 {
+                    break;
+                }
             }
+            hi
         } else {
             f64::INFINITY
         };

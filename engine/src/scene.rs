@@ -121,11 +121,14 @@ pub const ANCHOR_GRID: f64 = 16.0;
 /// recompile them every time it crosses.
 const UNBOUNDED_ANCHORS: usize = 8;
 
-/// The unbounded objects' tapes at one anchor, by object id.
+/// The unbounded objects' tapes at one anchor: `(object id, tape)` by ascending id.
+pub type AnchoredTapes = Arc<Vec<(u32, Arc<Tape>)>>;
+
+/// The unbounded objects' tapes at one anchor.
 #[derive(Debug)]
 struct UnboundedTapes {
     anchor: DVec3,
-    tapes: Arc<Vec<(u32, Arc<Tape>)>>,
+    tapes: AnchoredTapes,
 }
 
 impl Scene {
@@ -155,7 +158,7 @@ impl Scene {
     /// The unbounded objects' tapes (by object id) for evaluation at points relative to
     /// `origin`, and the anchor they are compiled at: `origin` rounded to the [`ANCHOR_GRID`].
     /// Compiled the first time an anchor is asked for, and kept for the last few anchors.
-    pub fn unbounded_tapes(&self, origin: DVec3) -> (DVec3, Arc<Vec<(u32, Arc<Tape>)>>) {
+    pub fn unbounded_tapes(&self, origin: DVec3) -> (DVec3, AnchoredTapes) {
         let anchor = (origin / ANCHOR_GRID).round() * ANCHOR_GRID;
         let mut cache = self.unbounded.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(i) = cache.iter().position(|u| u.anchor == anchor) {
@@ -164,7 +167,7 @@ impl Scene {
             cache.push(hit);
             return (anchor, tapes);
         }
-        let tapes: Arc<Vec<(u32, Arc<Tape>)>> = Arc::new(
+        let tapes: AnchoredTapes = Arc::new(
             self.bvh
                 .unbounded()
                 .iter()
@@ -204,6 +207,19 @@ impl Scene {
         self
     }
 
+    /// What the objects' cell grids hold so far, summed over the objects that have one.
+    pub fn pruning_stats(&self) -> crate::cells::CellStats {
+        let mut sum = crate::cells::CellStats::default();
+        for c in self.objects.iter().filter_map(|o| o.cells.as_ref()) {
+            let s = c.stats();
+            sum.grids += 1;
+            sum.cells += s.cells;
+            sum.built += s.built;
+            sum.variants += s.variants;
+        }
+        sum
+    }
+
     pub fn objects(&self) -> &[Object] {
         &self.objects
     }
@@ -227,45 +243,66 @@ pub fn split_object(
     material: Option<Material>,
     out: &mut Vec<Object>,
 ) -> Result<(), ShapeError> {
-    let mut parts = Vec::new();
-    distribute(shape, &mut Vec::new(), material, &mut parts)?;
+    let parts = split_parts(shape, material)?;
+    if out.len() + parts.len() > MAX_OBJECTS {
+        return Err(ShapeError(format!(
+            "too many objects (at most {MAX_OBJECTS})"
+        )));
+    }
     for (shape, material) in parts {
-        if out.len() >= MAX_OBJECTS {
-            return Err(ShapeError(format!(
-                "too many objects (at most {MAX_OBJECTS})"
-            )));
-        }
-        let material = material
-            .or_else(|| first_material(&shape))
-            .unwrap_or_default();
-        let bounds = shape_bounds(&shape);
-        let finite = bounds.is_finite();
-        let anchor = if finite {
-            placement(&shape).unwrap_or((bounds.lo + bounds.hi) * 0.5)
-        } else {
-            DVec3::ZERO
-        };
-        // Compiling checks the shape (e.g. its nesting depth) whether or not the tape is kept.
-        let tape = tape::compile(&shape, anchor)?;
-        if bounds.is_empty() {
-            continue; // e.g. an intersection of disjoint boxes: nothing to draw.
-        }
-        let tape = finite.then(|| Arc::new(tape));
-        out.push(Object {
-            outline: Arc::new(crate::outline::Outline::new(&shape)),
-            cells: tape
-                .as_ref()
-                .and_then(|t| crate::cells::Cells::new(&shape, &bounds, anchor, t.clone()))
-                .map(Arc::new),
-            tape,
-            anchor,
-            tight: crate::bounds::distance_above_bounds(&shape),
-            shape,
-            material,
-            bounds,
-        });
+        out.extend(build_object(shape, material)?);
     }
     Ok(())
+}
+
+/// Split `shape` at unions into the shapes of its top-level objects, each with its material
+/// (transforms above a union distributed over its parts): cheap, nothing is compiled.
+pub fn split_parts(
+    shape: &Shape,
+    material: Option<Material>,
+) -> Result<Vec<(Shape, Material)>, ShapeError> {
+    let mut parts = Vec::new();
+    distribute(shape, &mut Vec::new(), material, &mut parts)?;
+    Ok(parts
+        .into_iter()
+        .map(|(shape, material)| {
+            let material = material
+                .or_else(|| first_material(&shape))
+                .unwrap_or_default();
+            (shape, material)
+        })
+        .collect())
+}
+
+/// One top-level object of `shape`: compiled (which checks it, e.g. its nesting depth), boxed,
+/// outlined and given its cell grid; `None` if its box is empty (nothing to draw).
+pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, ShapeError> {
+    let bounds = shape_bounds(&shape);
+    let finite = bounds.is_finite();
+    let anchor = if finite {
+        placement(&shape).unwrap_or((bounds.lo + bounds.hi) * 0.5)
+    } else {
+        DVec3::ZERO
+    };
+    // Compiling checks the shape whether or not the tape is kept.
+    let tape = tape::compile(&shape, anchor)?;
+    if bounds.is_empty() {
+        return Ok(None); // e.g. an intersection of disjoint boxes.
+    }
+    let tape = finite.then(|| Arc::new(tape));
+    Ok(Some(Object {
+        outline: Arc::new(crate::outline::Outline::new(&shape)),
+        cells: tape
+            .as_ref()
+            .and_then(|t| crate::cells::Cells::new(&shape, &bounds, anchor, t.clone()))
+            .map(Arc::new),
+        tape,
+        anchor,
+        tight: crate::bounds::distance_above_bounds(&shape),
+        shape,
+        material,
+        bounds,
+    }))
 }
 
 /// A transform above a union, to be re-applied to each part.

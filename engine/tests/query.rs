@@ -148,3 +148,46 @@ fn capsule_sweeps_hit_ledges_between_the_ends() {
     let (gap, _) = c.capsule_clearance(a, b, 0.3);
     assert!((gap - 1.2).abs() < 1e-3, "{gap}");
 }
+
+/// Collision queries through the objects' pruned cells (see `engine::cells`) give the answers of
+/// the whole tapes, bit for bit: distances, normals, ray casts and sweeps at points all over the
+/// colonnade, whose stone is one blend of columns, beams and arches.
+#[test]
+fn queries_through_pruned_cells_equal_the_whole_tapes() {
+    let level = concat!(env!("CARGO_MANIFEST_DIR"), "/../levels/colonnade.rhai");
+    let scene = engine::script::load_file(std::path::Path::new(level)).unwrap();
+    let (pruned, whole) = (scene.clone().with_pruning(true), scene.with_pruning(false));
+    let (a, b) = (Collider::new(&pruned), Collider::new(&whole));
+    let mut s = 0x9e37_79b9_u32;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 17;
+        s ^= s << 5;
+        s as f32 / u32::MAX as f32
+    };
+    for _ in 0..4000 {
+        let p = Vec3::new(-29.0 + 58.0 * u(), -10.0 + 20.0 * u(), 7.5 * u());
+        assert_eq!(
+            a.distance(p).to_bits(),
+            b.distance(p).to_bits(),
+            "distance at {p}"
+        );
+        assert_eq!(a.normal(p), b.normal(p), "normal at {p}");
+        let dir = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::X);
+        assert_eq!(
+            a.raycast(p, dir, 30.0),
+            b.raycast(p, dir, 30.0),
+            "ray from {p}"
+        );
+        let motion = dir * 2.0 * u();
+        assert_eq!(
+            a.sweep_sphere(p, 0.3, motion),
+            b.sweep_sphere(p, 0.3, motion),
+            "sweep from {p}"
+        );
+    }
+    // The queries did go through pruned cells.
+    let st = pruned.pruning_stats();
+    assert!(st.built > 100 && st.variants > 1, "{st:?}");
+    assert_eq!(whole.pruning_stats().built, 0);
+}

@@ -205,6 +205,35 @@ fn images_are_identical_for_one_and_two_threads() {
     }
 }
 
+/// Pruned cells (see `engine::cells`) change no pixel, depth or count: every method renders the
+/// colonnade and the city block the same with and without them, from the level's camera and
+/// from inside the colonnade's hall, and the frames did use pruned tapes.
+#[test]
+fn pruned_cells_render_the_images_of_the_whole_tapes() {
+    for name in ["colonnade.rhai", "city_block.rhai"] {
+        let scene = level(name);
+        let (pruned, whole) = (scene.clone().with_pruning(true), scene.with_pruning(false));
+        let inside = Camera::look_at(DVec3::new(-6.0, 3.0, 1.7), DVec3::new(8.0, -4.0, 4.0), 80.0);
+        for camera in [pruned.env.camera, inside] {
+            for method in Method::ALL {
+                let (a, sa) = draw(&pruned, &camera, method, 320, 180, 2);
+                let (b, sb) = draw(&whole, &camera, method, 320, 180, 2);
+                assert!(a == b, "{name} {method}: pruned cells change the image");
+                assert_eq!(
+                    (sa.evals, sa.steps),
+                    (sb.evals, sb.steps),
+                    "{name} {method}"
+                );
+            }
+        }
+        let st = pruned.pruning_stats();
+        assert!(
+            st.built > 0 && st.variants > 0,
+            "{name}: no pruned cell was used: {st:?}"
+        );
+    }
+}
+
 #[test]
 fn image_only_frames_show_the_same_image_and_leave_depth_alone() {
     let scene = level("city_block.rhai");

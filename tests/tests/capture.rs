@@ -5,7 +5,7 @@
 //! drive the built `game` binary beside this test's executable (`cargo test --workspace` builds it;
 //! under CI its absence is a failure).
 
-use engine::{CameraPath, Keyframe, Method, Quality, Scene};
+use engine::{CameraPath, Keyframe, Method, Scene};
 use game::recording::PathFile;
 use glam::DVec3;
 use sdf_tests::frametime::{self, CaptureSettings, FrameRecord, Summary, CSV_COLUMNS};

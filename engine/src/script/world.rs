@@ -8,8 +8,10 @@ use super::shapes::{rgb, ScriptShape};
 use super::{Limits, ScriptError};
 use crate::camera::{Camera, CameraPath, Keyframe};
 use crate::render::Quality;
-use crate::scene::{split_object, Environment, Fog, Object, Scene};
+use crate::scene::{build_object, split_parts, Environment, Fog, Scene};
+use crate::shape::{Material, Shape};
 use glam::DVec3;
+use rayon::prelude::*;
 use rhai::{Dynamic, Engine, Map, NativeCallContext, Position};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -17,7 +19,11 @@ use std::rc::Rc;
 /// What a running script has built so far.
 pub struct World {
     limits: Limits,
-    objects: Vec<Object>,
+    /// The top-level objects' shapes so far, with the `add` call that made each: they are
+    /// compiled when the script has finished, all at once on every core and outside the
+    /// script's time limit (a plaza of 20,000 objects took over 2 s of it to compile one by one
+    /// on a loaded machine), and a shape that fails to compile is reported at its `add` call.
+    objects: Vec<(Shape, Material, Position)>,
     /// Shape nodes in all added objects.
     nodes: usize,
     env: Environment,
@@ -44,7 +50,7 @@ impl World {
     }
 
     /// Split `s` into top-level objects and append them, within the object and node limits.
-    fn add(&mut self, s: &ScriptShape) -> RResult<()> {
+    fn add(&mut self, s: &ScriptShape, at: Position) -> RResult<()> {
         let max = self.limits.max_objects;
         if self.objects.len() >= max {
             return fail(format!(
@@ -58,34 +64,48 @@ impl World {
                 self.limits.max_nodes
             ));
         }
-        let mut parts = Vec::new();
-        split_object(&s.shape, None, &mut parts).or_else(|e| fail(format!("add: {e}")))?;
+        let parts = split_parts(&s.shape, None).or_else(|e| fail(format!("add: {e}")))?;
         if self.objects.len() + parts.len() > max {
             return fail(format!(
                 "add: too many objects in the scene (at most {max})"
             ));
         }
         self.nodes = nodes;
-        self.objects.append(&mut parts);
+        self.objects
+            .extend(parts.into_iter().map(|(shape, m)| (shape, m, at)));
         Ok(())
     }
 
-    /// The finished scene, after checking the camera.
+    /// The finished scene, after checking the camera: every object compiled, on all cores; the
+    /// first one in script order that does not compile is reported at its `add` call.
     pub fn finish(self, file: &str) -> Result<Scene, ScriptError> {
         if let Err(e) = self.env.camera.validate() {
             let pos = self.camera_call.unwrap_or(Position::NONE);
             return Err(errors::placed(file, pos, format!("invalid camera: {e}")));
         }
-        Ok(Scene::from_objects(self.objects, self.env))
+        let built: Vec<_> = self
+            .objects
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|(shape, m, at)| build_object(shape, m).map_err(|e| (at, e)))
+            .collect();
+        let mut objects = Vec::with_capacity(built.len());
+        for b in built {
+            match b {
+                Ok(o) => objects.extend(o),
+                Err((at, e)) => return Err(errors::placed(file, at, format!("add: {e}"))),
+            }
+        }
+        Ok(Scene::from_objects(objects, self.env))
     }
 }
 
 /// Register the scene functions, all writing into `world`.
 pub fn register(engine: &mut Engine, world: &SharedWorld) {
     let w = world.clone();
-    engine.register_fn("add", move |s: Dynamic| {
+    engine.register_fn("add", move |ctx: NativeCallContext, s: Dynamic| {
         let s = args::shape(&s, "add", "argument")?;
-        w.borrow_mut().add(&s)
+        w.borrow_mut().add(&s, ctx.call_position())
     });
     let w = world.clone();
     engine.register_fn(

@@ -141,6 +141,13 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         last.visible_objects,
         last.scene_objects,
     );
+    let cells = scene.pruning_stats();
+    if cells.grids > 0 {
+        println!(
+            "pruned cells: {} of {} built over {} objects, {} distinct pruned tapes",
+            cells.built, cells.cells, cells.grids, cells.variants
+        );
+    }
     if let Some(out) = &args.out {
         save_png(&frame, out)?;
     }
