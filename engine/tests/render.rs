@@ -512,6 +512,49 @@ fn rays_along_a_tunnel_reach_its_wall_in_few_steps() {
     }
 }
 
+#[test]
+fn relaxed_tracing_never_costs_more_evaluations_than_sphere_tracing() {
+    // The seed solid turned so its faces meet the rays at steep angles from well inside its box
+    // (its culling box is the rotated cube's), and shipped levels. Over-relaxing every step there
+    // overshot a face at nearly every step and paid a second evaluation for the fallback: 10.11
+    // against 7.24 evaluations per pixel on the turned solid, 8.22 against 6.84 on the city block.
+    let src = std::fs::read_to_string(repo().join("levels/seed_demo.rhai")).expect("level reads");
+    let add = "add(solid.color(1.0, 0.0, 0.0));";
+    assert!(
+        src.contains(add),
+        "the seed demo adds its solid as expected"
+    );
+    let turned = src.replace(
+        add,
+        "add(solid.rotate_x(-48.7).rotate_z(-34.1).color(1.0, 0.0, 0.0));",
+    );
+    let turned = engine::script::load_str(&turned, "seed_demo_turned.rhai").expect("scene loads");
+    let scenes = [
+        ("turned seed demo", turned, 45.0),
+        ("seed demo", level("seed_demo.rhai"), 45.0),
+        ("city block", level("city_block.rhai"), 38.0),
+        ("stress plaza", level("stress_plaza.rhai"), 45.0),
+    ];
+    for (name, scene, db) in scenes {
+        let cam = scene.env.camera;
+        let (sphere, s) = draw(&scene, &cam, Method::Sphere, 1280, 720, 2);
+        let (relaxed, r) = draw(&scene, &cam, Method::Relaxed, 1280, 720, 2);
+        let p = psnr(&relaxed.rgba, &sphere.rgba);
+        println!(
+            "{name}: relaxed {:.3} evals/px, sphere {:.3}; {p:.2} dB against sphere",
+            r.evals_per_pixel(),
+            s.evals_per_pixel()
+        );
+        assert!(
+            r.evals <= s.evals,
+            "{name}: relaxed {:.3} evaluations per pixel, sphere {:.3}",
+            r.evals_per_pixel(),
+            s.evals_per_pixel()
+        );
+        assert!(p >= db, "{name}: relaxed {p:.2} dB against sphere");
+    }
+}
+
 /// Proved patches (larger than `patch_max`, certified by the objects' outlines): on a floor seen at
 /// a grazing angle under fog they are as close to per-pixel tracing as the smaller patches are
 /// (each pixel is fogged at its own depth where interpolating the fog would be off), interpolate more pixels

@@ -50,6 +50,28 @@
 //! every packet's first step saved more there (36.49M) but cost `cone` +3.4 % and the city block
 //! +1.4 %.
 //!
+//! **Per-pixel relaxation** (`relaxed`). A ray steps `ω = 1 + relax_omega` times its distance
+//! only where the field fell by at most `(2 − ω) / ω` of its last step (on a plane met at that
+//! rate the two balls still overlap; 0.25 at the default ω = 1.6), and plainly elsewhere, also on
+//! its first step. A step is kept only where its ball overlaps the last one; otherwise the ray
+//! falls back to the end of the last ball, and remembers the overshot sample's ball (empty too):
+//! the first plain ball that meets it carries the ray to that ball's far end. Objects are dropped
+//! as the ray passes them, behind the point a fallback could return to. Over-relaxing every step
+//! instead overshot wherever a ray meets a face at a steep angle from far inside its object's box,
+//! paying the fallback's evaluation at nearly every step: the seed solid turned by
+//! `rotate_x(-48.7).rotate_z(-34.1)` took 10.11 evaluations per pixel against `sphere`'s 7.24
+//! (3.27 fallbacks per pixel for 0.68 kept relaxed steps, 2.54 of its 2.87 extra steps per pixel
+//! on the faces' pixels), and every shipped level but the seed demo cost more than `sphere`
+//! (city block 8.22 against 6.84, `proc:1` 6.55 against 5.89). Now 7.12 on the turned solid,
+//! seed demo 2.95 → 2.67 (`sphere` 2.95), city block 6.78 (6.84), stress plaza 7.39 → 5.99
+//! (6.44), colonnade 27.13 → 21.53 (25.24), `proc:1` 5.83 (5.89); against `sphere` 41.8 → 47.8 dB
+//! on the turned solid, 50.5 → 49.3, 33.1 → 41.4, 44.9 → 49.3, 42.1 → 42.3 and 41.4 → 53.2 dB.
+//! Measured before objects were dropped: without the overshot ball the city block took 6.88
+//! (more than `sphere`); a rate-proportional ω (0.9 · `2 / (1 + rate)`, capped at ω) saved more
+//! evaluations (turned solid 6.43) but lost accuracy (41.6 dB there, city block 35.6 dB); giving
+//! up relaxation for the rest of a ray after its first fallback (Keinert et al.'s rule) saved
+//! fewer (colonnade 22.48 instead of 21.54).
+//!
 //! **Reach.** Where a packet ray grazes a surface (its field fell by less than two fifths of its
 //! last step), its next samples also measure the field's [reach](crate::reach): how far along the
 //! ray the field provably stays above (just under) the hit epsilon, from directional bounds of

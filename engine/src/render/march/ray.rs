@@ -1,6 +1,6 @@
 //! Single rays: one pixel ray traced from its span, clipped to its objects' boxes, sphere-traced
-//! (or over-relaxed, `relaxed`), its hit refined and its normal taken from the hit object's
-//! gradient. `sphere` and `relaxed` trace every pixel this way, and the cone methods do where a
+//! (or over-relaxed where the field falls slowly, `relaxed`), its hit refined and its normal taken
+//! from the hit object's gradient. `sphere` and `relaxed` trace every pixel this way, and the cone methods do where a
 //! packet would hold a single ray; packets reuse the hit epsilon and the box clipping on lanes.
 
 use super::cone::Span;
@@ -84,6 +84,10 @@ impl Marcher<'_, '_> {
     }
 
     /// Sphere-trace (or over-relax, per method) one ray from `t`; returns the hit and the steps taken.
+    /// `relaxed` steps `(1 + relax_omega)` times the distance only where the field fell slowly
+    /// over the last step, keeps a step only if its ball overlaps the last one, and otherwise
+    /// falls back to the end of the last ball, remembering the overshot ball to jump across once a
+    /// plain step reaches it (see **Per-pixel relaxation** in the module doc of [`super`]).
     fn trace(
         &mut self,
         dir: Vec3,
@@ -92,42 +96,49 @@ impl Marcher<'_, '_> {
         t_far: f32,
     ) -> (Traced, u32) {
         let q = self.ctx.quality;
-        let omega = if self.ctx.method == Method::Relaxed {
-            1.0 + q.relax_omega
-        } else {
-            1.0
-        };
-        // The last safe sample (t, d): the sphere of radius d around it is empty.
-        let mut safe: Option<(f32, f32)> = None;
+        let relax = self.ctx.method == Method::Relaxed;
+        let omega = 1.0 + q.relax_omega;
+        // On a plane the field falls by `rate` per unit step; from distance d a step of ω d lands
+        // at d (1 − ω rate), whose ball meets the last one while ω ≤ 2 / (1 + rate).
+        let max_rate = (2.0 - omega) / omega;
+        // The last kept sample (t, d): the ball of radius d around it is empty.
+        let mut last: Option<(f32, f32)> = None;
+        // Was the step to `t` over-relaxed (so its sample must pass the overlap test)?
+        let mut relaxed = false;
+        // The ball of a sample that failed the overlap test, still empty, ahead of `t`.
+        let mut overshot: Option<(f32, f32)> = None;
         let mut steps = 0;
         let mut list = list.clone();
         let t_start = t;
         let (near, t_far) = self.clip(V3::new(dir.x, dir.y, dir.z), t, t_far, &list);
         let mut t = near;
         while steps < q.max_steps {
+            // Where a failed over-relaxed step falls back to: no later sample is before it.
+            let back = match last {
+                Some((ts, ds)) if relaxed => ts + ds,
+                _ => t,
+            };
             if t > t_far {
-                match safe {
-                    // An over-relaxed step may jump past the far distance: retry from the safe step.
-                    Some((ts, ds)) if omega > 1.0 && ts + ds <= t_far => {
-                        t = ts + ds;
-                        safe = None;
-                        continue;
-                    }
-                    _ => return (None, steps),
+                if back < t && back <= t_far {
+                    // An over-relaxed step may jump past the far distance: retry from the last ball.
+                    t = back;
+                    relaxed = false;
+                    continue;
                 }
+                return (None, steps);
             }
-            if omega == 1.0 {
-                // (Over-relaxation may step back, so it keeps every object.)
-                self.lists.drop_passed(&mut list, t);
-            }
+            self.lists.drop_passed(&mut list, back);
             let list = &list;
             let (d, who) = self.sample(dir * t, list);
             steps += 1;
-            if let Some((ts, ds)) = safe {
-                // Over-relaxed step overshot: the unbounding spheres do not overlap, or we landed inside.
-                if omega > 1.0 && (d < 0.0 || d + ds < t - ts) {
+            if let Some((ts, ds)) = last.filter(|_| relaxed) {
+                // Over-relaxed step overshot: the balls do not overlap, or we landed inside.
+                if d < 0.0 || d + ds < t - ts {
+                    if d > 0.0 {
+                        overshot = Some((t, d));
+                    }
                     t = ts + ds;
-                    safe = None;
+                    relaxed = false;
                     continue;
                 }
             }
@@ -154,8 +165,26 @@ impl Marcher<'_, '_> {
                 }
                 return (Some((t, d, who)), steps);
             }
-            safe = Some((t, d));
-            t += omega * d;
+            // Over-relax where the field fell by at most `max_rate` per unit of the last step.
+            let step = match last {
+                Some((tp, dp)) if relax && dp - d <= max_rate * (t - tp) => omega * d,
+                _ => d,
+            };
+            last = Some((t, d));
+            relaxed = step > d;
+            if let Some((tf, df)) = overshot {
+                if t + d >= tf - df {
+                    // This ball meets the overshot one: together they cover the ray to its end.
+                    overshot = None;
+                    if tf + df > t + step {
+                        last = Some((tf, df));
+                        relaxed = false;
+                        t = tf + df;
+                        continue;
+                    }
+                }
+            }
+            t += step;
         }
         (None, steps)
     }
