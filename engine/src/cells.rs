@@ -4,13 +4,21 @@
 //!
 //! Cells are pruned the first time a sample lands in them, from any thread, and keep their
 //! tape for the scene's life: every frame and the collision queries share them. Cells that prune
-//! alike share one compiled tape (their pruning keys are equal), so an object compiles a handful
-//! of tapes however many cells it has: the colonnade's stone (columns, beams and arches in one
-//! smooth blend) has a few distinct prunings over its hundreds of cells. A cell where nothing can
-//! be dropped shares the full tape.
+//! alike share one compiled tape (their pruning keys are equal); a cell where nothing can be
+//! dropped shares the full tape. Which cell's tape a sample gets never changes a value, so the
+//! images do not depend on which thread built a cell first.
 //!
-//! Only objects with enough structure to prune get a grid ([`MIN_NODES`]): for a primitive or a
-//! box minus three cylinders, finding the cell would cost about what it saves.
+//! Only objects with enough structure to prune get a grid ([`MIN_NODES`]), and only where a
+//! sample of cells shows pruning cuts most of the shape ([`Cells::pays`]): finding a sample's cell
+//! costs about what a few primitives do. The colonnade's stone (columns, beams and arches in one
+//! smooth blend) keeps 98 % of its nodes in the average cell, since its parts are near each other
+//! all through the hall, and with a grid it took 1.4 % more instructions per frame; so it gets
+//! none. A blend of 121 spheres over a 40 m square keeps 45 of its 361 nodes in the average cell.
+//!
+//! Reach trees (how far along a ray the field stays positive) look beyond the cell, so they run
+//! the whole tape; in a cone march most samples are reaches, which is what limits the gain today
+//! (see `docs/performance.md`). Clamping a pruned reach to the cell's ball would be exact too,
+//! and is the next step.
 //!
 //! **Edits.** Since a cell's tape depends only on the object's shape and the cell's ball, an
 //! edit that changes an object (a moved part, a carved hole) invalidates exactly the cells whose

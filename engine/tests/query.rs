@@ -150,12 +150,12 @@ fn capsule_sweeps_hit_ledges_between_the_ends() {
 }
 
 /// Collision queries through the objects' pruned cells (see `engine::cells`) give the answers of
-/// the whole tapes, bit for bit: distances, normals, ray casts and sweeps at points all over the
-/// colonnade, whose stone is one blend of columns, beams and arches.
+/// the whole tapes, bit for bit: distances, normals, ray casts and sweeps at points all around a
+/// blend of many balls.
 #[test]
 fn queries_through_pruned_cells_equal_the_whole_tapes() {
-    let level = concat!(env!("CARGO_MANIFEST_DIR"), "/../levels/colonnade.rhai");
-    let scene = engine::script::load_file(std::path::Path::new(level)).unwrap();
+    let blend = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/blend.rhai");
+    let scene = engine::script::load_file(std::path::Path::new(blend)).unwrap();
     let (pruned, whole) = (scene.clone().with_pruning(true), scene.with_pruning(false));
     let (a, b) = (Collider::new(&pruned), Collider::new(&whole));
     let mut s = 0x9e37_79b9_u32;
@@ -166,7 +166,7 @@ fn queries_through_pruned_cells_equal_the_whole_tapes() {
         s as f32 / u32::MAX as f32
     };
     for _ in 0..4000 {
-        let p = Vec3::new(-29.0 + 58.0 * u(), -10.0 + 20.0 * u(), 7.5 * u());
+        let p = Vec3::new(-8.0 + 16.0 * u(), -3.0 + 6.0 * u(), -0.5 + 6.0 * u());
         assert_eq!(
             a.distance(p).to_bits(),
             b.distance(p).to_bits(),

@@ -205,15 +205,21 @@ fn images_are_identical_for_one_and_two_threads() {
     }
 }
 
-/// Pruned cells (see `engine::cells`) change no pixel, depth or count: every method renders the
-/// colonnade and the city block the same with and without them, from the level's camera and
-/// from inside the colonnade's hall, and the frames did use pruned tapes.
+/// Pruned cells (see `engine::cells`) change no pixel, depth or count: every method renders a
+/// blend of many balls and the city block the same with and without them, from the level's
+/// camera and from close by, and the frames did use pruned tapes.
 #[test]
 fn pruned_cells_render_the_images_of_the_whole_tapes() {
-    for name in ["colonnade.rhai", "city_block.rhai"] {
-        let scene = level(name);
+    let scenes = [
+        (
+            "blend",
+            engine::script::load_file(&repo().join("engine/tests/blend.rhai")).unwrap(),
+        ),
+        ("city_block.rhai", level("city_block.rhai")),
+    ];
+    for (name, scene) in scenes {
         let (pruned, whole) = (scene.clone().with_pruning(true), scene.with_pruning(false));
-        let inside = Camera::look_at(DVec3::new(-6.0, 3.0, 1.7), DVec3::new(8.0, -4.0, 4.0), 80.0);
+        let inside = Camera::look_at(DVec3::new(-2.0, -3.0, 1.7), DVec3::new(3.0, 0.0, 1.0), 80.0);
         for camera in [pruned.env.camera, inside] {
             for method in Method::ALL {
                 let (a, sa) = draw(&pruned, &camera, method, 320, 180, 2);

@@ -341,7 +341,7 @@ fn capture_binary_writes_csv_summary_and_plot() {
     let ms: Vec<f64> = csv
         .lines()
         .skip(1)
-        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
         .collect();
     let (median, p99) = (
         json["median_ms"].as_f64().unwrap(),
