@@ -98,12 +98,11 @@ fn silhouette_mismatch(a: &Frame, b: &Frame) -> f64 {
     d as f64 / a.object.len() as f64
 }
 
-/// The directory of reference renders: `SDF_REFERENCE_DIR`, or `shared/reference` beside the
-/// workspace.
+/// The directory of reference renders: `SDF_REFERENCE_DIR`, or the copy in `assets/reference`.
 fn reference_dir() -> PathBuf {
     std::env::var_os("SDF_REFERENCE_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| repo().join("../shared/reference"))
+        .unwrap_or_else(|| repo().join("assets/reference"))
 }
 
 #[test]
