@@ -1,12 +1,19 @@
-//! The scene's distance field, compiled for one evaluation origin, over a chosen subset of objects.
+//! The scene's distance field at points relative to one origin, over a chosen subset of objects.
 //!
 //! This is the "model only what a region requires" evaluator: a [`Field`] holds tapes only for the
-//! objects it was built with (for a frame: those in the view frustum), and every evaluation takes a list
-//! of *local* object indices (for a screen quad: those its cone can reach). Within a list, an object
-//! whose box is already farther than the best distance found is skipped without running its tape;
-//! each object contributes `max(tape, signed box distance)`, which keeps the field exact where the tape
-//! is exact, Lipschitz-1, and never larger than the true distance (objects whose tape is never below
-//! that box distance, such as exact primitives and differences of them, skip the box).
+//! objects it was built with (for a frame: those in the view frustum), shared with the scene, which
+//! compiled each once relative to the object's anchor; a point gets each object's shift (origin to
+//! anchor) added before its tape runs, and, where the object has a grid of pruned cells
+//! ([`crate::cells`]) and the point's lanes share a cell, runs that cell's tape (the same values).
+//! Building a field copies boxes and shares tapes, so a frame's cull stage no longer grows with
+//! what its objects' tapes cost to compile (the 20,000-object plaza: 13 → 1.6 ms).
+//!
+//! Every evaluation takes a list of *local* object indices (for a screen quad: those its cone can
+//! reach). Within a list, an object whose box is already farther than the best distance found is
+//! skipped without running its tape; each object contributes `max(tape, signed box distance)`,
+//! which keeps the field exact where the tape is exact, Lipschitz-1, and never larger than the
+//! true distance (objects whose tape is never below that box distance, such as exact primitives
+//! and differences of them, skip the box).
 //!
 //! `Field::scan_reach` adds the union's [reach](crate::reach) along a ray to the same scan.
 //!
