@@ -50,7 +50,7 @@ pub const CELLS_ALONG: u32 = 32;
 pub struct Cells {
     /// The grid's low corner relative to the object's anchor, the cells' side and its inverse.
     lo: Vec3,
-    side: f32,
+    side: f64,
     inv: f32,
     dims: [u32; 3],
     /// The object's shape in world coordinates, its anchor and its full tape.
@@ -100,7 +100,7 @@ impl Cells {
         let count = dims.iter().map(|&d| d as usize).product();
         let cells = Cells {
             lo: (bounds.lo - anchor).as_vec3(),
-            side: side as f32,
+            side,
             inv: (1.0 / side) as f32,
             dims,
             shape: shape.clone(),
@@ -186,9 +186,8 @@ impl Cells {
             ((i / dx) % dy) as f64,
             (i / (dx * dy)) as f64,
         );
-        let side = 1.0 / self.inv as f64;
-        let centre = self.anchor + self.lo.as_dvec3() + (c + 0.5) * side;
-        (centre, side * 3f64.sqrt() * 0.5)
+        let centre = self.anchor + self.lo.as_dvec3() + (c + 0.5) * self.side;
+        (centre, self.side * 3f64.sqrt() * 0.5)
     }
 
     fn build(&self, i: usize) -> Arc<Tape> {

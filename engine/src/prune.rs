@@ -56,12 +56,7 @@ pub struct Pruned {
 
 /// Prune `shape` (in world coordinates) for the ball of radius `r` around `centre`.
 pub fn prune(shape: &Shape, centre: DVec3, r: f64) -> Pruned {
-    let mut walk = Walk {
-        r,
-        key: Vec::new(),
-        bits: 0,
-        dropped: 0,
-    };
+    let mut walk = Walk::new(r);
     let (shape, lo, hi) = walk.node(shape, centre, 1.0);
     Pruned {
         shape,
@@ -95,6 +90,15 @@ fn make(n: Node) -> Shape {
 }
 
 impl Walk {
+    fn new(r: f64) -> Walk {
+        Walk {
+            r,
+            key: Vec::new(),
+            bits: 0,
+            dropped: 0,
+        }
+    }
+
     /// Record one decision.
     fn decide(&mut self, keep: bool) -> bool {
         if self.bits.is_multiple_of(64) {
@@ -291,12 +295,9 @@ impl Walk {
                 // This copy's value bounds the repetition's wherever it is the own copy.
                 let own = DVec3::from_array(std::array::from_fn(|i| (k[i] - mid[i]) * spacing[i]));
                 let rel = q - own;
-                let mut sub = Walk {
-                    r: self.r,
-                    key: Vec::new(),
-                    bits: 0,
-                    dropped: 0,
-                };
+                // (A walk of its own: nothing inside a repetition is pruned, so its decisions
+                // are not part of the key.)
+                let mut sub = Walk::new(self.r);
                 let (_, _, mut h) = sub.node(child, rel, scale);
                 if !tight {
                     let b = box_distance(&child_box, rel) * scale;

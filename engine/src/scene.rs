@@ -196,13 +196,7 @@ impl Scene {
     /// tape (to measure what pruning saves). Scenes are built with them.
     pub fn with_pruning(mut self, on: bool) -> Scene {
         for o in &mut self.objects {
-            o.cells = if on {
-                o.tape.as_ref().and_then(|t| {
-                    crate::cells::Cells::new(&o.shape, &o.bounds, o.anchor, t.clone()).map(Arc::new)
-                })
-            } else {
-                None
-            };
+            o.cells = if on { o.grid() } else { None };
         }
         self
     }
@@ -289,20 +283,27 @@ pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, 
     if bounds.is_empty() {
         return Ok(None); // e.g. an intersection of disjoint boxes.
     }
-    let tape = finite.then(|| Arc::new(tape));
-    Ok(Some(Object {
+    let mut object = Object {
         outline: Arc::new(crate::outline::Outline::new(&shape)),
-        cells: tape
-            .as_ref()
-            .and_then(|t| crate::cells::Cells::new(&shape, &bounds, anchor, t.clone()))
-            .map(Arc::new),
-        tape,
+        cells: None,
+        tape: finite.then(|| Arc::new(tape)),
         anchor,
         tight: crate::bounds::distance_above_bounds(&shape),
         shape,
         material,
         bounds,
-    }))
+    };
+    object.cells = object.grid();
+    Ok(Some(object))
+}
+
+impl Object {
+    /// The object's grid of pruned cells, where it has a tape and a grid pays (see
+    /// [`crate::cells::Cells::new`]).
+    fn grid(&self) -> Option<Arc<crate::cells::Cells>> {
+        let tape = self.tape.as_ref()?;
+        crate::cells::Cells::new(&self.shape, &self.bounds, self.anchor, tape.clone()).map(Arc::new)
+    }
 }
 
 /// A transform above a union, to be re-applied to each part.

@@ -74,8 +74,10 @@ fn capture_csv_has_one_row_per_frame_with_the_documented_columns() {
             st.steps_per_pixel(),
         ];
         for (k, (v, o)) in nums.iter().zip(own).enumerate() {
+            // Half a unit of the fourth decimal, plus the `f64` error of a value on the rounding
+            // boundary (0.00035 is written 0.0003: it is 0.000349999… in binary).
             assert!(
-                (v - o).abs() <= 0.5e-4,
+                (v - o).abs() <= 0.5e-4 + 1e-12,
                 "row {i} column {}: {v} vs {o}",
                 k + 2
             );
