@@ -192,6 +192,22 @@ impl View {
         self.forward
     }
 
+    /// Image point `(x, y)` that the camera-relative point `p` projects to (the inverse of
+    /// [`View::ray`]), or `None` for a point not in front of the camera (at most `near` along the
+    /// view direction). For drawing over a frame, e.g. an object's box.
+    pub fn project(&self, p: Vec3, near: f32) -> Option<(f32, f32)> {
+        let z = p.dot(self.forward);
+        if !(z > near) {
+            return None;
+        }
+        let q = p / z;
+        let px2 = self.pixel_size * self.pixel_size;
+        Some((
+            self.origin_px.0 + q.dot(self.right) / px2,
+            self.origin_px.1 + q.dot(self.down) / px2,
+        ))
+    }
+
     /// Unnormalised directions through the four image corners (for frustum culling).
     pub fn corner_dirs(&self) -> [Vec3; 4] {
         let (w, h) = (self.width as f32, self.height as f32);
@@ -244,5 +260,23 @@ impl CameraPath {
         let pos = cr(k0.position, k1.position, k2.position, k3.position);
         let tgt = cr(k0.target, k1.target, k2.target, k3.target);
         Some(Camera::look_at(pos, tgt, hfov_deg))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pixel_ray_projects_back_to_its_pixel_and_points_behind_do_not_project() {
+        let cam = Camera::from_yaw_pitch(DVec3::new(3.0, -2.0, 1.5), 37.0, -12.0, 75.0);
+        let view = cam.view(1280, 720);
+        for (x, y) in [(0.5, 0.5), (640.0, 360.0), (1279.5, 719.5), (100.25, 600.75)] {
+            let p = view.dir(x, y) * 7.5;
+            let (px, py) = view.project(p, 0.01).unwrap();
+            assert!((px - x).abs() < 1e-2 && (py - y).abs() < 1e-2, "{x},{y} -> {px},{py}");
+        }
+        assert_eq!(view.project(-view.forward() * 2.0, 0.01), None);
+        assert_eq!(view.project(view.forward() * 0.005, 0.01), None);
     }
 }

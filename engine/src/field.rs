@@ -202,9 +202,32 @@ impl Field {
     /// and object `nearest` gives at that point (objects as lanes, see [`FieldLane`]).
     #[inline(always)]
     pub(crate) fn scan<L: FieldLane>(&self, p: V3<L>, list: &[Local]) -> (L, L::Who) {
+        self.scan_visiting(p, list, |_| ())
+    }
+
+    /// [`Field::nearest`], calling `visit` with each object whose tape it runs (not those its
+    /// box skips): what [`crate::cost`] counts. The same scan as every other evaluation (with a
+    /// visitor that does nothing, it compiles to exactly [`Field::scan`]).
+    pub fn nearest_visiting(
+        &self,
+        p: Vec3,
+        list: &[Local],
+        visit: impl FnMut(Local),
+    ) -> (f32, Local) {
+        self.scan_visiting(V3::new(p.x, p.y, p.z), list, visit)
+    }
+
+    #[inline(always)]
+    fn scan_visiting<L: FieldLane>(
+        &self,
+        p: V3<L>,
+        list: &[Local],
+        mut visit: impl FnMut(Local),
+    ) -> (L, L::Who) {
         let zero = L::splat(0.0);
         if let [i] = list {
             // One object: nothing to prune, but its box still tightens a loose bound far away.
+            visit(*i);
             let i = *i as usize;
             let [c, h, shift] = self.boxes[i];
             let q = p + V3::splat(shift);
@@ -227,6 +250,7 @@ impl Field {
             if L::all(out2.cmp_gt(zero) & (best.cmp_le(zero) | out2.cmp_ge(best * best))) {
                 continue;
             }
+            visit(i);
             let at = p + V3::splat(shift);
             let mut d = self.tape(i as usize, at).eval_lanes(at);
             if !self.tight[i as usize] {

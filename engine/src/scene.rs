@@ -41,6 +41,24 @@ pub struct Object {
     /// The tape pruned cell by cell over the object's box (see [`crate::cells`]), where the
     /// shape has enough structure for that to pay.
     pub cells: Option<Arc<crate::cells::Cells>>,
+    /// The level script's `add` call that made the object (`None` for objects built in code,
+    /// such as the procedural level's).
+    pub source: Option<Source>,
+}
+
+/// Where in a level script an object was made: the file, line and column of its `add` call,
+/// shown as `file:line:col` (what `check --objects` and the game's inspect overlay print).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Source {
+    pub file: Arc<str>,
+    pub line: usize,
+    pub col: usize,
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}:{}", self.file, self.line, self.col)
+    }
 }
 
 /// Directional light plus ambient term: `colour × (ambient + diffuse · max(0, n · sun))`.
@@ -286,6 +304,7 @@ pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, 
     let mut object = Object {
         outline: Arc::new(crate::outline::Outline::new(&shape)),
         cells: None,
+        source: None,
         tape: finite.then(|| Arc::new(tape)),
         anchor,
         tight: crate::bounds::distance_above_bounds(&shape),

@@ -161,6 +161,51 @@ pub enum DebugView {
     Objects,
 }
 
+/// Steps per pixel that the steps view shows as full red.
+pub const HEAT_FULL_STEPS: f32 = 64.0;
+/// Objects considered per pixel that the objects view shows as full red.
+pub const HEAT_FULL_OBJECTS: f32 = 16.0;
+
+/// Colour of the debug views' heat maps at `x` in `0..=1` (blue, green, red; linear RGB).
+pub fn heat_color(x: f32) -> glam::Vec3 {
+    shade::heat(x)
+}
+
+/// What a debug view's colours mean, for a legend drawn next to it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Legend {
+    /// A heat map from blue (0) to red (`full` and above) of `what` per pixel.
+    Heat { what: &'static str, full: f32 },
+    /// Named colours.
+    Swatches(&'static [(&'static str, [u8; 3])]),
+}
+
+impl DebugView {
+    /// The legend of this view (`None` for the shaded image).
+    pub fn legend(self) -> Option<Legend> {
+        match self {
+            DebugView::Shaded => None,
+            DebugView::Steps => Some(Legend::Heat {
+                what: "marching steps per pixel",
+                full: HEAT_FULL_STEPS,
+            }),
+            DebugView::Objects => Some(Legend::Heat {
+                what: "objects considered per pixel",
+                full: HEAT_FULL_OBJECTS,
+            }),
+            DebugView::Patches => Some(Legend::Swatches(&[
+                ("green tint: interpolated across a patch", [60, 190, 60]),
+                ("untinted: traced ray by ray", [200, 200, 200]),
+            ])),
+            DebugView::Normals => Some(Legend::Swatches(&[
+                ("normal +x (red)", [255, 128, 128]),
+                ("normal +y (green)", [128, 255, 128]),
+                ("normal +z, up (blue)", [128, 128, 255]),
+            ])),
+        }
+    }
+}
+
 /// Everything that selects how a frame is rendered.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderSettings {

@@ -73,7 +73,7 @@ pub struct Shader<'a> {
 }
 
 /// Blue → green → red ramp for `x ∈ [0, 1]`.
-fn heat(x: f32) -> Vec3 {
+pub fn heat(x: f32) -> Vec3 {
     let x = x.clamp(0.0, 1.0);
     if x < 0.5 {
         Vec3::new(0.0, x * 2.0, 1.0 - x * 2.0)
@@ -253,8 +253,8 @@ impl<'a> Shader<'a> {
                     DebugView::Patches if gb.interpolated[i] => {
                         pack(unpack(c) * 0.5 + Vec3::new(0.0, 0.5, 0.0))
                     }
-                    DebugView::Steps => pack(heat(gb.steps[i] as f32 / 64.0)),
-                    DebugView::Objects => pack(heat(gb.objects[i] as f32 / 16.0)),
+                    DebugView::Steps => pack(heat(gb.steps[i] as f32 / super::HEAT_FULL_STEPS)),
+                    DebugView::Objects => pack(heat(gb.objects[i] as f32 / super::HEAT_FULL_OBJECTS)),
                     _ => c,
                 };
                 px.copy_from_slice(&c.to_le_bytes());

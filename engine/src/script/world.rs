@@ -8,13 +8,14 @@ use super::shapes::{rgb, ScriptShape};
 use super::{Limits, ScriptError};
 use crate::camera::{Camera, CameraPath, Keyframe};
 use crate::render::Quality;
-use crate::scene::{build_object, split_parts, Environment, Fog, Scene};
+use crate::scene::{build_object, split_parts, Environment, Fog, Scene, Source};
 use crate::shape::{Material, Shape};
 use glam::DVec3;
 use rayon::prelude::*;
 use rhai::{Dynamic, Engine, Map, NativeCallContext, Position};
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::sync::Arc;
 
 /// What a running script has built so far.
 pub struct World {
@@ -87,12 +88,20 @@ impl World {
             .objects
             .into_par_iter()
             .with_min_len(64)
-            .map(|(shape, m, at)| build_object(shape, m).map_err(|e| (at, e)))
+            .map(|(shape, m, at)| build_object(shape, m).map(|o| (o, at)).map_err(|e| (at, e)))
             .collect();
         let mut objects = Vec::with_capacity(built.len());
+        let name: Arc<str> = Arc::from(file);
         for b in built {
             match b {
-                Ok(o) => objects.extend(o),
+                Ok((o, at)) => objects.extend(o.map(|mut o| {
+                    o.source = Some(Source {
+                        file: name.clone(),
+                        line: at.line().unwrap_or(0),
+                        col: at.position().unwrap_or(0),
+                    });
+                    o
+                })),
                 Err((at, e)) => return Err(errors::placed(file, at, format!("add: {e}"))),
             }
         }

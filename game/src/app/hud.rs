@@ -25,6 +25,8 @@ pub struct HudView<'a> {
     pub crosshair: bool,
     /// Seconds recorded so far while the camera is being recorded.
     pub recording: Option<f64>,
+    /// The free-fly camera is on (the player and the timer wait).
+    pub flying: bool,
 }
 
 /// Crosshair in the centre, pickups and timer at the top.
@@ -73,7 +75,10 @@ pub fn show(ctx: &egui::Context, v: &HudView) {
     painter.text(
         Pos2::new(rect.right() - 10.0, rect.bottom() - 8.0),
         Align2::RIGHT_BOTTOM,
-        format!("{}   Esc menu · F3 stats · F6 record path", v.level_name),
+        format!(
+            "{}   Esc menu · F3 stats · F4 debug view · F6 record path · I inspect · N fly",
+            v.level_name
+        ),
         FontId::proportional(13.0),
         Color32::from_white_alpha(150),
     );
@@ -84,6 +89,15 @@ pub fn show(ctx: &egui::Context, v: &HudView) {
             format!("● REC {t:.1} s (F6 stops)"),
             FontId::proportional(16.0),
             Color32::from_rgb(255, 80, 70),
+        );
+    }
+    if v.flying {
+        painter.text(
+            Pos2::new(rect.right() - 10.0, rect.top() + 8.0),
+            Align2::RIGHT_TOP,
+            "FREE-FLY (N returns to the player)",
+            FontId::proportional(16.0),
+            Color32::from_rgb(120, 200, 255),
         );
     }
 }

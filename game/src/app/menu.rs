@@ -25,7 +25,8 @@ pub struct MenuInfo<'a> {
     pub settings_path: Option<&'a std::path::Path>,
 }
 
-const DEBUG_VIEWS: [(DebugView, &str); 5] = [
+/// The debug views with their names, in the order the menu lists them and F4 steps through them.
+pub const DEBUG_VIEWS: [(DebugView, &str); 5] = [
     (DebugView::Shaded, "Shaded"),
     (DebugView::Steps, "Step-count heat map"),
     (DebugView::Patches, "Interpolated patches"),

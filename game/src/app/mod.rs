@@ -16,9 +16,12 @@
 
 mod args;
 mod audio;
+mod freefly;
 mod gamepad;
 mod hud;
 mod input;
+mod inspect;
+mod legend;
 mod menu;
 mod reload;
 mod render_thread;
@@ -166,6 +169,26 @@ struct GameApp {
     recorder: Option<(Recorder, PathBuf)>,
     /// `--record-path`: where the first recording goes (the next ones get their own names).
     record_path: Option<PathBuf>,
+    /// The free-fly camera while it is on (N); the player waits where they were.
+    freefly: Option<freefly::FreeFly>,
+    /// The inspect overlay (I).
+    inspector: inspect::Inspector,
+}
+
+/// Keys that act once per press.
+#[derive(Clone, Copy, Debug, Default)]
+struct Pressed {
+    esc: bool,
+    /// Statistics overlay.
+    f3: bool,
+    /// Next debug view.
+    f4: bool,
+    /// Start or stop recording the camera.
+    f6: bool,
+    /// Inspect the object under the crosshair.
+    inspect: bool,
+    /// Free-fly camera.
+    noclip: bool,
 }
 
 impl GameApp {
@@ -232,6 +255,8 @@ impl GameApp {
             measure: Measurements::default(),
             recorder: None,
             record_path: args.record_path.clone(),
+            freefly: None,
+            inspector: inspect::Inspector::default(),
         })
         .map(|mut app| {
             if app.record_path.is_some() {
@@ -278,8 +303,17 @@ impl GameApp {
         (t - self.start).as_secs_f64()
     }
 
-    /// Keyboard and mouse state from egui, plus the one-shot keys (Esc, F3, F6).
-    fn read_egui(&mut self, ctx: &egui::Context) -> (input::Keys, glam::Vec2, bool, bool, bool) {
+    /// The camera the frame is rendered from: the free-fly camera while it is on, else the
+    /// player's eyes.
+    fn camera(&self) -> engine::Camera {
+        match &self.freefly {
+            Some(f) => f.camera(self.settings.fov_deg),
+            None => self.world.camera(self.settings.fov_deg),
+        }
+    }
+
+    /// Keyboard and mouse state from egui, plus the one-shot keys.
+    fn read_egui(&mut self, ctx: &egui::Context) -> (input::Keys, glam::Vec2, Pressed) {
         ctx.input(|i| {
             let down = |keys: &[Key]| keys.iter().any(|k| i.key_down(*k));
             let keys = input::Keys {
@@ -308,13 +342,15 @@ impl GameApp {
                 // A regained focus needs the grab again.
                 self.grabbed = false;
             }
-            (
-                keys,
-                glam::Vec2::new(d.x, d.y),
-                i.key_pressed(Key::Escape),
-                i.key_pressed(Key::F3),
-                i.key_pressed(Key::F6),
-            )
+            let pressed = Pressed {
+                esc: i.key_pressed(Key::Escape),
+                f3: i.key_pressed(Key::F3),
+                f4: i.key_pressed(Key::F4),
+                f6: i.key_pressed(Key::F6),
+                inspect: i.key_pressed(Key::I),
+                noclip: i.key_pressed(Key::N),
+            };
+            (keys, glam::Vec2::new(d.x, d.y), pressed)
         })
     }
 
@@ -424,7 +460,7 @@ impl GameApp {
         let w = ((rect.width() * ppp * scale).round() as u32).clamp(16, 8192);
         let h = ((rect.height() * ppp * scale).round() as u32).clamp(16, 8192);
         let scene = self.world.render_scene();
-        let camera = self.world.camera(self.settings.fov_deg);
+        let camera = self.camera();
         let settings = RenderSettings {
             method: self.settings.effective_method(),
             quality: self.settings.preset.apply(scene.env.quality),
@@ -540,11 +576,33 @@ impl eframe::App for GameApp {
         for n in pad_events.notices {
             self.notices.push(now, n);
         }
-        let (keys, mouse, esc, f3, f6) = self.read_egui(&ctx);
-        if f3 {
+        let (keys, mouse, pressed) = self.read_egui(&ctx);
+        let esc = pressed.esc;
+        if pressed.f3 {
             self.show_stats = !self.show_stats;
         }
-        if f6 {
+        if pressed.f4 {
+            self.settings.debug = legend::next(self.settings.debug);
+            self.save_settings();
+        }
+        if pressed.noclip && self.mode == Mode::Playing {
+            self.freefly = match self.freefly {
+                Some(_) => {
+                    self.notices.push(now, "Back to the player");
+                    None
+                }
+                None => {
+                    self.notices
+                        .push(now, "Free-fly camera: Space rises, Ctrl sinks, N returns");
+                    Some(freefly::FreeFly::from_camera(&self.camera()))
+                }
+            };
+        }
+        if pressed.inspect {
+            let camera = self.camera();
+            self.inspector.toggle(self.world.scene(), &camera);
+        }
+        if pressed.f6 {
             if self.recorder.is_some() {
                 self.stop_recording();
             } else {
@@ -573,9 +631,17 @@ impl eframe::App for GameApp {
                 glam::Vec2::ZERO
             };
             let inp = input::map(&keys, mouse, &pad, &look, dt as f32);
-            let events = self.world.update(&inp, dt);
+            // While flying the simulation waits (the player stays put, the timer stops).
+            let events = match &mut self.freefly {
+                Some(f) => {
+                    f.update(&inp, dt as f32);
+                    Vec::new()
+                }
+                None => self.world.update(&inp, dt),
+            };
+            let camera = self.camera();
             if let Some((rec, _)) = &mut self.recorder {
-                rec.advance(dt, self.world.camera(self.settings.fov_deg));
+                rec.advance(dt, camera);
             }
             self.audio.events(&events);
             if self.world.is_complete() {
@@ -601,6 +667,7 @@ impl eframe::App for GameApp {
                     level_name: &self.source.name(),
                     crosshair: self.mode == Mode::Playing,
                     recording: self.recorder.as_ref().map(|(r, _)| r.seconds()),
+                    flying: self.freefly.is_some(),
                 },
             );
         }
@@ -621,6 +688,12 @@ impl eframe::App for GameApp {
                     gamepads: self.pads.connected(),
                 },
             );
+        }
+        legend::show(&ctx, self.settings.debug);
+        if self.inspector.is_open() {
+            let camera = self.camera();
+            self.inspector
+                .show(&ctx, self.world.scene(), self.world.collider(), &camera);
         }
         if let Some(e) = &self.reload_error {
             hud::reload_error(&ctx, e);
