@@ -163,4 +163,26 @@ mod tests {
         assert!(shares.windows(2).all(|w| w[0] >= w[1]), "{sorted}");
         std::fs::remove_dir_all(&dir).ok();
     }
+
+    #[test]
+    fn every_object_of_every_shipped_level_script_names_its_line() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../levels");
+        let mut levels = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "rhai") {
+                continue;
+            }
+            let level = path.display().to_string();
+            let scene = crate::level::load(&level).unwrap();
+            let lines = std::fs::read_to_string(&path).unwrap().lines().count();
+            for (i, o) in scene.objects().iter().enumerate() {
+                let s = o.source.as_ref().unwrap_or_else(|| panic!("{level}: object {i}"));
+                assert_eq!(&*s.file, level.as_str());
+                assert!(s.line >= 1 && s.line <= lines && s.col >= 1, "{level}: {s}");
+            }
+            levels += 1;
+        }
+        assert!(levels >= 4, "{levels} level scripts in {}", dir.display());
+    }
 }
