@@ -271,10 +271,18 @@ mod tests {
     fn a_pixel_ray_projects_back_to_its_pixel_and_points_behind_do_not_project() {
         let cam = Camera::from_yaw_pitch(DVec3::new(3.0, -2.0, 1.5), 37.0, -12.0, 75.0);
         let view = cam.view(1280, 720);
-        for (x, y) in [(0.5, 0.5), (640.0, 360.0), (1279.5, 719.5), (100.25, 600.75)] {
+        for (x, y) in [
+            (0.5, 0.5),
+            (640.0, 360.0),
+            (1279.5, 719.5),
+            (100.25, 600.75),
+        ] {
             let p = view.dir(x, y) * 7.5;
             let (px, py) = view.project(p, 0.01).unwrap();
-            assert!((px - x).abs() < 1e-2 && (py - y).abs() < 1e-2, "{x},{y} -> {px},{py}");
+            assert!(
+                (px - x).abs() < 1e-2 && (py - y).abs() < 1e-2,
+                "{x},{y} -> {px},{py}"
+            );
         }
         assert_eq!(view.project(-view.forward() * 2.0, 0.01), None);
         assert_eq!(view.project(view.forward() * 0.005, 0.01), None);

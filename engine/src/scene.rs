@@ -286,9 +286,17 @@ pub fn split_parts(
         .collect())
 }
 
-/// One top-level object of `shape`: compiled (which checks it, e.g. its nesting depth), boxed,
-/// outlined and given its cell grid; `None` if its box is empty (nothing to draw).
-pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, ShapeError> {
+/// The top-level objects of `shape`: compiled once (which checks it, e.g. its nesting depth),
+/// boxed, outlined and given their cell grids; none if its box is empty (nothing to draw).
+///
+/// Usually one object. A shape mirrored across planes that its unmirrored part does not cross
+/// (`wall.at(0, 9.5, 0).mirror(false, true, false)`: two walls facing each other) is one object
+/// per mirrored copy, sharing one tape, each with the box of its own copy: the mirror's single box
+/// spans the space between the copies (the colonnade's whole hall), where every step of every ray
+/// would run the tape, while the copies' boxes let the scan skip them there. Each copy's value is
+/// `max(tape, its box's signed distance)`, so their union is the mirror's field or a tighter bound,
+/// never above the true distance (both terms are lower bounds of it).
+pub fn build_object(shape: Shape, material: Material) -> Result<Vec<Object>, ShapeError> {
     let bounds = shape_bounds(&shape);
     let finite = bounds.is_finite();
     let anchor = if finite {
@@ -299,21 +307,83 @@ pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, 
     // Compiling checks the shape whether or not the tape is kept.
     let tape = tape::compile(&shape, anchor)?;
     if bounds.is_empty() {
-        return Ok(None); // e.g. an intersection of disjoint boxes.
+        return Ok(Vec::new()); // e.g. an intersection of disjoint boxes.
     }
-    let mut object = Object {
-        outline: Arc::new(crate::outline::Outline::new(&shape)),
-        cells: None,
-        source: None,
-        tape: finite.then(|| Arc::new(tape)),
-        anchor,
-        tight: crate::bounds::distance_above_bounds(&shape),
-        shape,
-        material,
-        bounds,
+    let copies = if finite {
+        mirrored_copies(&shape)
+    } else {
+        None
     };
-    object.cells = object.grid();
-    Ok(Some(object))
+    let tape = finite.then(|| Arc::new(tape));
+    let outline = Arc::new(crate::outline::Outline::new(&shape));
+    let tight = crate::bounds::distance_above_bounds(&shape);
+    let make = |bounds: Aabb, tight: bool| {
+        let mut object = Object {
+            outline: outline.clone(),
+            cells: None,
+            source: None,
+            tape: tape.clone(),
+            anchor,
+            tight,
+            shape: shape.clone(),
+            material,
+            bounds,
+        };
+        object.cells = object.grid();
+        object
+    };
+    Ok(match copies {
+        // A copy's box is smaller than the mirror's, so the tape may be below its distance.
+        Some(boxes) => boxes.into_iter().map(|b| make(b, false)).collect(),
+        None => vec![make(bounds, tight)],
+    })
+}
+
+/// The world boxes of the copies of a top-level mirror (under materials and translations) whose
+/// unmirrored part lies on the positive side of every plane it is mirrored across, one per copy
+/// (two, four or eight); `None` for any other shape.
+fn mirrored_copies(s: &Shape) -> Option<Vec<Aabb>> {
+    let mut offset = DVec3::ZERO;
+    let mut s = s;
+    let (axes, child) = loop {
+        match s.node() {
+            Node::Material(_, c) => s = c,
+            Node::Translate(o, c) => {
+                offset += *o;
+                s = c;
+            }
+            Node::Mirror(axes, c) => break (*axes, c),
+            _ => return None,
+        }
+    };
+    let cb = shape_bounds(child);
+    if !cb.is_finite() || cb.is_empty() || (0..3).any(|i| axes[i] && cb.lo[i] < 0.0) {
+        return None;
+    }
+    let mut boxes = vec![cb];
+    for (i, &flip) in axes.iter().enumerate() {
+        if flip {
+            let flipped: Vec<Aabb> = boxes
+                .iter()
+                .map(|b| {
+                    let mut f = *b;
+                    f.lo[i] = -b.hi[i];
+                    f.hi[i] = -b.lo[i];
+                    f
+                })
+                .collect();
+            boxes.extend(flipped);
+        }
+    }
+    Some(
+        boxes
+            .into_iter()
+            .map(|b| Aabb {
+                lo: b.lo + offset,
+                hi: b.hi + offset,
+            })
+            .collect(),
+    )
 }
 
 impl Object {

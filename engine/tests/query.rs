@@ -191,3 +191,58 @@ fn queries_through_pruned_cells_equal_the_whole_tapes() {
     assert!(st.built > 100 && st.variants > 1, "{st:?}");
     assert_eq!(whole.pruning_stats().built, 0);
 }
+
+/// Signed distance to an axis-aligned box of half-size `h` centred at `c`, in `f64`.
+fn box_distance(p: DVec3, c: DVec3, h: DVec3) -> f64 {
+    let q = (p - c).abs() - h;
+    q.max(DVec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+#[test]
+fn a_mirror_whose_copies_stand_apart_is_one_object_per_copy_with_the_same_field() {
+    // Two walls facing each other across the plane y = 0, written as one mirrored wall.
+    let half = Vec3::new(3.0, 0.2, 1.5);
+    let wall = Shape::cuboid(half)
+        .unwrap()
+        .translate(DVec3::new(0.0, 4.0, 1.5))
+        .unwrap()
+        .mirror([false, true, false]);
+    let s = scene(vec![wall]);
+    assert_eq!(s.objects().len(), 2);
+    let near = |o: &engine::Object, lo: f64, hi: f64| {
+        (o.bounds.lo.y - lo).abs() < 1e-6 && (o.bounds.hi.y - hi).abs() < 1e-6
+    };
+    let o = s.objects();
+    assert!(
+        (near(&o[0], 3.8, 4.2) && near(&o[1], -4.2, -3.8))
+            || (near(&o[1], 3.8, 4.2) && near(&o[0], -4.2, -3.8)),
+        "{:?}",
+        o.iter().map(|o| o.bounds).collect::<Vec<_>>()
+    );
+    // The field is still the exact distance to the two walls, at points between, inside and
+    // around them.
+    let c = Collider::new(&s);
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..2000 {
+        let p = DVec3::new(next() * 10.0 - 5.0, next() * 12.0 - 6.0, next() * 5.0 - 1.0);
+        let h = half.as_dvec3();
+        let want = box_distance(p, DVec3::new(0.0, 4.0, 1.5), h)
+            .min(box_distance(p, DVec3::new(0.0, -4.0, 1.5), h))
+            .min(SEARCH_RADIUS as f64);
+        let got = c.distance(p.as_vec3()) as f64;
+        assert!((got - want).abs() < 1e-4, "at {p}: {got} against {want}");
+    }
+    // A mirror whose part crosses its plane folds it: that stays one object.
+    let crossing = Shape::cuboid(half)
+        .unwrap()
+        .translate(DVec3::new(0.0, 0.1, 1.5))
+        .unwrap()
+        .mirror([false, true, false]);
+    assert_eq!(scene(vec![crossing]).objects().len(), 1);
+}

@@ -254,7 +254,9 @@ impl<'a> Shader<'a> {
                         pack(unpack(c) * 0.5 + Vec3::new(0.0, 0.5, 0.0))
                     }
                     DebugView::Steps => pack(heat(gb.steps[i] as f32 / super::HEAT_FULL_STEPS)),
-                    DebugView::Objects => pack(heat(gb.objects[i] as f32 / super::HEAT_FULL_OBJECTS)),
+                    DebugView::Objects => {
+                        pack(heat(gb.objects[i] as f32 / super::HEAT_FULL_OBJECTS))
+                    }
                     _ => c,
                 };
                 px.copy_from_slice(&c.to_le_bytes());

@@ -94,7 +94,7 @@ impl World {
         let name: Arc<str> = Arc::from(file);
         for b in built {
             match b {
-                Ok((o, at)) => objects.extend(o.map(|mut o| {
+                Ok((o, at)) => objects.extend(o.into_iter().map(|mut o| {
                     o.source = Some(Source {
                         file: name.clone(),
                         line: at.line().unwrap_or(0),
@@ -103,6 +103,21 @@ impl World {
                     o
                 })),
                 Err((at, e)) => return Err(errors::placed(file, at, format!("add: {e}"))),
+            }
+            // Mirrored copies are objects of their own (see `build_object`).
+            if objects.len() > self.limits.max_objects {
+                let at = objects.last().and_then(|o| o.source.clone());
+                let (line, col) = at.map_or((0, 0), |s| (s.line, s.col));
+                return Err(ScriptError {
+                    file: file.to_string(),
+                    line,
+                    col,
+                    message: format!(
+                        "add: too many objects in the scene (at most {}, counting each \
+                         mirrored copy)",
+                        self.limits.max_objects
+                    ),
+                });
             }
         }
         Ok(Scene::from_objects(objects, self.env))

@@ -64,7 +64,10 @@ mod tests {
     fn starts_at_the_camera_and_flies_along_the_view() {
         let cam = Camera::from_yaw_pitch(DVec3::new(1.0, 2.0, 3.0), 30.0, 20.0, 90.0);
         let mut f = FreeFly::from_camera(&cam);
-        assert!((f.yaw - 30.0).abs() < 1e-3 && (f.pitch - 20.0).abs() < 1e-3, "{f:?}");
+        assert!(
+            (f.yaw - 30.0).abs() < 1e-3 && (f.pitch - 20.0).abs() < 1e-3,
+            "{f:?}"
+        );
         assert!((f.camera(90.0).forward - cam.forward).length() < 1e-5);
         let forward = Input {
             move_axis: Vec2::new(0.0, 1.0),

@@ -8,10 +8,10 @@
 //! pixel at 160x90, measured on a thread of its own so the game never waits for it (tens of
 //! milliseconds on the procedural level); pressing I twice measures the new view.
 
-use engine::cost::{CostConfig, ViewCost};
-use engine::{Camera, Scene};
 use eframe::egui;
 use egui::{Color32, FontId, Pos2, Stroke};
+use engine::cost::{CostConfig, ViewCost};
+use engine::{Camera, Scene};
 use glam::{DVec3, Vec3};
 use std::sync::mpsc::{channel, Receiver};
 use std::sync::Arc;
@@ -198,7 +198,9 @@ fn draw_box(painter: &egui::Painter, rect: egui::Rect, camera: &Camera, lo: DVec
                 continue;
             }
             // Cut the edge at the near plane.
-            let cut = |from: Vec3, to: Vec3, zf: f32, zt: f32| from + (to - from) * ((near - zf) / (zt - zf));
+            let cut = |from: Vec3, to: Vec3, zf: f32, zt: f32| {
+                from + (to - from) * ((near - zf) / (zt - zf))
+            };
             if zp <= near {
                 p = cut(p, q, zp, zq) + f * 1e-4;
             } else if zq <= near {

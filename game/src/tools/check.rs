@@ -78,7 +78,11 @@ fn table(scene: &Scene, cost: &ViewCost, config: &CostConfig, order: Order) -> S
     let sources: Vec<String> = scene
         .objects()
         .iter()
-        .map(|o| o.source.as_ref().map_or_else(|| "(built in code)".into(), |s| s.to_string()))
+        .map(|o| {
+            o.source
+                .as_ref()
+                .map_or_else(|| "(built in code)".into(), |s| s.to_string())
+        })
         .collect();
     let wide = sources.iter().map(|s| s.len()).max().unwrap_or(0).max(6);
     let mut out = String::new();
@@ -177,7 +181,10 @@ mod tests {
             let scene = crate::level::load(&level).unwrap();
             let lines = std::fs::read_to_string(&path).unwrap().lines().count();
             for (i, o) in scene.objects().iter().enumerate() {
-                let s = o.source.as_ref().unwrap_or_else(|| panic!("{level}: object {i}"));
+                let s = o
+                    .source
+                    .as_ref()
+                    .unwrap_or_else(|| panic!("{level}: object {i}"));
                 assert_eq!(&*s.file, level.as_str());
                 assert!(s.line >= 1 && s.line <= lines && s.col >= 1, "{level}: {s}");
             }
