@@ -20,15 +20,15 @@ fn column(h) {
 // An arch spanning one bay: a panel with a round opening, below the beam at z = 6.
 let arch = box(2.0, 0.35, 0.8).at(0, 0, 5.2) - cylinder_y(1.55).at(0, 0, 4.25);
 
-// 14 columns per row, 4 m apart, two rows 12 m apart: one `repeat` node each for columns and arches.
-let columns = column(6.0).repeat(4, 12, 1, 14, 2, 1);
-let arches = arch.repeat(4, 12, 1, 13, 2, 1);
-
-// The beam on the +y row, mirrored onto the -y row.
-let beams = box(27, 0.8, 0.35).at(0, 6, 6.35).mirror(false, true, false);
-
-let stone = smooth_union(smooth_union(columns, beams, 0.3), arches, 0.2);
-add(stone.color(0.86, 0.82, 0.74));
+// The +y row: 14 columns 4 m apart, the arches between them and the beam above, one `repeat`
+// node each for columns and arches, blended into one stone structure and mirrored onto the -y row.
+// (Mirrored as a whole, each row is an object with a box of its own, so rays down the aisle skip
+// both; a blend spanning both rows would be evaluated everywhere between them.)
+let columns = column(6.0).repeat(4, 1, 1, 14, 1, 1).at(0, 6, 0);
+let arches = arch.repeat(4, 1, 1, 13, 1, 1).at(0, 6, 0);
+let beam = box(27, 0.8, 0.35).at(0, 6, 6.35);
+let row = smooth_union(smooth_union(columns, beam, 0.3), arches, 0.2);
+add(row.mirror(false, true, false).color(0.86, 0.82, 0.74));
 
 // ---- benches in every other bay, facing the aisle (one object each, so they cull separately) -----
 fn bench() {
