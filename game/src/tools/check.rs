@@ -31,13 +31,18 @@ pub enum Order {
 
 pub fn run(args: &CheckArgs) -> Result<(), String> {
     let scene = crate::level::load(&args.level)?;
-    println!("{}", summary(&args.level, &scene));
+    let mut text = summary(&args.level, &scene) + "\n";
     if args.objects {
         let config = CostConfig::default();
         let cost = engine::cost::run(&scene, &scene.env.camera, &config);
-        print!("{}", table(&scene, &cost, &config, args.sort));
+        text += &table(&scene, &cost, &config, args.sort);
     }
-    Ok(())
+    // A reader that stops early (`| head`) is not an error.
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(format!("stdout: {e}")),
+        _ => Ok(()),
+    }
 }
 
 /// The one-line summary: objects, nodes, bounds, camera paths.
