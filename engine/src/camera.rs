@@ -197,7 +197,7 @@ impl View {
     /// view direction). For drawing over a frame, e.g. an object's box.
     pub fn project(&self, p: Vec3, near: f32) -> Option<(f32, f32)> {
         let z = p.dot(self.forward);
-        if !(z > near) {
+        if z.is_nan() || z <= near {
             return None;
         }
         let q = p / z;

@@ -4,8 +4,11 @@
 //!
 //! The estimate traces one ray per pixel of a small image of the view (sphere tracing, stopping
 //! where the distance is below the pixel's footprint) through the same field scan the renderer
-//! and the collision queries use ([`Field::nearest_visiting`]), over the objects in the view
-//! frustum, and counts each object whose tape the scan runs, not those its box lets it skip. An
+//! and the collision queries use ([`Field::nearest_visiting`]), over the objects whose boxes the
+//! ray passes through in the order it leaves them (as the marcher's lists are kept; scanned in
+//! index order instead, the first object of the list ran at every step and the procedural
+//! level's ground slab came out at 32 % of the view), and counts each object whose tape the scan
+//! runs, not those its box lets it skip. An
 //! object's node evaluations are those runs times its shape's node count. The renderer's cone
 //! marcher shares most of that work between neighbouring pixels and narrows each quad's list
 //! first, so absolute figures differ from its `evals/px`; what the estimate gives is the ranking
@@ -13,9 +16,10 @@
 //! the scan's visitor is a closure that does nothing there.
 
 use crate::camera::Camera;
-use crate::field::Field;
+use crate::field::{Field, Local};
 use crate::render::Frustum;
 use crate::scene::Scene;
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// How the estimate is made.
@@ -63,6 +67,23 @@ pub struct ViewCost {
 /// Most sphere-tracing steps per ray (a grazing ray that runs out counts what it spent).
 const MAX_STEPS: u32 = 256;
 
+/// Where the ray from the origin along `dir` enters and leaves the box `lo..hi` (`None` if it
+/// misses; an infinite box is all of the ray).
+fn slab(lo: Vec3, hi: Vec3, dir: Vec3) -> Option<(f32, f32)> {
+    let inv = dir.recip();
+    let (a, b) = (lo * inv, hi * inv);
+    let (near, far) = (a.min(b), a.max(b));
+    // NaN (0 · ∞ on an axis the ray runs along, at an infinite box face) means "no limit".
+    let pick = |v: f32, or: f32| if v.is_nan() { or } else { v };
+    let enter = pick(near.x, f32::NEG_INFINITY)
+        .max(pick(near.y, f32::NEG_INFINITY))
+        .max(pick(near.z, f32::NEG_INFINITY));
+    let exit = pick(far.x, f32::INFINITY)
+        .min(pick(far.y, f32::INFINITY))
+        .min(pick(far.z, f32::INFINITY));
+    (enter <= exit).then_some((enter, exit))
+}
+
 /// Estimate what each object of `scene` costs the view from `camera`.
 pub fn run(scene: &Scene, camera: &Camera, config: &CostConfig) -> ViewCost {
     let (w, h) = (config.width.max(1), config.height.max(1));
@@ -77,19 +98,42 @@ pub fn run(scene: &Scene, camera: &Camera, config: &CostConfig) -> ViewCost {
         .bvh()
         .query(|b| frustum.touches(&b.relative_to(origin)), &mut visible);
     let field = Field::compile(scene, origin, &visible);
-    let list = field.all();
+    let n = field.objects.len();
     let footprint = 2.0 * (camera.hfov_deg.to_radians() * 0.5).tan() / w as f32;
     let (runs, steps) = (0..h)
         .into_par_iter()
         .map(|y| {
-            let mut runs = vec![0u64; list.len()];
+            let mut runs = vec![0u64; n];
             let mut steps = 0u64;
+            let mut exits: Vec<(f32, Local)> = Vec::new();
+            let mut list: Vec<Local> = Vec::new();
             for x in 0..w {
                 let dir = view.pixel_dir(x, y);
+                // As the marcher's lists: the objects whose boxes the ray passes through, in the
+                // order the ray leaves them, those it has left dropped as it goes.
+                exits.clear();
+                for (i, b) in field.culling.iter().enumerate() {
+                    if let Some((enter, exit)) = slab(b.lo, b.hi, dir) {
+                        if exit > 0.0 && enter <= far {
+                            exits.push((exit, i as Local));
+                        }
+                    }
+                }
+                exits.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+                list.clear();
+                list.extend(exits.iter().map(|&(_, i)| i));
+                let mut first = 0;
                 let mut t = 0.0f32;
                 for _ in 0..MAX_STEPS {
+                    while first < exits.len() && exits[first].0 < t {
+                        first += 1;
+                    }
+                    if first == list.len() {
+                        break;
+                    }
                     steps += 1;
-                    let (d, _) = field.nearest_visiting(dir * t, &list, |i| runs[i as usize] += 1);
+                    let (d, _) =
+                        field.nearest_visiting(dir * t, &list[first..], |i| runs[i as usize] += 1);
                     if d < footprint * 0.5 * t.max(1e-3) || !d.is_finite() {
                         break;
                     }
@@ -102,7 +146,7 @@ pub fn run(scene: &Scene, camera: &Camera, config: &CostConfig) -> ViewCost {
             (runs, steps)
         })
         .reduce(
-            || (vec![0u64; list.len()], 0),
+            || (vec![0u64; n], 0),
             |(mut a, sa), (b, sb)| {
                 a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
                 (a, sa + sb)
