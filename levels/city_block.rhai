@@ -34,21 +34,21 @@ fn building(hw, hd, h, seed) {
     }
     let rows = floor((h - 2.5) / 3.0).to_int();
     let lit = windows(hw, hd, rows, true) | windows(hd, hw, rows, false);
-    roof.color(tint, tint * 0.95, tint * 0.9) | lit.glow(1.0, 0.88, 0.55)
+    roof.color(tint, tint * 0.95, tint * 0.9) | lit.glow(1, 0.748, 0.263)
 }
 
 // ---- ground, streets and markings ----------------------------------------------------------------
-add(box(60, 60, 0.1).at(0, 0, -0.1).color(0.2, 0.2, 0.22));
+add(box(60, 60, 0.1).at(0, 0, -0.1).color(0.033, 0.033, 0.04));
 let dash = box(1.0, 0.12, 0.02).at(0, 0, 0.02);
-add(dash.repeat(4, 24, 1, 28, 3, 1).color(0.9, 0.85, 0.3));
-add(dash.repeat(4, 24, 1, 28, 3, 1).rotate_z(90).color(0.9, 0.85, 0.3));
+add(dash.repeat(4, 24, 1, 28, 3, 1).color(0.787, 0.692, 0.073));
+add(dash.repeat(4, 24, 1, 28, 3, 1).rotate_z(90).color(0.787, 0.692, 0.073));
 
 // ---- lots ----------------------------------------------------------------------------------------
 for ix in 0..4 {
     for iy in 0..4 {
         let cx = (ix - 1.5) * 24.0;
         let cy = (iy - 1.5) * 24.0;
-        add(round_box(8, 8, 0.15, 0.1).at(cx, cy, 0.15).color(0.55, 0.55, 0.52));
+        add(round_box(8, 8, 0.15, 0.1).at(cx, cy, 0.15).color(0.263, 0.263, 0.233));
         if ix == 1 && iy == 2 {
             continue; // the park, built below
         }
@@ -66,26 +66,26 @@ for ix in 0..4 {
 
 // ---- the park: a lawn, trees in a grid and a fountain --------------------------------------------
 let park = [-12.0, 12.0];
-add(round_box(7.5, 7.5, 0.1, 0.05).at(park[0], park[1], 0.35).color(0.25, 0.5, 0.2));
+add(round_box(7.5, 7.5, 0.1, 0.05).at(park[0], park[1], 0.35).color(0.051, 0.214, 0.033));
 let trunks = cylinder(0.25, 1.6).at(0, 0, 2.0).repeat(5, 5, 1, 3, 3, 1);
 let crowns = smooth_union(sphere(1.5).at(0, 0, 4.2), sphere(1.1).at(0.6, 0.3, 5.1), 0.6).repeat(5, 5, 1, 3, 3, 1);
 let centre_free = box(1.8, 1.8, 10).at(0, 0, 5);
-add((trunks - centre_free).at(park[0], park[1], 0).color(0.4, 0.28, 0.16));
-add((crowns - centre_free).at(park[0], park[1], 0).color(0.2, 0.45, 0.18));
+add((trunks - centre_free).at(park[0], park[1], 0).color(0.133, 0.064, 0.022));
+add((crowns - centre_free).at(park[0], park[1], 0).color(0.033, 0.171, 0.027));
 let basin = smooth_union(torus(1.2, 0.2).at(0, 0, 0.65), cylinder(0.2, 0.6).at(0, 0, 1.0), 0.25);
-add(basin.at(park[0], park[1], 0).color(0.75, 0.75, 0.78));
+add(basin.at(park[0], park[1], 0).color(0.523, 0.523, 0.57));
 
 // ---- lamp posts along the lot edges facing the streets -------------------------------------------
 let post = smooth_union(capsule(0, 0, 0.3, 0, 0, 4.5, 0.08), capsule(0, 0, 4.5, 0.8, 0, 4.7, 0.06), 0.15);
-add(post.repeat(8, 24, 1, 12, 4, 1).at(0, -7.5, 0).color(0.15, 0.15, 0.17));
-add(sphere(0.2).at(0.8, 0, 4.5).repeat(8, 24, 1, 12, 4, 1).at(0, -7.5, 0).glow(1.0, 0.95, 0.7));
+add(post.repeat(8, 24, 1, 12, 4, 1).at(0, -7.5, 0).color(0.02, 0.02, 0.025));
+add(sphere(0.2).at(0.8, 0, 4.5).repeat(8, 24, 1, 12, 4, 1).at(0, -7.5, 0).glow(1, 0.89, 0.448));
 
 // ---- light, camera and the flyover ---------------------------------------------------------------
 sun(-0.6, -1, 1.4);
 ambient(0.25);
 diffuse(0.9);
-background(0.55, 0.65, 0.8);
-fog(0.55, 0.65, 0.8, 0.004);
+background(0.263, 0.38, 0.604);
+fog(0.263, 0.38, 0.604, 0.004);
 quality(#{ max_distance: 400 });
 camera(#{ pos: [-75, -75, 40], look_at: [0, 0, 5], fov: 60 });
 

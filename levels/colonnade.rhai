@@ -3,10 +3,10 @@
 // Z is up, the floor is at z = 0; units are metres.
 
 // ---- floor ---------------------------------------------------------------------------------------
-add(box(30, 10, 0.25).at(0, 0, -0.25).color(0.74, 0.70, 0.62));
+add(box(30, 10, 0.25).at(0, 0, -0.25).color(0.507, 0.448, 0.342));
 // A darker runner down the aisle, and square inlays repeated along it.
-add(box(28, 1.2, 0.02).color(0.42, 0.18, 0.14));
-add(box(0.5, 0.5, 0.03).rotate_z(45).repeat(4, 1, 1, 14, 1, 1).color(0.85, 0.8, 0.6));
+add(box(28, 1.2, 0.02).color(0.147, 0.027, 0.017));
+add(box(0.5, 0.5, 0.03).rotate_z(45).repeat(4, 1, 1, 14, 1, 1).color(0.692, 0.604, 0.319));
 
 // ---- columns, beams and arches (one blended stone structure) -------------------------------------
 // A column of height h standing on z = 0: shaft with a base and a capital blended in.
@@ -28,7 +28,7 @@ let arches = arch.repeat(4, 12, 1, 13, 2, 1);
 let beams = box(27, 0.8, 0.35).at(0, 6, 6.35).mirror(false, true, false);
 
 let stone = smooth_union(smooth_union(columns, beams, 0.3), arches, 0.2);
-add(stone.color(0.86, 0.82, 0.74));
+add(stone.color(0.711, 0.638, 0.507));
 
 // ---- benches in every other bay, facing the aisle (one object each, so they cull separately) -----
 fn bench() {
@@ -39,38 +39,39 @@ fn bench() {
 for i in 0..6 {
     let x = -20.0 + 8.0 * i;
     for side in [-1, 1] {
-        add(bench().at(x, side * 4.6, 0).color(0.45, 0.3, 0.2));
+        add(bench().at(x, side * 4.6, 0).color(0.171, 0.073, 0.033));
     }
 }
 
 // ---- roof with coffers ---------------------------------------------------------------------------
 let roof = box(28, 10, 0.3).at(0, 0, 7.0);
 let coffers = round_box(1.5, 1.5, 0.2, 0.1).at(0, 0, 6.7).repeat(4, 4, 1, 13, 3, 1);
-add(smooth_subtract(roof, coffers, 0.1).color(0.78, 0.74, 0.66));
+add(smooth_subtract(roof, coffers, 0.1).color(0.57, 0.507, 0.393));
 
 // ---- side walls with round-topped windows --------------------------------------------------------
 let window = smooth_union(box(0.9, 0.6, 1.2).at(0, 0, 2.8), cylinder_y(0.9).at(0, 0, 4.0) & box(0.9, 0.6, 0.9).at(0, 0, 4.0), 0.05);
 let windows = window.repeat(4, 1, 1, 13, 1, 1).at(0, 9.5, 0);
 let wall = box(28, 0.3, 3.5).at(0, 9.5, 3.5);
-add(subtract(wall, windows).mirror(false, true, false).color(0.7, 0.62, 0.52));
+add(subtract(wall, windows).mirror(false, true, false).color(0.448, 0.342, 0.233));
 
 // ---- lamps hanging from the ceiling along the aisle ---------------------------------------------
 let chain = capsule(0, 0, 5.7, 0, 0, 6.7, 0.03);
-add(chain.repeat(8, 1, 1, 7, 1, 1).color(0.2, 0.2, 0.2));
-add(sphere(0.3).at(0, 0, 5.5).repeat(8, 1, 1, 7, 1, 1).glow(1.0, 0.85, 0.5));
+add(chain.repeat(8, 1, 1, 7, 1, 1).color(0.033, 0.033, 0.033));
+add(sphere(0.3).at(0, 0, 5.5).repeat(8, 1, 1, 7, 1, 1).glow(1, 0.692, 0.214));
 
 // ---- fountain in the middle (the walk goes around it) --------------------------------------------
 let basin = smooth_union(torus(1.6, 0.3).at(0, 0, 0.3), cylinder(1.6, 0.08).at(0, 0, 0.08), 0.2);
 let spout = smooth_union(cylinder(0.25, 0.5).at(0, 0, 0.5), sphere(0.4).at(0, 0, 1.1), 0.3);
-add(basin.color(0.8, 0.78, 0.72));
-add(spout.color(0.3, 0.5, 0.7));
+add(basin.color(0.604, 0.57, 0.477));
+add(spout.color(0.073, 0.214, 0.448));
 
 // ---- light and camera ----------------------------------------------------------------------------
-sun(-0.4, -1, 1.6);
+// A low sun from the -y side: shafts of light through the windows and arches across the floor.
+sun(-0.35, -1, 0.5);
 ambient(0.3);
 diffuse(0.8);
-background(0.12, 0.1, 0.09);
-fog(0.12, 0.1, 0.09, 0.01);
+background(0.013, 0.01, 0.009);
+fog(0.013, 0.01, 0.009, 0.01);
 quality(#{ max_distance: 150 });
 camera(#{ pos: [-29, -2.5, 2.2], look_at: [0, 0, 3], fov: 70 });
 

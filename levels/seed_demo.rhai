@@ -12,6 +12,8 @@ sun(-1, -1.3, 1);
 ambient(0.2);
 diffuse(1.0);
 background(25.0 / 255.0, 25.0 / 255.0, 25.0 / 255.0);
+// The reference look: no shadows or occlusion, linear brightness written as it is.
+lighting(#{ shadows: false, ao: false, srgb: false });
 quality(#{ eps_scale: 1.0, eps_min: 0.001, max_steps: 100, max_distance: 400.0 });
 
 // "orbit": eight keyframes on a horizontal circle of radius 200 around the object, starting at the

@@ -9,7 +9,7 @@ let count = 20000;
 // (about one object per 6 square metres).
 let half = (count.to_float() * 6.0).sqrt() / 2.0 + 5.0;
 
-add(box(half + 5.0, half + 5.0, 0.5).at(0, 0, -0.5).color(0.55, 0.53, 0.5));
+add(box(half + 5.0, half + 5.0, 0.5).at(0, 0, -0.5).color(0.263, 0.243, 0.214));
 
 // A small linear congruential generator (the ZX81's, which fits 32-bit integers): the same plaza
 // every time.
@@ -44,8 +44,8 @@ for i in 0..count {
 sun(-0.5, -0.8, 1.2);
 ambient(0.3);
 diffuse(0.8);
-background(0.6, 0.7, 0.85);
-fog(0.6, 0.7, 0.85, 0.01);
+background(0.319, 0.448, 0.692);
+fog(0.319, 0.448, 0.692, 0.01);
 quality(#{ max_distance: 300 });
 camera(#{ pos: [0, 0, 1.7], look_at: [30, 12, 1.2], fov: 70 });
 spawn_at(0, 0, 0, -68);

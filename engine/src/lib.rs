@@ -41,6 +41,8 @@ pub mod wide16;
 
 pub use camera::{Camera, CameraPath, Keyframe, View};
 pub use field::Field;
-pub use render::{render, DebugView, Frame, Method, Preset, Quality, RenderSettings, Stats};
+pub use render::{
+    render, DebugView, EffectChoice, Effects, Frame, Method, Preset, Quality, RenderSettings, Stats,
+};
 pub use scene::{Environment, Fog, Lighting, Object, Scene};
 pub use shape::{Axis, Material, Shape, ShapeError};

@@ -43,13 +43,28 @@ pub struct Object {
     pub cells: Option<Arc<crate::cells::Cells>>,
 }
 
-/// Directional light plus ambient term: `colour × (ambient + diffuse · max(0, n · sun))`.
+/// Directional light plus ambient term, in linear light:
+/// `colour × min(1, ambient · ao + diffuse · shadow · max(0, n · sun)) + emissive · colour`, where `shadow`
+/// (sun visibility, soft) and `ao` (ambient occlusion) are 1 where those effects are off. With
+/// `srgb` the result is encoded to sRGB for display; without it (the seed demo's look) the linear
+/// value is written as it is.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Lighting {
     /// Unit direction toward the light.
     pub sun: Vec3,
     pub ambient: f32,
     pub diffuse: f32,
+    /// The level's own choice of shadows, occlusion and anti-aliasing (`None`: the preset's).
+    pub choice: crate::render::EffectChoice,
+    /// Penumbra width per unit of distance from the occluder (the shadow ray's `k` is its inverse).
+    pub softness: f32,
+    /// How far shadow rays look for occluders (world units).
+    pub shadow_distance: f32,
+    /// How far along the normal occlusion is sampled (world units), and how dark it gets.
+    pub ao_distance: f32,
+    pub ao_strength: f32,
+    /// Encode the linear result to sRGB (else write linear values, the seed demo's look).
+    pub srgb: bool,
 }
 
 impl Default for Lighting {
@@ -58,6 +73,12 @@ impl Default for Lighting {
             sun: Vec3::new(-1.0, -1.3, 1.0).normalize(),
             ambient: 0.2,
             diffuse: 1.0,
+            choice: crate::render::EffectChoice::default(),
+            softness: 0.05,
+            shadow_distance: 60.0,
+            ao_distance: 0.6,
+            ao_strength: 1.0,
+            srgb: true,
         }
     }
 }

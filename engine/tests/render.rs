@@ -64,6 +64,7 @@ fn draw_view(
         method,
         quality: scene.env.quality,
         debug,
+        ..RenderSettings::default()
     };
     let mut frame = Frame::new(w, h);
     render(scene, camera, &settings, &mut frame).expect("renders");

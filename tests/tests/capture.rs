@@ -24,6 +24,7 @@ fn settings(scene: &Scene, method: Method) -> CaptureSettings {
     CaptureSettings {
         method,
         quality: scene.env.quality,
+        effects: engine::Effects::default(),
         width: SIZE.0,
         height: SIZE.1,
     }
@@ -508,6 +509,7 @@ fn a_replayed_recording_renders_the_recorded_cameras_at_their_times() {
     let settings = CaptureSettings {
         method: Method::ConeLerp,
         quality: scene.env.quality,
+        effects: engine::Effects::default(),
         width: 64,
         height: 36,
     };

@@ -22,6 +22,7 @@ mod march;
 mod prefetch;
 pub mod preset;
 mod shade;
+pub mod srgb;
 
 use crate::camera::Camera;
 use crate::field::Field;
@@ -161,12 +162,90 @@ pub enum DebugView {
     Objects,
 }
 
+/// The lighting effects a frame draws (all off by default: plain `ambient + diffuse` lighting,
+/// one sample per pixel).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(default)]
+pub struct Effects {
+    /// Soft sun shadows.
+    pub shadows: bool,
+    /// Ambient occlusion.
+    pub ao: bool,
+    /// Silhouette anti-aliasing.
+    pub aa: bool,
+}
+
+impl Effects {
+    /// What a level gets when neither a preset nor the level itself chooses: shadows and
+    /// occlusion on, anti-aliasing off.
+    pub const LEVEL_DEFAULT: Effects = Effects {
+        shadows: true,
+        ao: true,
+        aa: false,
+    };
+
+    /// "shadows ao aa" as words, `-` for none.
+    pub fn describe(self) -> String {
+        let on: Vec<&str> = [(self.shadows, "shadows"), (self.ao, "ao"), (self.aa, "aa")]
+            .into_iter()
+            .filter_map(|(b, n)| b.then_some(n))
+            .collect();
+        if on.is_empty() {
+            "-".into()
+        } else {
+            on.join("+")
+        }
+    }
+}
+
+/// A partial choice of [`Effects`] (a level's, or the command line's): each `Some` wins over what
+/// it is laid over.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(default)]
+pub struct EffectChoice {
+    pub shadows: Option<bool>,
+    pub ao: Option<bool>,
+    pub aa: Option<bool>,
+}
+
+impl EffectChoice {
+    /// `base` with this choice's settings in place of its own.
+    pub fn over(self, base: Effects) -> Effects {
+        Effects {
+            shadows: self.shadows.unwrap_or(base.shadows),
+            ao: self.ao.unwrap_or(base.ao),
+            aa: self.aa.unwrap_or(base.aa),
+        }
+    }
+
+    /// This choice, and `other`'s where this one has none.
+    pub fn or(self, other: EffectChoice) -> EffectChoice {
+        EffectChoice {
+            shadows: self.shadows.or(other.shadows),
+            ao: self.ao.or(other.ao),
+            aa: self.aa.or(other.aa),
+        }
+    }
+
+    /// The effects a frame of `scene` draws: the command line's `self` over the level's choice over
+    /// the preset's effects (or [`Effects::LEVEL_DEFAULT`] without a preset).
+    pub fn resolve(self, scene: &Scene, preset: Option<Preset>) -> Effects {
+        let base = preset.map_or(Effects::LEVEL_DEFAULT, Preset::effects);
+        self.over(scene.env.lighting.choice.over(base))
+    }
+}
+
 /// Everything that selects how a frame is rendered.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderSettings {
     pub method: Method,
     pub quality: Quality,
     pub debug: DebugView,
+    pub effects: Effects,
 }
 
 /// A rendered image with its depth and object buffers.
@@ -494,11 +573,44 @@ pub fn render(
         .bvh()
         .query(|b| frustum.touches(&b.relative_to(origin)), &mut visible);
     let field = Field::compile(scene, origin, &visible);
+
+    // Occluders: what can shadow or occlude a visible point, visible or not.
+    let effects = settings.effects;
+    let lighting = &scene.env.lighting;
+    let lit = effects.shadows || effects.ao;
+    let occluders = lit.then(|| {
+        let sweep =
+            (-lighting.sun * lighting.shadow_distance * effects.shadows as u8 as f32).as_dvec3();
+        let grow = (lighting.ao_distance * 1.5) as f64 + 1e-3;
+        let mut ids = Vec::new();
+        scene.bvh().query(
+            |b| {
+                let swept = crate::bounds::Aabb {
+                    lo: b.lo.min(b.lo + sweep),
+                    hi: b.hi.max(b.hi + sweep),
+                }
+                .expand(grow);
+                frustum.touches(&swept.relative_to(origin))
+            },
+            &mut ids,
+        );
+        Field::compile(scene, origin, &ids)
+    });
     let cull_ms = start.elapsed().as_secs_f64() * 1e3;
 
     let tile = q.tile as usize;
     let band_px = tile * w as usize;
-    let shader = shade::Shader::new(scene, &field, settings.debug);
+    let shader = shade::Shader::new(scene, &field, settings.debug, effects);
+    let light = occluders.as_ref().map(|f| march::light::Light {
+        field: f,
+        sun: lighting.sun,
+        shadows: effects.shadows,
+        ao: effects.ao,
+        k: 1.0 / lighting.softness.max(1e-3),
+        distance: lighting.shadow_distance,
+        ao_distance: lighting.ao_distance,
+        ao_strength: lighting.ao_strength,
+    });
     let ctx = march::FrameCtx {
         field: &field,
         shader: &shader,
@@ -510,6 +622,7 @@ pub fn render(
             settings.debug,
             DebugView::Steps | DebugView::Patches | DebugView::Objects
         ),
+        light,
     };
     // Each band's slice of the depth and object buffers (empty slices for an image-only frame).
     fn bands<T>(buf: &mut [T], band_px: usize, count: usize) -> Vec<&mut [T]> {

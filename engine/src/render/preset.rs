@@ -19,7 +19,7 @@
 //! patches (lowest mismatch on `proc:1`). `max_steps` above 64 and `patch_normal_dot` in 0.5–0.99
 //! changed nothing measurable. Frame times are in the doc (noisy: a shared 2-core machine).
 
-use super::{Method, Quality};
+use super::{Effects, Method, Quality};
 
 /// A named quality level.
 #[derive(
@@ -72,6 +72,23 @@ impl Preset {
             patch_max,
             patch_normal_dot,
             ..base
+        }
+    }
+
+    /// The lighting effects this preset draws (a level's own choice wins over them).
+    pub fn effects(self) -> Effects {
+        match self {
+            Preset::Low => Effects::default(),
+            Preset::Medium | Preset::High => Effects {
+                shadows: true,
+                ao: true,
+                aa: false,
+            },
+            Preset::Ultra => Effects {
+                shadows: true,
+                ao: true,
+                aa: true,
+            },
         }
     }
 

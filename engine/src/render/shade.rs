@@ -1,11 +1,14 @@
-//! Flat shading and the debug views.
+//! Lighting, output encoding and the debug views.
 //!
-//! Lighting is `colour × min(1, ambient + diffuse · max(0, n · sun)) + emissive · colour`, then exponential
-//! fog by distance, clamped and truncated to 8 bits (no gamma), as in the seed demo. The marcher lights
-//! each pixel it traces with [`Shader::surface`], or a packet's pixels with [`Shader::surface_lanes`]
-//! and [`pack_lanes`] (the same lane code), so a patch's corners are lit once and the patch
-//! interpolates their colours, as the seed demo does; [`Shader::resolve_tile`] then copies a tile's
-//! RGBA8 rows, depth and object ids into the frame, or draws a counter-based debug view.
+//! Lighting is `colour × min(1, ambient · ao + diffuse · shadow · max(0, n · sun)) + emissive · colour`
+//! in linear light, then exponential fog by distance, then (unless the level keeps the seed demo's
+//! linear look) the sRGB encoding of [`super::srgb`], clamped and truncated to 8 bits. `shadow` and
+//! `ao` come from the marcher's shadow rays and occlusion samples ([`super::march`]), 1 where those
+//! effects are off; emissive surfaces are not shadowed. The marcher lights each pixel it traces
+//! with [`Shader::surface`], or a packet's pixels with [`Shader::surface_lanes`] and [`pack_lanes`]
+//! (the same lane code), so a patch's corners are lit once and the patch interpolates their
+//! (encoded) colours, as the seed demo does; [`Shader::resolve_tile`] then copies a tile's RGBA8
+//! rows, depth and object ids into the frame, or draws a counter-based debug view.
 
 use super::lanes::{Packet, MAX_LANES};
 use super::march::GBuffer;
@@ -21,12 +24,18 @@ use wide::{f32x16, f32x4, f32x8, i32x16, i32x4, i32x8};
 pub trait ShadeLane: Lane {
     /// `2^self` for an integral `self` in `[-126, 127]`.
     fn pow2i(self) -> Self;
+    /// `f` applied to every lane.
+    fn map(self, f: impl Fn(f32) -> f32) -> Self;
 }
 
 impl ShadeLane for f32 {
     #[inline(always)]
     fn pow2i(self) -> f32 {
         f32::from_bits(((self as i32 + 127) as u32) << 23)
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> f32 {
+        f(self)
     }
 }
 
@@ -36,6 +45,10 @@ macro_rules! shade_lane {
             #[inline(always)]
             fn pow2i(self) -> $t {
                 bytemuck::cast((self.round_int() + $i::splat(127)) << 23u32)
+            }
+            #[inline(always)]
+            fn map(self, f: impl Fn(f32) -> f32) -> $t {
+                $t::from(self.to_array().map(f))
             }
         }
     };
@@ -65,6 +78,8 @@ pub fn exp<L: ShadeLane>(x: L) -> L {
 
 pub struct Shader<'a> {
     lighting: Lighting,
+    /// Does the frame draw shadows and occlusion (else both factors are 1)?
+    pub effects: super::Effects,
     /// What a miss shows: the background, or the fog colour with fog.
     pub sky: Vec3,
     fog: Option<Fog>,
@@ -129,12 +144,24 @@ pub struct TileOut<'b> {
 }
 
 impl<'a> Shader<'a> {
-    pub fn new(scene: &Scene, field: &'a Field, debug: DebugView) -> Shader<'a> {
+    pub fn new(
+        scene: &Scene,
+        field: &'a Field,
+        debug: DebugView,
+        effects: super::Effects,
+    ) -> Shader<'a> {
+        let lighting = scene.env.lighting;
+        let sky = match scene.env.fog {
+            Some(f) => f.color,
+            None => scene.env.background,
+        };
         Shader {
-            lighting: scene.env.lighting,
-            sky: match scene.env.fog {
-                Some(f) => f.color,
-                None => scene.env.background,
+            lighting,
+            effects,
+            sky: if lighting.srgb {
+                sky.to_array().map(super::srgb::encode).into()
+            } else {
+                sky
             },
             fog: scene.env.fog,
             field,
@@ -147,26 +174,53 @@ impl<'a> Shader<'a> {
         self.fog.filter(|_| self.debug != DebugView::Normals)
     }
 
-    /// Colour of a traced surface point of object `who` with normal `n` at ray distance `t` (or the
-    /// normal as a colour, in the normals debug view).
+    /// Colour of a traced surface point of object `who` with normal `n` at ray distance `t`, in
+    /// sun visibility `shadow` and ambient visibility `ao` (or the normal as a colour, in the normals
+    /// debug view), encoded for display.
     #[inline]
-    pub fn surface(&self, who: crate::field::Local, n: Vec3, t: f32) -> Vec3 {
+    pub fn surface(&self, who: crate::field::Local, n: Vec3, t: f32, shadow: f32, ao: f32) -> Vec3 {
         let m = &self.field.objects[who as usize].material;
         let v = |p: Vec3| V3::new(p.x, p.y, p.z);
-        let c = self.surface_lanes(v(m.color), m.emissive, v(n), t);
+        let c = self.surface_lanes(v(m.color), m.emissive, v(n), t, (shadow, ao));
         Vec3::new(c.x, c.y, c.z)
     }
 
-    /// [`Shader::surface`] for one point per lane, given each lane's material colour and emission:
-    /// the same operations in the same order, so every lane equals the scalar colour bit for bit.
+    /// [`Shader::surface`] for one point per lane, given each lane's material colour and emission
+    /// and its `(shadow, ao)`: the same operations in the same order, so every lane equals the
+    /// scalar colour bit for bit.
     #[inline(always)]
-    pub fn surface_lanes<L: ShadeLane>(&self, color: V3<L>, emissive: L, n: V3<L>, t: L) -> V3<L> {
-        self.fogged_lanes(self.lit_lanes(color, emissive, n), t)
+    pub fn surface_lanes<L: ShadeLane>(
+        &self,
+        color: V3<L>,
+        emissive: L,
+        n: V3<L>,
+        t: L,
+        light: (L, L),
+    ) -> V3<L> {
+        self.display_lanes(self.fogged_lanes(self.lit_lanes(color, emissive, n, light), t))
     }
 
-    /// The lit colour of a surface before fog (or the normal as a colour, in the normals view).
+    /// A linear colour as the frame shows it: sRGB-encoded (with half a level for rounding), or as
+    /// it is for a level with the linear look and in the normals view.
     #[inline(always)]
-    pub fn lit_lanes<L: ShadeLane>(&self, color: V3<L>, emissive: L, n: V3<L>) -> V3<L> {
+    pub fn display_lanes<L: ShadeLane>(&self, c: V3<L>) -> V3<L> {
+        if !self.lighting.srgb || self.debug == DebugView::Normals {
+            return c;
+        }
+        let e = super::srgb::encode;
+        V3::new(c.x.map(e), c.y.map(e), c.z.map(e))
+    }
+
+    /// The lit colour of a surface before fog (or the normal as a colour, in the normals view), with
+    /// shadow estimate `shadow` (see [`super::march::light::visibility`]) and ambient visibility `ao`.
+    #[inline(always)]
+    pub fn lit_lanes<L: ShadeLane>(
+        &self,
+        color: V3<L>,
+        emissive: L,
+        n: V3<L>,
+        (shadow, ao): (L, L),
+    ) -> V3<L> {
         let k = L::splat;
         if self.debug == DebugView::Normals {
             return V3::new(
@@ -177,7 +231,13 @@ impl<'a> Shader<'a> {
         }
         let l = &self.lighting;
         let sun = V3::new(k(l.sun.x), k(l.sun.y), k(l.sun.z));
-        let b = (k(l.ambient) + k(l.diffuse) * n.dot(sun).max(k(0.0))).min(k(1.0));
+        let b = if self.effects.shadows || self.effects.ao {
+            let sun_light = super::march::light::visibility(shadow);
+            (k(l.ambient) * ao + k(l.diffuse) * sun_light * n.dot(sun).max(k(0.0))).min(k(1.0))
+        } else {
+            // (The seed demo's expression, kept as it was so its images stay bit for bit.)
+            (k(l.ambient) + k(l.diffuse) * n.dot(sun).max(k(0.0))).min(k(1.0))
+        };
         color * (b + emissive)
     }
 

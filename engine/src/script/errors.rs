@@ -162,6 +162,7 @@ const USAGE: &[&str] = &[
     "diffuse(d)",
     "background(r, g, b)",
     "fog(r, g, b, density)",
+    "lighting(#{ shadows: bool, ao: bool, aa: bool, softness: s, shadow_distance: d, ao_distance: d, ao_strength: a, srgb: bool })",
     "path(name, [#{ pos: [x, y, z], look_at: [x, y, z] }, ...])",
     "quality(#{ max_distance: d, eps_min: e, max_steps: n, eps_scale: s })",
 ];

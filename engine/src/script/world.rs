@@ -159,6 +159,16 @@ fn register_lighting(engine: &mut Engine, world: &SharedWorld) {
         },
     );
     let w = world.clone();
+    engine.register_fn("lighting", move |m: Dynamic| -> RResult<()> {
+        let m = args::map(&m, "lighting", LIGHTING_KEYS)?;
+        let mut l = w.borrow().env.lighting;
+        for (k, v) in &m {
+            set_lighting(&mut l, k, v)?;
+        }
+        w.borrow_mut().env.lighting = l;
+        Ok(())
+    });
+    let w = world.clone();
     engine.register_fn("ambient", move |a: Dynamic| -> RResult<()> {
         w.borrow_mut().env.lighting.ambient = ranged(&a, "ambient", "level", 0.0, 10.0)?;
         Ok(())
@@ -306,6 +316,36 @@ fn camera_path(keys: &Dynamic) -> RResult<CameraPath> {
         path.keys.push(Keyframe { position, target });
     }
     Ok(path)
+}
+
+/// Keys accepted by `lighting(#{...})`.
+const LIGHTING_KEYS: &[&str] = &[
+    "shadows",
+    "ao",
+    "aa",
+    "softness",
+    "shadow_distance",
+    "ao_distance",
+    "ao_strength",
+    "srgb",
+];
+
+/// Set one lighting field (`shadows`, `ao` and `aa` are the level's choice over any preset).
+fn set_lighting(l: &mut crate::scene::Lighting, key: &str, v: &Dynamic) -> RResult<()> {
+    let f = |lo, hi| ranged(v, "lighting", key, lo, hi);
+    let b = || args::flag(v, "lighting", key);
+    match key {
+        "shadows" => l.choice.shadows = Some(b()?),
+        "ao" => l.choice.ao = Some(b()?),
+        "aa" => l.choice.aa = Some(b()?),
+        "softness" => l.softness = f(0.001, 1.0)?,
+        "shadow_distance" => l.shadow_distance = f(0.01, 1e5)?,
+        "ao_distance" => l.ao_distance = f(0.001, 100.0)?,
+        "ao_strength" => l.ao_strength = f(0.0, 4.0)?,
+        "srgb" => l.srgb = b()?,
+        _ => return fail(format!("lighting: unknown key '{key}'")),
+    }
+    Ok(())
 }
 
 /// Keys accepted by `quality(#{...})`: the fields of [`Quality`].

@@ -59,6 +59,8 @@ pub struct PlayArgs {
     /// (in the window F6 starts and stops a recording; headless, every frame step is recorded).
     #[arg(long)]
     pub record_path: Option<PathBuf>,
+    #[command(flatten)]
+    pub effects: crate::tools::effects::EffectArgs,
 }
 
 pub(super) fn parse_preset(s: &str) -> Result<Preset, String> {

@@ -1,4 +1,4 @@
-//! The Esc menu: resume, render method, quality preset, resolution scale, field of view, mouse
+//! The Esc menu: resume, render method, quality preset, lighting effects, resolution scale, field of view, mouse
 //! sensitivity, invert Y, volume, debug views, a new procedural level, and quit.
 //!
 //! [`show`] edits a [`Settings`] in place and returns what the player asked for; the app compares the
@@ -23,6 +23,8 @@ pub struct MenuInfo<'a> {
     pub level: &'a str,
     pub procedural: bool,
     pub settings_path: Option<&'a std::path::Path>,
+    /// The effects frames are drawn with now.
+    pub effects: engine::Effects,
 }
 
 const DEBUG_VIEWS: [(DebugView, &str); 5] = [
@@ -78,6 +80,8 @@ pub fn show(ctx: &egui::Context, s: &mut Settings, info: &MenuInfo) -> Option<Me
                             }
                         });
                     ui.end_row();
+
+                    super::lighting_menu::rows(ui, &mut s.effects, info.effects);
 
                     ui.label("Resolution scale");
                     ui.horizontal(|ui| {

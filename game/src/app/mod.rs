@@ -19,6 +19,7 @@ mod audio;
 mod gamepad;
 mod hud;
 mod input;
+mod lighting_menu;
 mod menu;
 mod reload;
 mod render_thread;
@@ -187,6 +188,7 @@ impl GameApp {
         if let Some(s) = args.scale {
             settings.resolution_scale = Some(s);
         }
+        settings.effects = args.effects.choice().or(settings.effects);
         let ctx = cc.egui_ctx.clone();
         ctx.set_visuals(egui::Visuals::dark());
         let renderer = RenderThread::start(args.threads, move || ctx.request_repaint())?;
@@ -429,6 +431,7 @@ impl GameApp {
             method: self.settings.effective_method(),
             quality: self.settings.preset.apply(scene.env.quality),
             debug: self.settings.debug,
+            effects: (self.settings.effects).resolve(&scene, Some(self.settings.preset)),
         };
         let key = ViewKey {
             camera,
@@ -633,6 +636,8 @@ impl eframe::App for GameApp {
             Mode::Menu => {
                 let level = self.source.name();
                 let path = self.store.path().map(|p| p.to_path_buf());
+                let effects = (self.settings.effects)
+                    .resolve(&self.world.render_scene(), Some(self.settings.preset));
                 let action = menu::show(
                     &ctx,
                     &mut self.settings,
@@ -640,6 +645,7 @@ impl eframe::App for GameApp {
                         level: &level,
                         procedural: matches!(self.source, LevelSource::Procedural(_)),
                         settings_path: path.as_deref(),
+                        effects,
                     },
                 );
                 self.apply_settings_changes();

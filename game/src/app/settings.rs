@@ -1,4 +1,4 @@
-//! Player settings that persist between runs: render method and quality preset, resolution scale,
+//! Player settings that persist between runs: render method and quality preset, lighting effects, resolution scale,
 //! field of view, mouse and stick sensitivity, invert Y, volume and the debug view.
 //!
 //! They are stored as JSON in the user's config directory (`directories::ProjectDirs`). Loading never
@@ -18,6 +18,8 @@ pub struct Settings {
     pub method: Option<Method>,
     /// `None` renders at the preset's resolution scale.
     pub resolution_scale: Option<f32>,
+    /// Shadows, occlusion and anti-aliasing: each `None` follows the level, else the preset.
+    pub effects: engine::EffectChoice,
     /// Horizontal field of view, degrees.
     pub fov_deg: f32,
     /// Degrees of turn per pixel of mouse motion.
@@ -41,6 +43,7 @@ impl Default for Settings {
             preset: Preset::default(),
             method: None,
             resolution_scale: None,
+            effects: engine::EffectChoice::default(),
             fov_deg: 90.0,
             mouse_sensitivity: 0.12,
             stick_look_speed: 180.0,

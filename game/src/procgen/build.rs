@@ -30,11 +30,18 @@ pub struct Builder {
     pub pickups: Vec<DVec3>,
 }
 
+/// A material of display colour `c` (the palettes are written as sRGB, as a colour picker shows
+/// them; the renderer lights in linear light).
 fn material(c: [f32; 3], emissive: f32) -> Material {
     Material {
-        color: Vec3::from(c),
+        color: Vec3::from(c.map(linear)),
         emissive,
     }
+}
+
+/// The linear value of an sRGB channel.
+pub fn linear(c: f32) -> f32 {
+    engine::render::srgb::decode_exact(c as f64) as f32
 }
 
 /// Box between two corners.

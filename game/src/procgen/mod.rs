@@ -42,13 +42,14 @@ pub fn generate(seed: u64) -> Result<Scene, String> {
     let cam_pos = spawn - ahead * back + DVec3::new(0.0, 0.0, 2.6);
     let camera = Camera::look_at(cam_pos, spawn + ahead * 14.0 + DVec3::Z * 1.6, 75.0);
 
-    let sky = Vec3::new(0.56, 0.68, 0.86);
+    let sky = Vec3::new(0.56, 0.68, 0.86).map(build::linear);
     let mut env = Environment {
         camera,
         lighting: Lighting {
             sun: Vec3::new(-0.45, -0.7, 1.2).normalize(),
             ambient: 0.35,
             diffuse: 0.8,
+            ..Lighting::default()
         },
         background: sky,
         fog: Some(Fog {

@@ -72,6 +72,8 @@ pub struct CaptureArgs {
     /// Relative change of the median treated as run-to-run noise by `--baseline`, in percent.
     #[arg(long, default_value_t = 5.0)]
     pub noise_pct: f64,
+    #[command(flatten)]
+    pub effects: super::effects::EffectArgs,
 }
 
 pub fn parse_preset(s: &str) -> Result<Preset, String> {
@@ -193,6 +195,7 @@ impl Capture {
         let settings = CaptureSettings {
             method: args.method.unwrap_or(method),
             quality,
+            effects: args.effects.choice().resolve(&scene, args.preset),
             width: scaled(args.size.0),
             height: scaled(args.size.1),
         };

@@ -18,6 +18,8 @@ use std::fmt::Write as _;
 pub struct CaptureSettings {
     pub method: Method,
     pub quality: Quality,
+    /// Shadows, occlusion and anti-aliasing.
+    pub effects: engine::Effects,
     /// Size of the rendered image.
     pub width: u32,
     pub height: u32,
@@ -105,6 +107,7 @@ pub fn capture(
     let rs = RenderSettings {
         method: settings.method,
         quality: settings.quality,
+        effects: settings.effects,
         ..RenderSettings::default()
     };
     let mut frame = Frame::new(settings.width, settings.height);
@@ -189,6 +192,7 @@ impl Summary {
 pub fn settings_json(settings: &CaptureSettings, threads: usize) -> Value {
     json!({
         "method": settings.method.name(),
+        "effects": settings.effects,
         "width": settings.width,
         "height": settings.height,
         "threads": threads,

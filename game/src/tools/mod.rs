@@ -3,6 +3,7 @@
 
 pub mod capture;
 pub mod check;
+pub mod effects;
 pub mod frametime;
 pub mod metrics;
 pub mod plot;

@@ -1,17 +1,22 @@
 //! `render LEVEL`: render frames headlessly from the level's camera, write a PNG and a stats JSON.
 
+use super::effects::EffectArgs;
 use super::metrics::median;
 use clap::Args;
-use engine::{render, DebugView, Frame, Method, RenderSettings, Stats};
+use engine::{render, DebugView, Frame, Method, Preset, RenderSettings, Stats};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// Level script (`levels/*.rhai`) or `proc:SEED`.
     pub level: String,
-    /// sphere | relaxed | cone | cone-lerp
-    #[arg(long, default_value = "cone-lerp", value_parser = parse_method)]
-    pub method: Method,
+    /// sphere | relaxed | cone | cone-lerp (default: the preset's, else cone-lerp).
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    /// low | medium | high | ultra: the preset's knobs and effects at the size given (default:
+    /// the level's knobs).
+    #[arg(long, value_parser = super::capture::parse_preset)]
+    pub preset: Option<Preset>,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -34,6 +39,8 @@ pub struct RenderArgs {
     /// the same, the speed is not.
     #[arg(long, default_value = "on", value_parser = parse_switch, action = clap::ArgAction::Set)]
     pub prune: bool,
+    #[command(flatten)]
+    pub effects: EffectArgs,
 }
 
 /// `on` or `off`.
@@ -109,10 +116,15 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     }
     let scene = crate::level::load(&args.level)?.with_pruning(args.prune);
     let pool = pool(args.threads)?;
+    let base = scene.env.quality;
+    let method = args
+        .method
+        .unwrap_or(args.preset.map_or(Method::ConeLerp, Preset::method));
     let settings = RenderSettings {
-        method: args.method,
-        quality: scene.env.quality,
+        method,
+        quality: args.preset.map_or(base, |p| p.apply(base)),
         debug: args.debug.unwrap_or_default(),
+        effects: args.effects.choice().resolve(&scene, args.preset),
     };
     // The image is all this tool writes out.
     let mut frame = Frame::image_only(args.size.0, args.size.1);
@@ -127,9 +139,10 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let last = all[all.len() - 1];
     let med = median(&ms);
     println!(
-        "{} {} {}x{} threads={} frames={}: median {:.2} ms, {:.3} SDF evals/pixel, {:.3} steps/pixel, {:.1}% interpolated, {} of {} objects visible",
+        "{} {} {} {}x{} threads={} frames={}: median {:.2} ms, {:.3} SDF evals/pixel, {:.3} steps/pixel, {:.1}% interpolated, {} of {} objects visible",
         args.level,
-        args.method,
+        method,
+        settings.effects.describe(),
         args.size.0,
         args.size.1,
         last.threads,
@@ -160,7 +173,9 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         );
         let json = serde_json::json!({
             "level": args.level,
-            "method": args.method.name(),
+            "method": method.name(),
+            "preset": args.preset.map(|p| p.name()),
+            "effects": settings.effects,
             "width": args.size.0,
             "height": args.size.1,
             "threads": last.threads,
@@ -203,7 +218,8 @@ mod tests {
         let stats = dir.join("s.json");
         let args = RenderArgs {
             level: level.display().to_string(),
-            method: Method::Cone,
+            method: Some(Method::Cone),
+            preset: None,
             size: (48, 27),
             threads: Some(2),
             frames: 3,
@@ -211,6 +227,7 @@ mod tests {
             stats: Some(stats.clone()),
             debug: None,
             prune: true,
+            effects: EffectArgs::default(),
         };
         run(&args).unwrap();
         let s: serde_json::Value =

@@ -25,6 +25,10 @@ pub struct GBuffer {
     pub(super) point: Vec<Vec3>,
     pub(super) normal: Vec<Vec3>,
     pub(super) color: Vec<Vec3>,
+    /// Shadow estimate and ambient visibility of the traced pixels (for the patch tests).
+    pub(super) light: Vec<(f32, f32)>,
+    /// The tile's occluders (objects of the occluders' field), when it draws shadows or occlusion.
+    pub(super) occluders: super::light::Occluders,
     pub steps: Vec<u16>,
     pub interpolated: Vec<bool>,
     /// Objects still considered when the pixel was resolved.
@@ -99,6 +103,8 @@ impl GBuffer {
             point: vec![Vec3::ZERO; n],
             normal: vec![Vec3::ZERO; n],
             color: vec![Vec3::ZERO; n],
+            light: vec![(super::light::CLEAR, 1.0); n],
+            occluders: Default::default(),
             steps: vec![0; n],
             interpolated: vec![false; n],
             objects: vec![0; n],
@@ -131,6 +137,7 @@ impl GBuffer {
             point: &mut self.point[..n],
             normal: &mut self.normal[..n],
             color: &mut self.color[..n],
+            light: &mut self.light[..n],
             steps: &mut self.steps[..n],
             objects: &mut self.objects[..n],
             done: &mut self.done,
@@ -155,6 +162,7 @@ pub(super) struct Columns<'g> {
     point: &'g mut [Vec3],
     normal: &'g mut [Vec3],
     color: &'g mut [Vec3],
+    light: &'g mut [(f32, f32)],
     steps: &'g mut [u16],
     objects: &'g mut [u16],
     done: &'g mut Flags,
@@ -221,8 +229,8 @@ impl<'a> Recorder<'a> {
     }
 
     /// Record pixel `i`'s trace: its hit distance and object (`rgba` is its colour; a miss shows
-    /// the sky) and the steps it took. `surface` gives a hit's point, normal and colour, asked
-    /// for only where patches will read them.
+    /// the sky) and the steps it took. `surface` gives a hit's point, normal, colour and
+    /// `(shadow, ao)`, asked for only where patches will read them.
     #[inline(always)]
     pub(super) fn record(
         &self,
@@ -231,7 +239,7 @@ impl<'a> Recorder<'a> {
         hit: Option<(f32, Local)>,
         rgba: u32,
         steps: u32,
-        surface: impl FnOnce() -> (Vec3, Vec3, Vec3),
+        surface: impl FnOnce() -> (Vec3, Vec3, Vec3, (f32, f32)),
     ) {
         g.done.set(i);
         if self.counters {
@@ -246,7 +254,7 @@ impl<'a> Recorder<'a> {
             return;
         };
         if self.lerp {
-            (g.point[i], g.normal[i], g.color[i]) = surface();
+            (g.point[i], g.normal[i], g.color[i], g.light[i]) = surface();
         }
         if self.aux {
             g.object[i] = self.field.objects[who as usize].scene_id;

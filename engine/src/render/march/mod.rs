@@ -144,6 +144,7 @@
 
 mod cone;
 mod gbuffer;
+pub mod light;
 mod packet;
 mod patch;
 mod ray;
@@ -202,6 +203,8 @@ pub struct FrameCtx<'a> {
     pub aux: bool,
     /// Does a debug view read the per-pixel counters (steps, objects, interpolated)?
     pub counters: bool,
+    /// Shadows and occlusion, if the frame draws either.
+    pub light: Option<light::Light<'a>>,
 }
 
 /// The objects a group of tiles can see (narrowed once from the whole field for the group's
@@ -334,6 +337,21 @@ impl FrameCtx<'_> {
             // Every ray misses (no debug view counts them): the tile is all sky.
             m.gb.sky_only = true;
             return m.stats;
+        }
+        if let Some(light) = &self.light {
+            // Hits are on the tile's objects, inside its cone between its span's ends.
+            let q = &self.quality;
+            let s = cone::hit_slope(tile.s, self.view.pixel_size, q.eps_scale);
+            let near = span.t / (1.0 + tile.s * tile.s).sqrt();
+            let cone =
+                patch::cone_box(tile.dir, s, q.eps_min, near, span.t_far.min(q.max_distance));
+            let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+            for &i in &m.lists.arena[span.list.clone()] {
+                let b = &self.field.culling[i as usize];
+                (lo, hi) = (lo.min(b.lo), hi.max(b.hi));
+            }
+            let hits = (lo.max(cone.lo), hi.min(cone.hi));
+            light.occluders(hits, &mut m.gb.occluders);
         }
         match self.method {
             Method::Sphere | Method::Relaxed => {

@@ -147,6 +147,8 @@ pub(super) struct Hit {
     pub(super) point: Vec3,
     pub(super) normal: Vec3,
     pub(super) color: Vec3,
+    /// Sun and ambient visibility.
+    pub(super) light: (f32, f32),
 }
 
 impl Marcher<'_, '_> {
@@ -306,12 +308,26 @@ impl Marcher<'_, '_> {
         // Light every lane (misses are ignored), with each lane's material.
         let lanes =
             |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
+        let (nrm, rt) = (lanes(&normal), L::load(&rays.rt));
+        let light = if self.ctx.light.is_some() && rays.found != 0 {
+            // Shadows and occlusion of the hits that are not emissive.
+            let dir = V3::new(
+                L::load(&rays.dir[0]),
+                L::load(&rays.dir[1]),
+                L::load(&rays.dir[2]),
+            );
+            let hit = rwho.cmp_lt(L::splat(NO_HIT as f32)) & emissive.cmp_le(L::splat(0.0));
+            self.light_lanes(dir * rt, nrm, rt, hit)
+        } else {
+            (L::splat(super::light::CLEAR), L::splat(1.0))
+        };
         let lit = self
             .ctx
             .shader
-            .surface_lanes(color, emissive, lanes(&normal), L::load(&rays.rt));
+            .surface_lanes(color, emissive, nrm, rt, light);
         let rgba = pack_lanes(lit);
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
+        let light = (light.0.lanes(), light.1.lanes());
         let mut rec = Recorder::new(self.ctx, self.sky, span);
         rec.lerp &= todo.read_back;
         let ray_steps = L::load(&rays.steps).trunc_lanes();
@@ -377,7 +393,8 @@ impl Marcher<'_, '_> {
                 let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
                 let normal = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
                 let color = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
-                (dir * rays.rt[k], normal, color)
+                let light = (light.0.as_ref()[k], light.1.as_ref()[k]);
+                (dir * rays.rt[k], normal, color, light)
             };
             rec.record(g, i, hit(k), rgba[k], ray_steps[k] as u32, surface);
         }

@@ -6,6 +6,7 @@
 
 use super::cone::{hit_slope, Quad, Span};
 use super::gbuffer::fill;
+use super::light;
 use super::{Marcher, IOTA, IOTA8, MAX_LANES, NO_HIT};
 use crate::bounds::{Aabb, Aabb32};
 use crate::field::Local;
@@ -95,7 +96,7 @@ fn fog_plane_row(
         let k = <f32x8 as Packet>::load(&IOTA) + s(8.0 * j as f32);
         let len = (s(q0) + k * (s(q1) + k * s(q2))).sqrt();
         let t = (len / (s(g0) + s(dg) * k)).max(s(near)).min(s(far));
-        let px = pack_lanes(shader.fogged_lanes(lit, t));
+        let px = pack_lanes(shader.display_lanes(shader.fogged_lanes(lit, t)));
         out.copy_from_slice(&px[..out.len()]);
     }
 }
@@ -118,7 +119,7 @@ struct Corners {
 /// The box around the cone of unit axis `dir` and radius `a·s + pad` at `a` along it, for `a` in
 /// `[near, far]` (the box of its two end discs).
 #[inline]
-fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
+pub(super) fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
     // A disc of radius ρ around `c`, perpendicular to `dir`, reaches `ρ·√(1 − dir_i²)` along axis i.
     let spread = (Vec3::ONE - dir * dir)
         .max(Vec3::ZERO)
@@ -139,6 +140,36 @@ fn cone_box(dir: Vec3, s: f32, pad: f32, near: f32, far: f32) -> Aabb32 {
 /// Proved patches' corner normals agree to this dot product (about 0.8°) and their hit points lie
 /// on one plane within twice the hit epsilon plus this fraction of the diagonal: one flat face.
 const PROVED_NORMAL_DOT: f32 = 0.9999;
+
+/// A patch's corners must agree in sun visibility and in ambient visibility to this much (a tenth
+/// of the range: a penumbra's gradient passes, a shadow's edge does not).
+const LIGHT_AGREE: f32 = 0.1;
+
+/// A shadow estimate at least this far above full light ([`light::CLEAR`] at most) says the ray
+/// kept well clear of every occluder.
+const CLEAR_MARGIN: f32 = 1.5;
+
+/// May a patch interpolate between traced pixels of these `(shadow estimate, ambient visibility)`?
+/// Their occlusion must agree to [`LIGHT_AGREE`], and either every shadow ray kept clear of the
+/// occluders, or none did and their sun visibilities agree to [`LIGHT_AGREE`]: a clear corner
+/// beside one that passed near an occluder, even a lit one, says a shadow's edge may pass between
+/// them (a thin shadow can cross a patch between four lit corners: the one that grazed it tells).
+fn lights_agree(l: &[(f32, f32)]) -> bool {
+    let spread = |f: &dyn Fn(&(f32, f32)) -> f32| {
+        let (lo, hi) = l
+            .iter()
+            .map(f)
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        hi - lo
+    };
+    if spread(&|l| l.1) > LIGHT_AGREE {
+        return false;
+    }
+    let clear = l.iter().filter(|l| l.0 >= CLEAR_MARGIN).count();
+    clear == l.len() || (clear == 0 && spread(&|l| light::visibility(l.0)) <= LIGHT_AGREE)
+}
 const PROVED_SLACK: f32 = 1e-3;
 
 impl Marcher<'_, '_> {
@@ -214,6 +245,9 @@ impl Marcher<'_, '_> {
         if normals.iter().any(|m| m.dot(n0) < normal_dot) {
             return None;
         }
+        if !lights_agree(&at.map(|i| g.light[i])) {
+            return None;
+        }
         let pts = at.map(|i| g.point[i]);
         let ts = at.map(|i| g.t[i]);
         let n = (normals[0] + normals[1] + normals[2] + normals[3]).normalize_or_zero();
@@ -247,8 +281,11 @@ impl Marcher<'_, '_> {
         if let Some((cx, cy)) = centre {
             match self.pixel(cx, cy, span) {
                 Some(h) if h.who == c.who => {
+                    let l = &self.gb.light;
+                    let five = [l[c.at[0]], l[c.at[1]], l[c.at[2]], l[c.at[3]], h.light];
                     if (h.point - c.p0).dot(c.n).abs() > c.tol
                         || h.normal.dot(c.n0) < q.patch_normal_dot
+                        || !lights_agree(&five)
                     {
                         return false;
                     }
@@ -270,6 +307,12 @@ impl Marcher<'_, '_> {
     /// hits the face there: at the plane's depth, with the face's colour (the corners', which
     /// differ at most by their normals' rounding, interpolated).
     pub(super) fn proved_patch(&mut self, quad: &Quad, span: &Span) -> bool {
+        if self.ctx.light.as_ref().is_some_and(|l| l.shadows) {
+            // The proof is of what the quad sees, not of what shadows it: a column's shadow can
+            // cross the face between four lit corners. Such quads split into patches, whose
+            // corners are nearer together.
+            return false;
+        }
         let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
             return false;
         };
@@ -361,7 +404,11 @@ impl Marcher<'_, '_> {
         let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, fog)| {
             let m = self.ctx.field.objects[who as usize].material;
             let v = |c: Vec3| V3::new(c.x, c.y, c.z);
-            let lit = self.ctx.shader.lit_lanes(v(m.color), m.emissive, v(n));
+            let (sh, ao) = self.gb.light[at[0]];
+            let lit = self
+                .ctx
+                .shader
+                .lit_lanes(v(m.color), m.emissive, v(n), (sh, ao));
             let lit = Vec3::new(lit.x, lit.y, lit.z);
             let weight = |t: f32| crate::render::shade::exp(-fog.density * t);
             let corner = ts.map(weight);

@@ -202,6 +202,21 @@ impl Marcher<'_, '_> {
         }
     }
 
+    /// `(shadow, ao)` of one hit point of object `who` (on the lanes of a four-lane packet, the
+    /// other three idle): 1 and 1 without those effects and for emissive objects.
+    pub(super) fn light_point(&mut self, who: Local, p: Vec3, n: Vec3, t: f32) -> (f32, f32) {
+        if self.ctx.light.is_none() || self.ctx.field.objects[who as usize].material.emissive > 0.0
+        {
+            return (super::light::CLEAR, 1.0);
+        }
+        use crate::primitive::f32x4;
+        use crate::render::lanes::Packet;
+        let v = |a: Vec3| V3::new(f32x4::splat(a.x), f32x4::splat(a.y), f32x4::splat(a.z));
+        let first = f32x4::from([0.0, 1.0, 2.0, 3.0]).cmp_lt(f32x4::splat(1.0));
+        let (s, a) = self.light_lanes(v(p), v(n), f32x4::splat(t), first);
+        (s.lanes()[0], a.lanes()[0])
+    }
+
     /// The hit of traced pixel `i` (tile index), `None` for a miss.
     #[inline(always)]
     fn traced(&self, i: usize) -> Option<Hit> {
@@ -213,6 +228,7 @@ impl Marcher<'_, '_> {
             point: g.point[i],
             normal: g.normal[i],
             color: g.color[i],
+            light: g.light[i],
         })
     }
 
@@ -236,16 +252,28 @@ impl Marcher<'_, '_> {
         self.stats.traced += 1;
         let hit = hit.map(|(t, _, who)| {
             let normal = self.normal(dir * t, dir, who);
+            let light = self.light_point(who, dir * t, normal, t);
             Hit {
                 t,
                 who,
                 point: dir * t,
                 normal,
-                color: self.ctx.shader.surface(who, normal, t),
+                color: self.ctx.shader.surface(who, normal, t, light.0, light.1),
+                light,
             }
         });
         let rgba = hit.map_or(self.sky, |h| pack(h.color));
-        let surface = || hit.map_or(Default::default(), |h| (h.point, h.normal, h.color));
+        let surface = || {
+            hit.map_or(
+                (
+                    Vec3::ZERO,
+                    Vec3::ZERO,
+                    Vec3::ZERO,
+                    (super::light::CLEAR, 1.0),
+                ),
+                |h| (h.point, h.normal, h.color, h.light),
+            )
+        };
         let at = hit.map(|h| (h.t, h.who));
         let rec = Recorder::new(self.ctx, self.sky, span);
         rec.record(&mut self.gb.columns(), i, at, rgba, steps, surface);

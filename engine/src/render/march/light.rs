@@ -1,0 +1,309 @@
+//! Sun shadows and ambient occlusion at traced hit points, on the packet's SIMD lanes.
+//!
+//! **Occluders.** What shadows a point can be outside the view (a column behind the camera casts
+//! onto the floor in front of it), so shadow rays and occlusion samples run on a second field,
+//! compiled over every object whose box swept toward the sun by the shadow distance (and grown by
+//! the occlusion distance) touches the view frustum. Each tile keeps, from that field, the objects
+//! whose box meets the box of where the tile's hits can be (its objects' boxes within its cone)
+//! swept toward the sun: a slab test of the segment `[0, distance] · sun` against the occluder's box
+//! grown by the hits' box, one per object of the field and tile (`proc:1`: 418 objects, about 40 per
+//! tile).
+//!
+//! **Shadow rays.** From a hit point moved off the surface by a few hit epsilons, toward the sun:
+//! sphere-traced, with the soft-shadow estimate Inigo Quilez popularised, `min(k · d / t)` over the
+//! samples (`k` the inverse of the level's softness: the penumbra widens by `softness` per unit of
+//! distance from the occluder), smoothed by `3x² − 2x³`. A ray stops once fully shadowed, past the
+//! shadow distance, or after [`SHADOW_STEPS`]. Points facing away from the sun, emissive ones and
+//! ones fogged to within half a level of the fog skip it. All the lit lanes of a packet march
+//! together, each half of the lanes skipped once its rays are done ([`Packet::scan_active`]).
+//!
+//! **Occlusion.** [`AO_SAMPLES`] samples along the normal at `h = distance · i / n`; each sample
+//! that the field finds nearer than `h` to something adds its blocked fraction `(h − d) / h`, the
+//! nearer samples weighing more (`2^−i`); `ao = 1 − strength · mean`. Bounded: four evaluations a
+//! point.
+//!
+//! Both factors are stored with each traced pixel, and patches interpolate them from their corners
+//! only where the corners agree (see [`super::patch`]).
+
+use super::{Marcher, IOTA};
+use crate::field::{Field, Local};
+use crate::primitive::{f32x16, f32x4, f32x8, V3};
+use crate::render::lanes::Packet;
+use crate::render::lanes::MAX_LANES;
+use glam::Vec3;
+
+/// Most steps of one shadow ray.
+pub(super) const SHADOW_STEPS: u32 = 48;
+
+/// Occlusion samples along the normal.
+pub(super) const AO_SAMPLES: u32 = 4;
+
+/// A shadow ray is done once its estimate falls below this (fully shadowed after smoothing).
+const DARK: f32 = 0.002;
+
+/// The shadow estimate is kept up to this (1 is fully lit): a ray that stayed twice as far from
+/// every occluder as full light needs is *clear*, and patches whose corners are all clear are
+/// taken to be lit throughout (see [`super::patch`]).
+pub(super) const CLEAR: f32 = 2.0;
+
+/// Sun visibility of a shadow estimate (`3x² − 2x³` of it, clamped to `[0, 1]`).
+#[inline(always)]
+pub fn visibility<L: crate::primitive::Lane>(res: L) -> L {
+    let x = res.clamp(0.0, 1.0);
+    x * x * (L::splat(3.0) - L::splat(2.0) * x)
+}
+
+/// The frame's inputs of shadows and occlusion.
+pub struct Light<'a> {
+    /// The occluders' field (same origin as the frame's field).
+    pub field: &'a Field,
+    /// Unit direction toward the sun.
+    pub sun: Vec3,
+    pub shadows: bool,
+    pub ao: bool,
+    /// The penumbra estimate's `k` (1 / softness).
+    pub k: f32,
+    pub distance: f32,
+    pub ao_distance: f32,
+    pub ao_strength: f32,
+}
+
+/// A tile's occluders: those shadow rays can meet (with the box around them, where the rays
+/// stop), and those near enough to occlude.
+#[derive(Default)]
+pub(super) struct Occluders {
+    pub(super) shadow: Vec<Local>,
+    pub(super) bounds: (Vec3, Vec3),
+    pub(super) near: Vec<Local>,
+}
+
+impl Light<'_> {
+    /// The objects of the occluders' field that can shadow or occlude a point of the box `hits`,
+    /// into `out`.
+    pub(super) fn occluders(&self, hits: (Vec3, Vec3), out: &mut Occluders) {
+        out.shadow.clear();
+        out.near.clear();
+        out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        let grow = Vec3::splat(self.ao_distance + 1e-3);
+        let (lo, hi) = (hits.0 - grow, hits.1 + grow);
+        if !(lo.cmple(hi).all()) {
+            return;
+        }
+        let tiny = 1e-30;
+        let away = |c: f32| if c.abs() < tiny { tiny } else { c };
+        let inv = Vec3::new(
+            1.0 / away(self.sun.x),
+            1.0 / away(self.sun.y),
+            1.0 / away(self.sun.z),
+        );
+        for (i, b) in self.field.culling.iter().enumerate() {
+            if self.ao && b.lo.cmple(hi).all() && b.hi.cmpge(lo).all() {
+                out.near.push(i as Local);
+            }
+            if !self.shadows {
+                continue;
+            }
+            // The occluder meets the hits' box swept along `s · sun`, `s ∈ [0, distance]`, where
+            // the segment meets the occluder's box grown by the hits' box.
+            let (a, c) = ((b.lo - hi) * inv, (b.hi - lo) * inv);
+            let (near, far) = (a.min(c).max_element(), a.max(c).min_element());
+            if near <= far && far >= 0.0 && near <= self.distance {
+                out.shadow.push(i as Local);
+                out.bounds = (out.bounds.0.min(b.lo), out.bounds.1.max(b.hi));
+            }
+        }
+    }
+}
+
+impl Marcher<'_, '_> {
+    /// The shadow estimate (up to [`CLEAR`]; [`visibility`] turns it into sun visibility) and the
+    /// ambient visibility of the points `p` (normals `n`, ray distances `t`) in the lanes of `lit`
+    /// (a lane mask: hits that are not emissive); [`CLEAR`] and 1 elsewhere and for effects that
+    /// are off.
+    ///
+    /// The lit lanes are first gathered into as few lanes as hold them (a packet's lit hits are
+    /// often a few of its sixteen: patch corners ride with cached pixels): `proc:1` 1.67 → X
+    /// evaluations per pixel with occlusion alone.
+    pub(super) fn light_lanes<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
+        let one = L::splat(1.0);
+        if self.ctx.light.is_none() {
+            return (L::splat(CLEAR), one);
+        }
+        let bits = lit.bitmask();
+        let count = bits.count_ones() as usize;
+        if count == 0 {
+            return (L::splat(CLEAR), one);
+        }
+        if count == L::N {
+            return self.light_dense(p, n, t, lit);
+        }
+        // Gather the lit lanes, light them densely, scatter back.
+        let arr = |v: L| -> [f32; MAX_LANES] {
+            let mut a = [0.0; MAX_LANES];
+            a[..L::N].copy_from_slice(v.lanes().as_ref());
+            a
+        };
+        let (px, py, pz, nx, ny, nz, tt) = (
+            arr(p.x),
+            arr(p.y),
+            arr(p.z),
+            arr(n.x),
+            arr(n.y),
+            arr(n.z),
+            arr(t),
+        );
+        let mut idx = [0usize; MAX_LANES];
+        let mut g = [[0.0f32; MAX_LANES]; 7];
+        let mut b = bits;
+        let mut j = 0;
+        while b != 0 {
+            let i = b.trailing_zeros() as usize;
+            b &= b - 1;
+            idx[j] = i;
+            for (c, src) in [&px, &py, &pz, &nx, &ny, &nz, &tt].into_iter().enumerate() {
+                g[c][j] = src[i];
+            }
+            j += 1;
+        }
+        // Spare lanes repeat the first lit one (and are not lit).
+        for c in 0..7 {
+            let first = g[c][0];
+            g[c][count..].fill(first);
+        }
+        let (sh, ao) = match count {
+            ..=4 => self.light_gathered::<f32x4>(&g, count),
+            5..=8 => self.light_gathered::<f32x8>(&g, count),
+            _ => self.light_gathered::<f32x16>(&g, count),
+        };
+        let (mut so, mut ao_out) = ([CLEAR; MAX_LANES], [1.0f32; MAX_LANES]);
+        for (j, &i) in idx[..count].iter().enumerate() {
+            so[i] = sh[j];
+            ao_out[i] = ao[j];
+        }
+        (L::load(&so), L::load(&ao_out))
+    }
+
+    /// [`Marcher::light_lanes`] of the first `count` points of the gathered columns `g` (point,
+    /// normal, distance), on lanes `M`.
+    fn light_gathered<M: Packet>(
+        &mut self,
+        g: &[[f32; MAX_LANES]; 7],
+        count: usize,
+    ) -> ([f32; MAX_LANES], [f32; MAX_LANES]) {
+        let v =
+            |a: usize, b: usize, c: usize| V3::new(M::load(&g[a]), M::load(&g[b]), M::load(&g[c]));
+        let lit = M::load(&IOTA).cmp_lt(M::splat(count as f32));
+        let (s, a) = self.light_dense(v(0, 1, 2), v(3, 4, 5), M::load(&g[6]), lit);
+        let out = |x: M| {
+            let mut o = [1.0; MAX_LANES];
+            o[..M::N].copy_from_slice(x.lanes().as_ref());
+            o
+        };
+        (out(s), out(a))
+    }
+
+    /// [`Marcher::light_lanes`] without gathering.
+    fn light_dense<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
+        let k = L::splat;
+        let one = k(1.0);
+        let Some(light) = &self.ctx.light else {
+            return (k(CLEAR), one);
+        };
+        let occ = std::mem::take(&mut self.gb.occluders);
+        let q = self.ctx.quality;
+        // Off the surface by a few hit epsilons (a hit is within one of it, on either side).
+        let eps = (t * k(self.ctx.view.pixel_size * q.eps_scale)).max(k(q.eps_min));
+        let mut lit = lit;
+        // Lanes fogged to within half a level of the fog show no shadow or occlusion.
+        if let Some(f) = self.ctx.shader.fog() {
+            let seen = crate::render::shade::exp(-k(f.density) * t);
+            lit = lit & seen.cmp_gt(k(0.5 / 255.0));
+        }
+        let shadow = if light.shadows {
+            self.shadow_lanes(light, &occ, p + n * (eps * k(4.0)), n, eps, lit)
+        } else {
+            k(CLEAR)
+        };
+        let ao = if light.ao {
+            self.ao_lanes(light, &occ.near, p, n, lit)
+        } else {
+            one
+        };
+        self.gb.occluders = occ;
+        (shadow, ao)
+    }
+
+    /// The soft-shadow estimate of rays from `o` toward the sun, in the lanes of `lit` that face it.
+    fn shadow_lanes<L: Packet>(
+        &mut self,
+        light: &Light,
+        occ: &Occluders,
+        o: V3<L>,
+        n: V3<L>,
+        eps: L,
+        lit: L,
+    ) -> L {
+        let k = L::splat;
+        let list = &occ.shadow[..];
+        let sun = V3::new(k(light.sun.x), k(light.sun.y), k(light.sun.z));
+        let mut active = lit & n.dot(sun).cmp_gt(k(0.0));
+        let mut res = k(CLEAR);
+        let mut s = eps * k(2.0);
+        // A ray is done where it leaves the box around its occluders (the slab it leaves first).
+        let (lo, hi) = occ.bounds;
+        let exit = |o: L, lo: f32, hi: f32, d: f32| {
+            if d.abs() < 1e-20 {
+                k(f32::INFINITY)
+            } else {
+                (k(if d > 0.0 { hi } else { lo }) - o) * k(1.0 / d)
+            }
+        };
+        let out = exit(o.x, lo.x, hi.x, light.sun.x)
+            .min(exit(o.y, lo.y, hi.y, light.sun.y))
+            .min(exit(o.z, lo.z, hi.z, light.sun.z));
+        let (kk, far) = (k(light.k), out.min(k(light.distance)));
+        for _ in 0..SHADOW_STEPS {
+            let bits = active.bitmask();
+            if bits == 0 {
+                break;
+            }
+            let (d, _, _, lanes) = L::scan_active(light.field, o + sun * s, None, list, bits);
+            self.stats.evals += lanes;
+            res = L::select(active, res.min(kk * d / s), res);
+            s = s + d.max(eps);
+            active = active & res.cmp_gt(k(DARK)) & s.cmp_lt(far);
+        }
+        L::select(
+            lit & n.dot(sun).cmp_gt(k(0.0)),
+            res.clamp(0.0, CLEAR),
+            k(CLEAR),
+        )
+    }
+
+    /// Ambient visibility of `p` (normal `n`) in the lanes of `lit`.
+    fn ao_lanes<L: Packet>(
+        &mut self,
+        light: &Light,
+        list: &[Local],
+        p: V3<L>,
+        n: V3<L>,
+        lit: L,
+    ) -> L {
+        let k = L::splat;
+        let bits = lit.bitmask();
+        if bits == 0 {
+            return k(1.0);
+        }
+        let (mut occ, mut w, mut total) = (k(0.0), 1.0, 0.0);
+        for i in 1..=AO_SAMPLES {
+            let h = light.ao_distance * i as f32 / AO_SAMPLES as f32;
+            let (d, _, _, lanes) = L::scan_active(light.field, p + n * k(h), None, list, bits);
+            self.stats.evals += lanes;
+            occ = occ + (k(h) - d).max(k(0.0)).min(k(h)) * k(w / h);
+            total += w;
+            w *= 0.5;
+        }
+        let ao = (k(1.0) - k(light.ao_strength / total) * occ).clamp(0.0, 1.0);
+        L::select(lit, ao, k(1.0))
+    }
+}

@@ -1,0 +1,312 @@
+//! Lighting: sun shadows fall where geometry puts them (against the analytic shadow of a sphere
+//! over a plane), their penumbra widens with distance from the occluder, occlusion darkens a
+//! concave corner, patches never interpolate across a shadow's edge, every method agrees on the
+//! shadowed pixels, and a level's own choice of effects wins over a preset.
+
+use engine::{
+    render, DebugView, EffectChoice, Effects, Frame, Method, Preset, RenderSettings, Scene,
+};
+use glam::Vec3;
+
+fn scene(src: &str) -> Scene {
+    engine::script::load_str(src, "test.rhai").expect("level loads")
+}
+
+fn draw(
+    scene: &Scene,
+    method: Method,
+    effects: Effects,
+    (w, h): (u32, u32),
+    debug: DebugView,
+) -> Frame {
+    let settings = RenderSettings {
+        method,
+        quality: scene.env.quality,
+        debug,
+        effects,
+    };
+    let mut frame = Frame::new(w, h);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| render(scene, &scene.env.camera, &settings, &mut frame))
+        .expect("renders");
+    frame
+}
+
+const SHADOWS: Effects = Effects {
+    shadows: true,
+    ao: false,
+    aa: false,
+};
+
+/// Brightness of pixel `i` (red channel, 0..1).
+fn red(f: &Frame, i: usize) -> f32 {
+    f.rgba[4 * i] as f32 / 255.0
+}
+
+/// World points of the pixels (camera-relative plus the camera position), `None` for misses.
+fn points(scene: &Scene, f: &Frame) -> Vec<Option<Vec3>> {
+    let view = scene.env.camera.view(f.width, f.height);
+    let cam = scene.env.camera.position.as_vec3();
+    (0..f.depth.len())
+        .map(|i| {
+            let (x, y) = ((i as u32 % f.width), (i as u32 / f.width));
+            let t = f.depth[i];
+            t.is_finite().then(|| cam + view.pixel_dir(x, y) * t)
+        })
+        .collect()
+}
+
+/// A unit sphere at height 3 over the plane z = 0, lit by a sun at a known slant, linear output,
+/// no ambient light: a floor point is lit `n · sun` or, in the sphere's shadow, 0.
+const SPHERE_OVER_PLANE: &str = r#"
+add(plane(0, 0, 1, 0).color(1, 1, 1));
+add(sphere(1).at(0, 0, 3).color(1, 1, 1));
+sun(0.5, 0.3, 1);
+ambient(0.0);
+diffuse(1.0);
+background(0, 0, 0);
+lighting(#{ softness: 0.002, srgb: false });
+camera(#{ pos: [-3, -9, 7], look_at: [1.2, 0.6, 0], fov: 60 });
+"#;
+
+/// Does the ray from floor point `p` toward the sun meet the unit sphere at (0, 0, 3)?
+fn in_analytic_shadow(p: Vec3, sun: Vec3) -> bool {
+    let c = Vec3::new(0.0, 0.0, 3.0);
+    let oc = p - c;
+    let b = oc.dot(sun);
+    let disc = b * b - (oc.length_squared() - 1.0);
+    disc >= 0.0 && -b - disc.sqrt() > 0.0
+}
+
+#[test]
+fn a_sphere_shadows_the_plane_where_geometry_says_and_darker_than_lit_ground() {
+    let s = scene(SPHERE_OVER_PLANE);
+    let sun = s.env.lighting.sun;
+    let f = draw(
+        &s,
+        Method::ConeLerp,
+        SHADOWS,
+        (1280, 720),
+        DebugView::Shaded,
+    );
+    let pts = points(&s, &f);
+    let lit_level = sun.z; // n · sun on the floor
+    let (mut inter, mut union, mut truth_n) = (0u32, 0u32, 0u32);
+    let (mut lit_sum, mut lit_n, mut dark_sum, mut dark_n) = (0.0, 0u32, 0.0, 0u32);
+    for (i, p) in pts.iter().enumerate() {
+        // Floor pixels only (the sphere's own pixels are above z = 0.01).
+        let Some(p) = p.filter(|p| p.z.abs() < 0.01) else {
+            continue;
+        };
+        let truth = in_analytic_shadow(p, sun);
+        let b = red(&f, i);
+        let drawn = b < 0.5 * lit_level;
+        truth_n += truth as u32;
+        inter += (truth && drawn) as u32;
+        union += (truth || drawn) as u32;
+        if truth {
+            dark_sum += b;
+            dark_n += 1;
+        } else {
+            lit_sum += b;
+            lit_n += 1;
+        }
+    }
+    assert!(truth_n > 2000, "the shadow is in view: {truth_n} pixels");
+    let iou = inter as f64 / union as f64;
+    assert!(iou >= 0.9, "IoU {iou:.3} of drawn and analytic shadow");
+    let (lit, dark) = (lit_sum / lit_n as f32, dark_sum / dark_n as f32);
+    assert!(dark <= 0.7 * lit, "shadowed {dark:.3} against lit {lit:.3}");
+
+    // Without shadows nothing on the floor is dark.
+    let off = draw(
+        &s,
+        Method::ConeLerp,
+        Effects::default(),
+        (320, 180),
+        DebugView::Shaded,
+    );
+    let pts = points(&s, &off);
+    let dark_off = pts
+        .iter()
+        .enumerate()
+        .filter(|(i, p)| p.is_some_and(|p| p.z.abs() < 0.01) && red(&off, *i) < 0.5 * lit_level)
+        .count();
+    assert_eq!(dark_off, 0, "no shadow drawn with shadows off");
+}
+
+/// Floor pixels of the row through the middle of the image, beyond the plate (toward -x, away from
+/// the sun, where its shadow falls), whose brightness is strictly between the umbra's and the lit
+/// floor's (the penumbra of the plate's far edge).
+fn penumbra_pixels(height: f32) -> usize {
+    let src = format!(
+        r#"
+add(plane(0, 0, 1, 0).color(1, 1, 1));
+add(box(1, 6, 0.05).at(0, 0, {height}).color(1, 1, 1));
+sun(0.6, 0, 0.8);
+ambient(0.0);
+background(0, 0, 0);
+lighting(#{{ softness: 0.08, srgb: false }});
+camera(#{{ pos: [-3, 0, 30], look_at: [-3, 0.001, 0], fov: 40 }});
+"#
+    );
+    let s = scene(&src);
+    let f = draw(&s, Method::ConeLerp, SHADOWS, (640, 360), DebugView::Shaded);
+    let pts = points(&s, &f);
+    let lit = 0.8;
+    let y = f.height / 2;
+    (0..f.width)
+        .map(|x| (y * f.width + x) as usize)
+        .filter(|&i| {
+            pts[i].is_some_and(|p| p.z.abs() < 0.01 && p.x < -1.2)
+                && (0.1 * lit..0.9 * lit).contains(&red(&f, i))
+        })
+        .count()
+}
+
+#[test]
+fn the_penumbra_widens_with_distance_from_the_occluder() {
+    let (near, far) = (penumbra_pixels(1.5), penumbra_pixels(6.0));
+    assert!(
+        near >= 1,
+        "a plate 1.5 above the floor casts a penumbra: {near} pixels"
+    );
+    assert!(
+        far as f32 >= 2.0 * near as f32,
+        "penumbra {near} pixels at height 1.5, {far} at height 6"
+    );
+}
+
+#[test]
+fn occlusion_darkens_a_concave_corner_more_than_open_floor() {
+    let s = scene(
+        r#"
+add(plane(0, 0, 1, 0).color(1, 1, 1));
+add(box(0.5, 8, 3).at(0, 0, 3).color(1, 1, 1));
+sun(0, 0, 1);
+ambient(1.0);
+diffuse(0.0);
+background(0, 0, 0);
+lighting(#{ ao_distance: 0.6, srgb: false });
+camera(#{ pos: [6, -6, 5], look_at: [1.5, 0, 0], fov: 60 });
+"#,
+    );
+    let ao = Effects {
+        shadows: false,
+        ao: true,
+        aa: false,
+    };
+    let f = draw(&s, Method::ConeLerp, ao, (640, 360), DebugView::Shaded);
+    let pts = points(&s, &f);
+    let mean = |keep: &dyn Fn(Vec3) -> bool| {
+        let v: Vec<f32> = pts
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_some_and(|p| p.z.abs() < 0.01 && keep(p)))
+            .map(|(i, _)| red(&f, i))
+            .collect();
+        assert!(v.len() > 50, "{} pixels", v.len());
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    // The wall's face is at x = 0.5.
+    let corner = mean(&|p| p.x < 0.6 && p.y.abs() < 4.0);
+    let open = mean(&|p| p.x > 2.5 && p.y.abs() < 4.0);
+    assert!(open > 0.95, "open floor is unoccluded: {open:.3}");
+    assert!(
+        corner < open - 0.15,
+        "corner {corner:.3} against open floor {open:.3}"
+    );
+}
+
+#[test]
+fn patches_never_interpolate_across_a_shadow_edge_and_methods_agree_on_shadows() {
+    let s = scene(SPHERE_OVER_PLANE);
+    let size = (640, 360);
+    let truth = draw(&s, Method::Sphere, SHADOWS, size, DebugView::Shaded);
+    let n = truth.depth.len();
+    for method in Method::ALL {
+        let f = draw(&s, method, SHADOWS, size, DebugView::Shaded);
+        // Floor pixels both see: the shadow drawn agrees with the per-pixel one.
+        let (mut floor, mut differ) = (0u32, 0u32);
+        for i in 0..n {
+            if truth.object[i] != f.object[i] || !truth.depth[i].is_finite() {
+                continue;
+            }
+            floor += 1;
+            differ += ((red(&f, i) - red(&truth, i)).abs() > 0.1) as u32;
+        }
+        let frac = differ as f64 / floor as f64;
+        assert!(
+            frac < 0.002,
+            "{method}: {differ} of {floor} pixels differ in shadow from sphere"
+        );
+    }
+    // Interpolated pixels (tinted green in the patches view: half the colour plus half green) are
+    // within the corners' agreement (a tenth of the sun's light, and rounding) of the traced
+    // image: no patch spans the shadow's edge, where it would be off by up to the full 0.87.
+    let p = draw(&s, Method::ConeLerp, SHADOWS, size, DebugView::Patches);
+    let mut interpolated = 0;
+    for i in 0..n {
+        let [r, g, _, _] = [p.rgba[4 * i], p.rgba[4 * i + 1], p.rgba[4 * i + 2], 0];
+        if (g as i32 - r as i32) < 100 || truth.object[i] != p.object[i] {
+            continue;
+        }
+        interpolated += 1;
+        let shown = r as f32 / 255.0 * 2.0;
+        let want = red(&truth, i);
+        assert!(
+            (shown - want).abs() < 0.12,
+            "interpolated pixel {i} is {shown:.3}, traced {want:.3}"
+        );
+    }
+    assert!(
+        interpolated > n / 4,
+        "most of the floor is interpolated: {interpolated}"
+    );
+}
+
+#[test]
+fn a_levels_choice_wins_over_the_preset_and_the_command_line_over_both() {
+    let s = scene("add(sphere(1));\nlighting(#{ shadows: false, aa: true });\n");
+    let e = EffectChoice::default().resolve(&s, Some(Preset::High));
+    assert_eq!(
+        (e.shadows, e.ao, e.aa),
+        (false, Preset::High.effects().ao, true)
+    );
+    let low = EffectChoice::default().resolve(&s, Some(Preset::Low));
+    assert_eq!((low.shadows, low.aa), (false, true));
+    let cli = EffectChoice {
+        shadows: Some(true),
+        ..Default::default()
+    };
+    assert!(cli.resolve(&s, Some(Preset::Low)).shadows);
+    // Without a preset or a choice: the level default.
+    let plain = scene("add(sphere(1));\n");
+    assert_eq!(
+        EffectChoice::default().resolve(&plain, None),
+        Effects::LEVEL_DEFAULT
+    );
+}
+
+#[test]
+fn lighting_keys_are_checked() {
+    for (src, want) in [
+        ("lighting(#{ shadow: true });", "unknown key 'shadow'"),
+        ("lighting(#{ shadows: 1 });", "must be true or false"),
+        ("lighting(#{ softness: 0 });", "softness must be between"),
+        (
+            "lighting(#{ ao_distance: -1 });",
+            "ao_distance must be between",
+        ),
+    ] {
+        let err = engine::script::load_str(&format!("add(sphere(1));\n{src}\n"), "bad.rhai")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains(want), "{src}: {err}");
+        assert!(err.starts_with("bad.rhai:2:"), "{src}: {err}");
+    }
+}
