@@ -627,6 +627,9 @@ fn proved_patches_are_exact_and_never_hide_an_object() {
         }),
         ..Environment::default()
     };
+    // Levels of linear output: sRGB's slope near black (12.92) would magnify every method's
+    // sub-level differences in the far, black fog alike.
+    env.lighting.srgb = false;
     let cam = Camera::look_at(DVec3::new(0.0, -5.0, 1.5), DVec3::new(1.0, 9.0, 0.3), 60.0);
     let (w, h) = (320, 180);
     let mut frames = Vec::new();

@@ -409,15 +409,23 @@ impl Marcher<'_, '_> {
                 .ctx
                 .shader
                 .lit_lanes(v(m.color), m.emissive, v(n), (sh, ao));
+            let shader = self.ctx.shader;
+            // The colour shown at depth `t`, and the corners' colours (as the frame shows them:
+            // where the output is sRGB-encoded, the encoding's slope in dark fog magnifies a
+            // small error of the fog's weight).
+            let shown = |t: f32| {
+                let c = shader.display_lanes(shader.fogged_lanes(lit, t));
+                Vec3::new(c.x, c.y, c.z)
+            };
             let lit = Vec3::new(lit.x, lit.y, lit.z);
-            let weight = |t: f32| crate::render::shade::exp(-fog.density * t);
-            let corner = ts.map(weight);
-            let spread = (lit - fog.color).abs().max_element();
+            let corner = ts.map(shown);
             let off = [(0.5, 0.5), (0.5, 0.0), (0.5, 1.0), (0.0, 0.5), (1.0, 0.5)]
                 .iter()
                 .any(|&(u, v): &(f32, f32)| {
                     let t = (ray_at(u, v).length() / bilerp(&inv, u, v)).clamp(near, t_max);
-                    (weight(t) - bilerp(&corner, u, v)).abs() * spread * 255.0 > 0.5
+                    let mixed = (corner[0] * (1.0 - u) + corner[1] * u) * (1.0 - v)
+                        + (corner[2] * (1.0 - u) + corner[3] * u) * v;
+                    (shown(t) - mixed).abs().max_element() * 255.0 > 0.5
                 });
             off.then_some((near, lit))
         });
