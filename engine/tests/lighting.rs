@@ -310,3 +310,65 @@ fn lighting_keys_are_checked() {
         assert!(err.starts_with("bad.rhai:2:"), "{src}: {err}");
     }
 }
+
+/// A lit white slab against a black background with a straight edge tilted 20° from the vertical.
+const TILTED_EDGE: &str = r#"
+add(box(2, 0.1, 2).rotate_y(20).color(1, 1, 1));
+sun(0, -1, 0);
+ambient(0.0);
+background(0, 0, 0);
+lighting(#{ srgb: false });
+camera(#{ pos: [2, -10, 0], look_at: [2, 0, 0], fov: 20 });
+"#;
+
+#[test]
+fn anti_aliasing_covers_a_tilted_edge_monotonically_and_leaves_interiors_alone() {
+    let s = scene(TILTED_EDGE);
+    let aa = Effects {
+        aa: true,
+        ..Effects::default()
+    };
+    let size = (320, 180);
+    let on = draw(&s, Method::ConeLerp, aa, size, DebugView::Shaded);
+    let off = draw(
+        &s,
+        Method::ConeLerp,
+        Effects::default(),
+        size,
+        DebugView::Shaded,
+    );
+    let (w, h) = (size.0 as usize, size.1 as usize);
+    let mut grey = 0;
+    for y in 20..h - 20 {
+        let row: Vec<u8> = (0..w).map(|x| on.rgba[4 * (y * w + x)]).collect();
+        // From the slab (left) into the background (right) the coverage only falls.
+        let first = row
+            .iter()
+            .position(|&v| v < 250)
+            .expect("the edge is in view");
+        assert!(row[..first].iter().all(|&v| v >= 250), "row {y}");
+        for x in first..w - 1 {
+            assert!(
+                row[x + 1] <= row[x],
+                "row {y}: {} then {} at {x}",
+                row[x],
+                row[x + 1]
+            );
+        }
+        grey += row.iter().filter(|&&v| v > 5 && v < 250).count();
+    }
+    assert!(grey > h / 2, "the edge has partly covered pixels: {grey}");
+    // Away from the edge (no neighbour of another colour) the image is the one-sample image.
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            let near = [i - 1, i + 1, i - w, i + w, i]
+                .iter()
+                .map(|&j| off.rgba[4 * j])
+                .collect::<Vec<_>>();
+            if near.iter().all(|&v| v == near[0]) {
+                assert_eq!(on.rgba[4 * i], off.rgba[4 * i], "pixel {x},{y}");
+            }
+        }
+    }
+}

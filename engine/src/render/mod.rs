@@ -697,6 +697,9 @@ pub fn render(
         sum += s;
     }
     frame.costs = BandCosts(costs);
+    if effects.aa && shader.shaded() {
+        sum += antialias(&ctx, &regions, (rw, rh, regions_x), frame);
+    }
     let threads = threads as u32;
     Ok(Stats {
         evals: sum.evals,
@@ -712,6 +715,55 @@ pub fn render(
         total_ms: start.elapsed().as_secs_f64() * 1e3,
         threads,
     })
+}
+
+/// Silhouette anti-aliasing of a marched `frame` (see [`march::resample`]): its edge pixels found
+/// band by band, then each band's tiles with edges resampled, on all threads.
+fn antialias(
+    ctx: &march::FrameCtx,
+    regions: &[std::sync::OnceLock<march::Candidates>],
+    (rw, rh, regions_x): (u32, u32, u32),
+    frame: &mut Frame,
+) -> TileStats {
+    let (w, h) = (frame.width, frame.height);
+    let tile = ctx.quality.tile;
+    let band_px = (tile * w) as usize;
+    let mut edge = vec![false; (w * h) as usize];
+    let rgba = &frame.rgba;
+    edge.par_chunks_mut(band_px)
+        .enumerate()
+        .for_each(|(b, out)| march::resample::edges(rgba, (w, h), b as u32 * tile, out));
+    let edge = &edge;
+    frame
+        .rgba
+        .par_chunks_mut(band_px * 4)
+        .enumerate()
+        .with_max_len(1)
+        .map(|(b, rows)| {
+            let y0 = b as u32 * tile;
+            let th = (h - y0).min(tile);
+            let mut stats = TileStats::default();
+            let t0 = Instant::now();
+            with_gbuffers(tile as usize, |gbs| {
+                for x0 in (0..w).step_by(tile as usize) {
+                    let tw = (w - x0).min(tile);
+                    let at = |x: u32, y: u32| edge[(y * w + x) as usize];
+                    if !(y0..y0 + th).any(|y| (x0..x0 + tw).any(|x| at(x, y))) {
+                        continue;
+                    }
+                    let (rx, ry) = (x0 / rw, y0 / rh);
+                    let _ = (rx, ry, regions_x, regions);
+                    let region = None;
+                    stats += ctx.resample_tile((x0, y0, tw, th), region, at, rows, w, &mut gbs[0]);
+                }
+            });
+            stats.march_ns += t0.elapsed().as_nanos() as u64;
+            stats
+        })
+        .reduce(TileStats::default, |mut a, b| {
+            a += b;
+            a
+        })
 }
 
 #[cfg(test)]

@@ -80,8 +80,10 @@ pub struct Shader<'a> {
     lighting: Lighting,
     /// Does the frame draw shadows and occlusion (else both factors are 1)?
     pub effects: super::Effects,
-    /// What a miss shows: the background, or the fog colour with fog.
+    /// What a miss shows: the background, or the fog colour with fog (as the frame shows it), and
+    /// in linear light.
     pub sky: Vec3,
+    pub sky_linear: Vec3,
     fog: Option<Fog>,
     field: &'a Field,
     debug: DebugView,
@@ -158,6 +160,7 @@ impl<'a> Shader<'a> {
         Shader {
             lighting,
             effects,
+            sky_linear: sky,
             sky: if lighting.srgb {
                 sky.to_array().map(super::srgb::encode).into()
             } else {
@@ -198,6 +201,11 @@ impl<'a> Shader<'a> {
         light: (L, L),
     ) -> V3<L> {
         self.display_lanes(self.fogged_lanes(self.lit_lanes(color, emissive, n, light), t))
+    }
+
+    /// Is the frame drawn shaded (not a debug view)?
+    pub fn shaded(&self) -> bool {
+        self.debug == DebugView::Shaded
     }
 
     /// A linear colour as the frame shows it: sRGB-encoded (with half a level for rounding), or as

@@ -134,6 +134,63 @@ pub fn upscale_nearest(frame: &Frame, width: u32, height: u32) -> Frame {
     out
 }
 
+/// `frame` (of `n` times the size in each direction) box-filtered down by `n`: each output pixel
+/// the mean of its `n × n` samples, averaged in linear light (decoding sRGB first where `srgb`),
+/// its depth and object those of the sample nearest its centre. A supersampled render made small
+/// this way is the reference of "the true image".
+pub fn downsample(frame: &Frame, n: u32, srgb: bool) -> Frame {
+    let (w, h) = (frame.width / n, frame.height / n);
+    let lut: Vec<f64> = (0..256)
+        .map(|b| {
+            let v = b as f64 / 255.0;
+            if srgb {
+                engine::render::srgb::decode_exact(v)
+            } else {
+                v
+            }
+        })
+        .collect();
+    let encode = |v: f64| -> u8 {
+        let e = if srgb {
+            engine::render::srgb::encode_exact(v)
+        } else {
+            v
+        };
+        (e * 255.0).round().clamp(0.0, 255.0) as u8
+    };
+    let aux = frame.has_aux();
+    let mut out = if aux {
+        Frame::new(w, h)
+    } else {
+        Frame::image_only(w, h)
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let mut sum = [0.0f64; 3];
+            for sy in 0..n {
+                for sx in 0..n {
+                    let i = 4 * (((y * n + sy) * frame.width) + x * n + sx) as usize;
+                    for c in 0..3 {
+                        sum[c] += lut[frame.rgba[i + c] as usize];
+                    }
+                }
+            }
+            let o = (y * w + x) as usize;
+            let k = (n * n) as f64;
+            for c in 0..3 {
+                out.rgba[4 * o + c] = encode(sum[c] / k);
+            }
+            out.rgba[4 * o + 3] = 255;
+            if aux {
+                let s = ((y * n + n / 2) * frame.width + x * n + n / 2) as usize;
+                out.depth[o] = frame.depth[s];
+                out.object[o] = frame.object[s];
+            }
+        }
+    }
+    out
+}
+
 /// Indices of the points `(cost, quality)` on the Pareto front (lower cost, higher quality), in order of
 /// increasing cost. A point is on the front when no other point is at least as good in both and
 /// strictly better in one. NaN points are never on the front.

@@ -41,6 +41,10 @@ pub struct RenderArgs {
     pub prune: bool,
     #[command(flatten)]
     pub effects: EffectArgs,
+    /// Render N×N samples per pixel (at N times the size) and box-filter them down in linear
+    /// light: the reference image for accuracy, not a way to play.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub supersample: u32,
 }
 
 /// `on` or `off`.
@@ -127,7 +131,8 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         effects: args.effects.choice().resolve(&scene, args.preset),
     };
     // The image is all this tool writes out.
-    let mut frame = Frame::image_only(args.size.0, args.size.1);
+    let n = args.supersample;
+    let mut frame = Frame::image_only(args.size.0 * n, args.size.1 * n);
     let mut all: Vec<Stats> = Vec::with_capacity(args.frames);
     for _ in 0..args.frames {
         let s = pool
@@ -162,7 +167,12 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         );
     }
     if let Some(out) = &args.out {
-        save_png(&frame, out)?;
+        if n > 1 {
+            let small = super::metrics::downsample(&frame, n, scene.env.lighting.srgb);
+            save_png(&small, out)?;
+        } else {
+            save_png(&frame, out)?;
+        }
     }
     if let Some(path) = &args.stats {
         let stage = |f: fn(&Stats) -> f64| all.iter().map(f).collect::<Vec<_>>();
@@ -228,6 +238,7 @@ mod tests {
             debug: None,
             prune: true,
             effects: EffectArgs::default(),
+            supersample: 1,
         };
         run(&args).unwrap();
         let s: serde_json::Value =

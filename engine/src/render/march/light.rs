@@ -54,6 +54,7 @@ pub fn visibility<L: crate::primitive::Lane>(res: L) -> L {
 }
 
 /// The frame's inputs of shadows and occlusion.
+#[derive(Clone, Copy)]
 pub struct Light<'a> {
     /// The occluders' field (same origin as the frame's field).
     pub field: &'a Field,

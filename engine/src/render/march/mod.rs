@@ -148,6 +148,7 @@ pub mod light;
 mod packet;
 mod patch;
 mod ray;
+pub mod resample;
 
 pub use gbuffer::GBuffer;
 
@@ -226,6 +227,28 @@ struct Marcher<'a, 'g> {
     /// What a miss shows, packed.
     sky: u32,
     stats: TileStats,
+}
+
+impl Marcher<'_, '_> {
+    /// Find the occluders of the hits of `quad` (marched from `span`), if the frame draws
+    /// shadows or occlusion.
+    fn prepare_light(&mut self, quad: &Quad, span: &Span) {
+        let Some(light) = &self.ctx.light else {
+            return;
+        };
+        // Hits are on the quad's objects, inside its cone between its span's ends.
+        let q = &self.ctx.quality;
+        let s = cone::hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
+        let near = span.t / (1.0 + quad.s * quad.s).sqrt();
+        let cone = patch::cone_box(quad.dir, s, q.eps_min, near, span.t_far.min(q.max_distance));
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for &i in &self.lists.arena[span.list.clone()] {
+            let b = &self.ctx.field.culling[i as usize];
+            (lo, hi) = (lo.min(b.lo), hi.max(b.hi));
+        }
+        let hits = (lo.max(cone.lo), hi.min(cone.hi));
+        light.occluders(hits, &mut self.gb.occluders);
+    }
 }
 
 impl FrameCtx<'_> {
@@ -338,21 +361,7 @@ impl FrameCtx<'_> {
             m.gb.sky_only = true;
             return m.stats;
         }
-        if let Some(light) = &self.light {
-            // Hits are on the tile's objects, inside its cone between its span's ends.
-            let q = &self.quality;
-            let s = cone::hit_slope(tile.s, self.view.pixel_size, q.eps_scale);
-            let near = span.t / (1.0 + tile.s * tile.s).sqrt();
-            let cone =
-                patch::cone_box(tile.dir, s, q.eps_min, near, span.t_far.min(q.max_distance));
-            let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-            for &i in &m.lists.arena[span.list.clone()] {
-                let b = &self.field.culling[i as usize];
-                (lo, hi) = (lo.min(b.lo), hi.max(b.hi));
-            }
-            let hits = (lo.max(cone.lo), hi.min(cone.hi));
-            light.occluders(hits, &mut m.gb.occluders);
-        }
+        m.prepare_light(&tile, &span);
         match self.method {
             Method::Sphere | Method::Relaxed => {
                 for y in y0..y0 + h {

@@ -400,6 +400,71 @@ impl Marcher<'_, '_> {
         }
     }
 
+    /// The linear colours the rays through the image points `pts` (four of them) see, traced
+    /// together from `span` as one four-lane packet and lit as traced pixels are: the extra samples
+    /// of silhouette anti-aliasing ([`super::resample`]).
+    pub(super) fn sample_points(&mut self, pts: &[(f32, f32); 4], span: &Span) -> [Vec3; 4] {
+        type L = f32x4;
+        let mut rays = Rays {
+            count: 4,
+            ..Rays::default()
+        };
+        let xs = L::from(pts.map(|p| p.0));
+        let ys = L::from(pts.map(|p| p.1));
+        let dir = self.ctx.view.dir_lanes(xs, ys);
+        for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
+            rays.dir[c][..4].copy_from_slice(d.lanes().as_ref());
+        }
+        rays.t[..4].copy_from_slice(span.start(dir).lanes().as_ref());
+        self.trace_lanes::<L>(&mut rays, span);
+        let steps = L::load(&rays.steps).trunc_lanes();
+        self.stats.steps += steps.as_ref().iter().map(|&s| s as u64).sum::<u64>();
+        let objects = &self.ctx.field.objects;
+        let mut normal = [[0.0; MAX_LANES]; 3];
+        let zero = L::splat(0.0);
+        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
+        let rwho = L::load(&rays.rwho);
+        let mut left = rays.found;
+        while left != 0 {
+            let who = rays.rwho[left.trailing_zeros() as usize];
+            let same = rwho.cmp_eq(L::splat(who));
+            let set = same.bitmask() & left;
+            left &= !set;
+            let who = who as Local;
+            let m = objects[who as usize].material;
+            color = V3::new(
+                L::select(same, L::splat(m.color.x), color.x),
+                L::select(same, L::splat(m.color.y), color.y),
+                L::select(same, L::splat(m.color.z), color.z),
+            );
+            emissive = L::select(same, L::splat(m.emissive), emissive);
+            self.normals_lanes::<L>(&rays, set, who, &mut normal);
+        }
+        let nrm = V3::new(
+            L::load(&normal[0]),
+            L::load(&normal[1]),
+            L::load(&normal[2]),
+        );
+        let rt = L::load(&rays.rt);
+        let hit = rwho.cmp_lt(L::splat(NO_HIT as f32));
+        let light = if self.ctx.light.is_some() && rays.found != 0 {
+            let lit = hit & emissive.cmp_le(L::splat(0.0));
+            self.light_lanes(dir * rt, nrm, rt, lit)
+        } else {
+            (L::splat(super::light::CLEAR), L::splat(1.0))
+        };
+        let shader = self.ctx.shader;
+        let c = shader.fogged_lanes(shader.lit_lanes(color, emissive, nrm, light), rt);
+        let (r, g, b) = (c.x.lanes(), c.y.lanes(), c.z.lanes());
+        std::array::from_fn(|k| {
+            if rays.found >> k & 1 != 0 {
+                Vec3::new(r[k], g[k], b[k])
+            } else {
+                shader.sky_linear
+            }
+        })
+    }
+
     /// Evaluate the field at one point per lane, and with `ray` its reach along it (else the
     /// reach is the distance, its ball), except in the halves of the lanes where no bit of
     /// `active` is set (their values are meaningless); every lane evaluated counts.

@@ -401,7 +401,7 @@ impl Marcher<'_, '_> {
         };
         // A proved patch under fog whose interpolated fog is off by half a level somewhere (checked
         // at its centre and edge midpoints) is shaded per pixel.
-        let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, fog)| {
+        let shaded = proved.zip(self.ctx.shader.fog()).and_then(|(near, _)| {
             let m = self.ctx.field.objects[who as usize].material;
             let v = |c: Vec3| V3::new(c.x, c.y, c.z);
             let (sh, ao) = self.gb.light[at[0]];

@@ -88,7 +88,7 @@ impl Marcher<'_, '_> {
     /// over the last step, keeps a step only if its ball overlaps the last one, and otherwise
     /// falls back to the end of the last ball, remembering the overshot ball to jump across once a
     /// plain step reaches it (see **Per-pixel relaxation** in the module doc of [`super`]).
-    fn trace(
+    pub(super) fn trace(
         &mut self,
         dir: Vec3,
         t: f32,
@@ -191,7 +191,7 @@ impl Marcher<'_, '_> {
 
     /// The normal at `p`, a hit on object `who`: the gradient of that object's field alone (as a
     /// packet's), from one evaluation of its gradient tree (counted as [`GRADIENT_EVALS`]).
-    fn normal(&mut self, p: Vec3, dir: Vec3, who: Local) -> Vec3 {
+    pub(super) fn normal(&mut self, p: Vec3, dir: Vec3, who: Local) -> Vec3 {
         self.stats.evals += GRADIENT_EVALS;
         let g = self.ctx.field.gradient(V3::new(p.x, p.y, p.z), who).g;
         let n = Vec3::new(g.x, g.y, g.z).normalize_or_zero();

@@ -1,0 +1,131 @@
+//! Silhouette anti-aliasing: extra samples where the image has an edge, and nowhere else.
+//!
+//! After a frame is marched, a pixel is an *edge* where its colour differs from a neighbour's by
+//! more than [`EDGE_CONTRAST`] levels in some channel: silhouettes, material boundaries and creases,
+//! which is where one sample per pixel steps (and where the marcher's quads split; flat interiors,
+//! which patches fill, have no such contrast). Each edge pixel traces [`SUBSAMPLES`] rays on a
+//! rotated grid (offsets ±1/8, ±3/8 of a pixel) as one four-lane packet, lit as traced pixels are
+//! (shadows and occlusion included), with half a pixel's hit epsilon, and shows their mean,
+//! averaged in linear light, in place of its own sample (whose epsilon draws a silhouette about
+//! that much too wide: mixing it in kept the turned seed solid at 37.4 dB from a 4x4-supersampled
+//! image). Every
+//! other pixel keeps its one sample, so the image gets closer to a supersampled one without
+//! blurring what has no edge.
+
+use super::cone::{Quad, Span};
+
+use super::{Candidates, FrameCtx, GBuffer, Marcher};
+use crate::primitive::V3;
+use crate::render::shade::pack;
+use crate::render::TileStats;
+use glam::Vec3;
+
+/// A neighbour differing by more than this many levels in some channel makes both edge pixels.
+pub const EDGE_CONTRAST: u8 = 8;
+
+/// Rays per edge pixel (in place of its own).
+pub const SUBSAMPLES: usize = 4;
+
+/// The extra rays' hit epsilon, as a fraction of a pixel ray's.
+const SUBSAMPLE_EPS: f32 = 0.5;
+
+/// The rotated grid's offsets from the pixel centre.
+const OFFSETS: [(f32, f32); SUBSAMPLES] = [
+    (0.125, -0.375),
+    (0.375, 0.125),
+    (-0.125, 0.375),
+    (-0.375, -0.125),
+];
+
+/// Mark the edge pixels of the rows `y0..y0 + rows` (of an image `w` pixels wide and `h` high,
+/// RGBA8 `rgba`) in `out` (one flag per pixel of those rows).
+pub fn edges(rgba: &[u8], (w, h): (u32, u32), y0: u32, out: &mut [bool]) {
+    let (w, h) = (w as usize, h as usize);
+    let px = |x: usize, y: usize| {
+        let i = 4 * (y * w + x);
+        [rgba[i], rgba[i + 1], rgba[i + 2]]
+    };
+    let differ = |a: [u8; 3], b: [u8; 3]| (0..3).any(|c| a[c].abs_diff(b[c]) > EDGE_CONTRAST);
+    for (r, row) in out.chunks_mut(w).enumerate() {
+        let y = y0 as usize + r;
+        for (x, e) in row.iter_mut().enumerate() {
+            let c = px(x, y);
+            *e = (x + 1 < w && differ(c, px(x + 1, y)))
+                || (x > 0 && differ(c, px(x - 1, y)))
+                || (y + 1 < h && differ(c, px(x, y + 1)))
+                || (y > 0 && differ(c, px(x, y - 1)));
+        }
+    }
+}
+
+impl FrameCtx<'_> {
+    /// Resample the edge pixels (`edge(x, y)`) of the tile at `(x0, y0)` of `w × h` pixels, whose
+    /// colours are the rows of `rgba` (of an image `width` pixels wide, starting at the tile's
+    /// first row), with `gb` as scratch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn resample_tile(
+        &self,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        region: Option<&Candidates>,
+        edge: impl Fn(u32, u32) -> bool,
+        rgba: &mut [u8],
+        width: u32,
+        gb: &mut GBuffer,
+    ) -> TileStats {
+        gb.reset();
+        // The extra rays hit within their own footprint's epsilon, half a pixel's: with the
+        // pixel's, a silhouette stays as much too wide as one sample draws it.
+        let sub = FrameCtx {
+            quality: crate::render::Quality {
+                eps_scale: self.quality.eps_scale * SUBSAMPLE_EPS,
+                ..self.quality
+            },
+            light: self.light,
+            ..*self
+        };
+        let ctx = &sub;
+        // The tile's cone, a pixel wider on every side (the extra rays reach half a pixel out).
+        let (qx, qy) = (x0.saturating_sub(1), y0.saturating_sub(1));
+        let (qw, qh) = (w + 2 + (x0 - qx) - 1, h + 2 + (y0 - qy) - 1);
+        let candidates = ctx.candidates((qx, qy, qw, qh), region);
+        let mut m = Marcher {
+            ctx,
+            gb,
+            x0,
+            y0,
+            lists: Default::default(),
+            sky: pack(self.shader.sky),
+            stats: TileStats::default(),
+        };
+        let quad = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
+        m.lists.arena.extend_from_slice(&candidates.list);
+        m.lists.exits.extend_from_slice(&candidates.exits);
+        let group = Span {
+            t: candidates.t,
+            list: 0..m.lists.arena.len(),
+            t_far: candidates.t_far,
+            steps: 0,
+            ball: (Vec3::ZERO, 0.0),
+            graze: false,
+            beside: false,
+        };
+        let span = m.lists.narrow(ctx, &group, &quad, true);
+        m.prepare_light(&quad, &span);
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                if !edge(x, y) {
+                    continue;
+                }
+                let o = 4 * ((y - y0) as usize * width as usize + x as usize);
+                let px = &mut rgba[o..o + 4];
+                let pts = OFFSETS.map(|(dx, dy)| (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy));
+                let sum = m.sample_points(&pts, &span).into_iter().sum::<Vec3>();
+                let c = sum / SUBSAMPLES as f32;
+                let c = self.shader.display_lanes(V3::new(c.x, c.y, c.z));
+                px.copy_from_slice(&pack(Vec3::new(c.x, c.y, c.z)).to_le_bytes());
+                m.stats.traced += SUBSAMPLES as u64;
+            }
+        }
+        m.stats
+    }
+}
