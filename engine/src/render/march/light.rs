@@ -13,7 +13,8 @@
 //! sphere-traced, with the soft-shadow estimate Inigo Quilez popularised, `min(k · d / t)` over the
 //! samples (`k` the inverse of the level's softness: the penumbra widens by `softness` per unit of
 //! distance from the occluder), smoothed by `3x² − 2x³`. A ray stops once fully shadowed, past the
-//! shadow distance, or after [`SHADOW_STEPS`]. Points facing away from the sun, emissive ones and
+//! shadow distance, or after [`SHADOW_STEPS`]; each step is at least a fiftieth of the distance
+//! travelled (a ray skimming a wall moves on). Points facing away from the sun, emissive ones and
 //! ones fogged to within half a level of the fog skip it. All the lit lanes of a packet march
 //! together, each half of the lanes skipped once its rays are done ([`Packet::scan_active`]).
 //!
@@ -33,7 +34,7 @@ use crate::render::lanes::MAX_LANES;
 use glam::Vec3;
 
 /// Most steps of one shadow ray.
-pub(super) const SHADOW_STEPS: u32 = 48;
+pub(super) const SHADOW_STEPS: u32 = 32;
 
 /// Occlusion samples along the normal.
 pub(super) const AO_SAMPLES: u32 = 4;
@@ -271,7 +272,8 @@ impl Marcher<'_, '_> {
             let (d, _, _, lanes) = L::scan_active(light.field, o + sun * s, None, list, bits);
             self.stats.evals += lanes;
             res = L::select(active, res.min(kk * d / s), res);
-            s = s + d.max(eps);
+            // (At least a fiftieth of the distance travelled: a ray skimming a surface moves on.)
+            s = s + d.max(eps).max(s * k(0.02));
             active = active & res.cmp_gt(k(DARK)) & s.cmp_lt(far);
         }
         L::select(

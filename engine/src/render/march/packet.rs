@@ -316,7 +316,11 @@ impl Marcher<'_, '_> {
                 L::load(&rays.dir[1]),
                 L::load(&rays.dir[2]),
             );
-            let hit = rwho.cmp_lt(L::splat(NO_HIT as f32)) & emissive.cmp_le(L::splat(0.0));
+            // (Not the idle lanes: resolved pixels riding along.)
+            let busy: [f32; MAX_LANES] = std::array::from_fn(|k| {
+                (rays.found >> k & 1 != 0 && todo.idle >> k & 1 == 0) as u8 as f32
+            });
+            let hit = L::load(&busy).cmp_gt(L::splat(0.5)) & emissive.cmp_le(L::splat(0.0));
             self.light_lanes(dir * rt, nrm, rt, hit)
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
