@@ -75,11 +75,16 @@ impl Preset {
         }
     }
 
-    /// The lighting effects this preset draws (a level's own choice wins over them).
+    /// The lighting effects this preset draws (a level's own choice wins over them): shadows and
+    /// occlusion from `high`, anti-aliasing in `ultra` only. Measured at 1280x720, 2 threads,
+    /// alternating runs: shadows and occlusion cost `proc:1` 7.1x the frame time without them
+    /// (0.73 → 3.63 evaluations per pixel) and the colonnade 2.3x; anti-aliasing costs the turned
+    /// seed solid 3.5-4x (for 36.3 → 45.1 dB against a 4x4-supersampled image). Neither fits the
+    /// frame budget of `low` and `medium`.
     pub fn effects(self) -> Effects {
         match self {
-            Preset::Low => Effects::default(),
-            Preset::Medium | Preset::High => Effects {
+            Preset::Low | Preset::Medium => Effects::default(),
+            Preset::High => Effects {
                 shadows: true,
                 ao: true,
                 aa: false,

@@ -12,7 +12,7 @@ use super::metrics::{self, DepthError};
 use super::render::{parse_size, pool};
 use super::tradeoff_report::{self, Row};
 use clap::Args;
-use engine::{render, Camera, Frame, Method, Preset, Quality, RenderSettings, Scene};
+use engine::{render, Camera, Effects, Frame, Method, Preset, Quality, RenderSettings, Scene};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -44,6 +44,12 @@ pub struct TradeoffArgs {
     /// Sweep only the ends and middle of each knob (about half the configurations).
     #[arg(long)]
     pub quick: bool,
+    /// Samples per pixel of the reference, N×N (rendered at N times the size and box-filtered in
+    /// linear light): the true image configurations are measured against.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub reference_supersample: u32,
+    #[command(flatten)]
+    pub effects: super::effects::EffectArgs,
 }
 
 /// One configuration of the sweep.
@@ -57,6 +63,8 @@ pub struct Config {
     /// Text for the tables (`0.5`, `high`, …).
     pub label: String,
     pub quality: Quality,
+    /// Shadows, occlusion and anti-aliasing.
+    pub effects: Effects,
     /// Fraction of the image size rendered.
     pub scale: f32,
 }
@@ -71,8 +79,15 @@ pub fn reference_quality(base: Quality) -> Quality {
     }
 }
 
-/// Every configuration of the sweep for a level whose knobs default to `base`.
-pub fn configs(base: Quality, quick: bool) -> Vec<Config> {
+/// Every configuration of the sweep for a level whose knobs default to `base`, drawn with
+/// `effects` (the level's, under the command line's switches), and with `preset(p)` for preset
+/// `p`'s row; plus `cone-lerp` with each combination of effects.
+pub fn configs(
+    base: Quality,
+    quick: bool,
+    effects: Effects,
+    preset: impl Fn(Preset) -> Effects,
+) -> Vec<Config> {
     let pick = |v: &[f64]| -> Vec<f64> {
         if quick && v.len() > 3 {
             vec![v[0], v[v.len() / 2], v[v.len() - 1]]
@@ -89,6 +104,7 @@ pub fn configs(base: Quality, quick: bool) -> Vec<Config> {
                 value,
                 label: format!("{value}"),
                 quality,
+                effects,
                 scale,
             })
         };
@@ -127,6 +143,25 @@ pub fn configs(base: Quality, quick: bool) -> Vec<Config> {
             add("resolution", s, base, s as f32);
         }
     }
+    let combos = [
+        (false, false, false),
+        (true, false, false),
+        (false, true, false),
+        (true, true, false),
+        (true, true, true),
+    ];
+    for (i, (shadows, ao, aa)) in combos.into_iter().enumerate() {
+        let e = Effects { shadows, ao, aa };
+        out.push(Config {
+            method: Method::ConeLerp,
+            knob: "effects",
+            value: i as f64,
+            label: e.describe(),
+            quality: base,
+            effects: e,
+            scale: 1.0,
+        });
+    }
     for (i, p) in Preset::ALL.into_iter().enumerate() {
         out.push(Config {
             method: p.method(),
@@ -134,6 +169,7 @@ pub fn configs(base: Quality, quick: bool) -> Vec<Config> {
             value: i as f64,
             label: p.name().to_string(),
             quality: p.apply(base),
+            effects: preset(p),
             scale: p.resolution_scale(),
         });
     }
@@ -172,6 +208,7 @@ fn measure(
     let rs = RenderSettings {
         method: cfg.method,
         quality: cfg.quality,
+        effects: cfg.effects,
         ..RenderSettings::default()
     };
     let (w, h) = scaled_size(size, cfg.scale);
@@ -236,21 +273,30 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let base = scene.env.quality;
     let ref_q = reference_quality(base);
+    // The true image: every effect the level allows (its own choice, then the switches), on top
+    // of per-pixel tracing and supersampling.
+    let choice = args.effects.choice();
+    let full = choice.resolve(&scene, Some(Preset::Ultra));
     let ref_settings = RenderSettings {
         method: Method::Sphere,
         quality: ref_q,
+        effects: Effects { aa: false, ..full },
         ..RenderSettings::default()
     };
-    let configs = configs(base, args.quick);
+    let n = args.reference_supersample;
+    let srgb = scene.env.lighting.srgb;
+    let configs = configs(base, args.quick, choice.resolve(&scene, None), |p| {
+        choice.resolve(&scene, Some(p))
+    });
     let bar = super::progress(((configs.len() + 1) * cameras.len()) as u64, "renders");
     let (rows, ref_ms) = pool.install(|| -> Result<_, String> {
         let mut reference = Vec::with_capacity(cameras.len());
         let mut ref_ms = Vec::new();
         for cam in &cameras {
-            let mut f = Frame::new(args.size.0, args.size.1);
+            let mut f = Frame::new(args.size.0 * n, args.size.1 * n);
             let s = render(&scene, cam, &ref_settings, &mut f).map_err(|e| e.to_string())?;
             ref_ms.push(s.total_ms);
-            reference.push(f);
+            reference.push(metrics::downsample(&f, n, srgb));
             if let Some(b) = &bar {
                 b.inc(1);
             }
@@ -287,6 +333,8 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
         threads: pool.current_num_threads(),
         reference: ref_q,
         reference_ms: ref_ms,
+        reference_samples: n,
+        reference_effects: ref_settings.effects.describe(),
     };
     let rows = tradeoff_report::write(&args.out, &info, rows)?;
     let front = rows.iter().filter(|r| r.pareto).count();

@@ -56,6 +56,9 @@ pub struct Info {
     pub threads: usize,
     pub reference: Quality,
     pub reference_ms: f64,
+    /// Samples per pixel of the reference (N×N) and its effects.
+    pub reference_samples: u32,
+    pub reference_effects: String,
 }
 
 fn psnr_text(p: f64) -> String {
@@ -133,7 +136,8 @@ pub fn to_markdown(info: &Info, rows: &[Row]) -> String {
     let q = &info.reference;
     let mut s = format!(
         "# Speed–accuracy trade-off: `{}`\n\nPath `{}`, {} frames at {}x{}, {} threads. Reference: per-pixel sphere \
-         tracing, eps_scale {}, eps_min {:e}, max_steps {}, max_distance {} (median {:.1} ms/frame).\n\n\
+         tracing, eps_scale {}, eps_min {:e}, max_steps {}, max_distance {}, {n}x{n} samples per pixel averaged in \
+         linear light, effects {} (median {:.1} ms/frame).\n\n\
          PSNR is over the RGB channels of all frames; silhouette % counts pixels whose hit/miss differs from the \
          reference; depth error is relative, `|t - t_ref| / t_ref`, over pixels both hit (its max is usually an edge \
          pixel that hits a different object); evals/px and steps/px are per output pixel; resolution-scaled \
@@ -148,7 +152,9 @@ pub fn to_markdown(info: &Info, rows: &[Row]) -> String {
         q.eps_min,
         q.max_steps,
         q.max_distance,
-        info.reference_ms
+        info.reference_effects,
+        info.reference_ms,
+        n = info.reference_samples,
     );
     s.push_str("## Pareto front (median ms vs PSNR)\n\n");
     s.push_str(TABLE_HEAD);
