@@ -83,12 +83,35 @@ impl Light<'_> {
     /// The objects of the occluders' field that can shadow or occlude a point of the box `hits`,
     /// into `out`.
     pub(super) fn occluders(&self, hits: (Vec3, Vec3), out: &mut Occluders) {
+        let all = 0..self.field.culling.len() as Local;
+        self.select(hits, all.clone(), all, out);
+    }
+
+    /// [`Light::occluders`] from the candidates `shadow` (for shadow rays) and `near` (for
+    /// occlusion).
+    fn select(
+        &self,
+        hits: (Vec3, Vec3),
+        shadow: impl Iterator<Item = Local>,
+        near: impl Iterator<Item = Local>,
+        out: &mut Occluders,
+    ) {
         out.shadow.clear();
         out.near.clear();
         out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         let grow = Vec3::splat(self.ao_distance + 1e-3);
         let (lo, hi) = (hits.0 - grow, hits.1 + grow);
         if !(lo.cmple(hi).all()) {
+            return;
+        }
+        let boxes = &self.field.culling;
+        if self.ao {
+            out.near.extend(near.filter(|&i| {
+                let b = &boxes[i as usize];
+                b.lo.cmple(hi).all() && b.hi.cmpge(lo).all()
+            }));
+        }
+        if !self.shadows {
             return;
         }
         let tiny = 1e-30;
@@ -98,19 +121,14 @@ impl Light<'_> {
             1.0 / away(self.sun.y),
             1.0 / away(self.sun.z),
         );
-        for (i, b) in self.field.culling.iter().enumerate() {
-            if self.ao && b.lo.cmple(hi).all() && b.hi.cmpge(lo).all() {
-                out.near.push(i as Local);
-            }
-            if !self.shadows {
-                continue;
-            }
+        for i in shadow {
+            let b = &boxes[i as usize];
             // The occluder meets the hits' box swept along `s · sun`, `s ∈ [0, distance]`, where
             // the segment meets the occluder's box grown by the hits' box.
             let (a, c) = ((b.lo - hi) * inv, (b.hi - lo) * inv);
             let (near, far) = (a.min(c).max_element(), a.max(c).min_element());
             if near <= far && far >= 0.0 && near <= self.distance {
-                out.shadow.push(i as Local);
+                out.shadow.push(i);
                 out.bounds = (out.bounds.0.min(b.lo), out.bounds.1.max(b.hi));
             }
         }
@@ -211,7 +229,25 @@ impl Marcher<'_, '_> {
         let Some(light) = &self.ctx.light else {
             return (k(CLEAR), one);
         };
-        let occ = std::mem::take(&mut self.gb.occluders);
+        let tile = std::mem::take(&mut self.gb.occluders);
+        // This packet's own occluders, narrowed from the tile's by the box of its points (a
+        // tile's box, swept toward the sun, meets many more: `proc:1` X → Y per ray).
+        let mut occ = std::mem::take(&mut self.gb.packet_occluders);
+        let bits = lit.bitmask();
+        let (px, py, pz) = (p.x.lanes(), p.y.lanes(), p.z.lanes());
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for j in (0..L::N).filter(|j| bits >> j & 1 != 0) {
+            let v = Vec3::new(px.as_ref()[j], py.as_ref()[j], pz.as_ref()[j]);
+            (lo, hi) = (lo.min(v), hi.max(v));
+        }
+        let pad = Vec3::splat(1e-3);
+        light.select(
+            (lo - pad, hi + pad),
+            tile.shadow.iter().copied(),
+            tile.near.iter().copied(),
+            &mut occ,
+        );
+        self.gb.occluders = tile;
         let q = self.ctx.quality;
         // Off the surface by a few hit epsilons (a hit is within one of it, on either side).
         let eps = (t * k(self.ctx.view.pixel_size * q.eps_scale)).max(k(q.eps_min));
@@ -231,7 +267,7 @@ impl Marcher<'_, '_> {
         } else {
             one
         };
-        self.gb.occluders = occ;
+        self.gb.packet_occluders = occ;
         (shadow, ao)
     }
 
