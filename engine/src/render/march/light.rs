@@ -6,8 +6,11 @@
 //! the occlusion distance) touches the view frustum. Each tile keeps, from that field, the objects
 //! whose box meets the box of where the tile's hits can be (its objects' boxes within its cone)
 //! swept toward the sun: a slab test of the segment `[0, distance] · sun` against the occluder's box
-//! grown by the hits' box, one per object of the field and tile (`proc:1`: 418 objects, about 40 per
-//! tile).
+//! grown by the hits' box, one per object of the field and tile. A packet narrows the tile's list
+//! the same way by the box of its own points before its rays start: a tile's box swept 60 units
+//! toward the sun meets much of a level, and scanning that list at every sample (box tests for
+//! most of it) took `proc:1` with shadows and occlusion to 120 ms a frame, against 70 ms with
+//! each packet's own list (1280x720, 2 threads; 15.8 ms without either effect).
 //!
 //! **Shadow rays.** From a hit point moved off the surface by a few hit epsilons, toward the sun:
 //! sphere-traced, with the soft-shadow estimate Inigo Quilez popularised, `min(k · d / t)` over the
@@ -141,9 +144,9 @@ impl Marcher<'_, '_> {
     /// (a lane mask: hits that are not emissive); [`CLEAR`] and 1 elsewhere and for effects that
     /// are off.
     ///
-    /// The lit lanes are first gathered into as few lanes as hold them (a packet's lit hits are
-    /// often a few of its sixteen: patch corners ride with cached pixels): `proc:1` 1.67 → X
-    /// evaluations per pixel with occlusion alone.
+    /// The lit lanes are first gathered into as few lanes as hold them (a packet's lit hits can be
+    /// a few of its lanes; on `proc:1` they mostly fill them: 1.668 → 1.664 evaluations per pixel
+    /// with occlusion alone).
     pub(super) fn light_lanes<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
         let one = L::splat(1.0);
         if self.ctx.light.is_none() {
@@ -231,7 +234,7 @@ impl Marcher<'_, '_> {
         };
         let tile = std::mem::take(&mut self.gb.occluders);
         // This packet's own occluders, narrowed from the tile's by the box of its points (a
-        // tile's box, swept toward the sun, meets many more: `proc:1` X → Y per ray).
+        // tile's box, swept toward the sun, meets many more; see the module's doc).
         let mut occ = std::mem::take(&mut self.gb.packet_occluders);
         let bits = lit.bitmask();
         let (px, py, pz) = (p.x.lanes(), p.y.lanes(), p.z.lanes());
