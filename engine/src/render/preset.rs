@@ -77,10 +77,12 @@ impl Preset {
 
     /// The lighting effects this preset draws (a level's own choice wins over them): shadows and
     /// occlusion from `high`, anti-aliasing in `ultra` only. Measured at 1280x720, 2 threads,
-    /// alternating runs: shadows and occlusion cost `proc:1` 7.1x the frame time without them
-    /// (0.73 → 3.63 evaluations per pixel) and the colonnade 2.3x; anti-aliasing costs the turned
-    /// seed solid 3.5-4x (for 36.3 → 45.1 dB against a 4x4-supersampled image). Neither fits the
-    /// frame budget of `low` and `medium`.
+    /// alternating runs: shadows and occlusion cost `proc:1` 4.5x the frame time without them
+    /// (0.73 → 3.19 evaluations per pixel) and the colonnade 2.2x; anti-aliasing costs the turned
+    /// seed solid 3.5-4x (for 36.3 → 45.1 dB against a 4x4-supersampled image). Against a
+    /// supersampled reference with the level's lighting, `proc:1` at 320x180 is 22.6 dB from the
+    /// true image without shadows and 30.3 dB with both (`docs/tradeoff.md`): the largest gain of
+    /// accuracy of any knob, at a cost neither `low` nor `medium` can afford.
     pub fn effects(self) -> Effects {
         match self {
             Preset::Low | Preset::Medium => Effects::default(),
