@@ -436,9 +436,11 @@ fn capture_binary_proc_level_is_identical_across_thread_counts() {
         cols(&two, 6),
         "evaluation counts differ across threads"
     );
+    // With the level default's shadows and occlusion (their rays count): 8.6-12.1 per pixel here,
+    // against 4.0-4.7 for the march alone.
     for e in cols(&one, 6) {
         let e: f64 = e.parse().unwrap();
-        assert!((3.4..=5.35).contains(&e), "{e} evals/pixel");
+        assert!((7.0..=14.0).contains(&e), "{e} evals/pixel");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -509,7 +511,8 @@ fn a_replayed_recording_renders_the_recorded_cameras_at_their_times() {
     let settings = CaptureSettings {
         method: Method::ConeLerp,
         quality: scene.env.quality,
-        effects: engine::Effects::default(),
+        // What `capture` draws without a preset or switches.
+        effects: engine::EffectChoice::default().resolve(&scene, None),
         width: 64,
         height: 36,
     };
