@@ -170,15 +170,15 @@ pub fn downsample(frame: &Frame, n: u32, srgb: bool) -> Frame {
             for sy in 0..n {
                 for sx in 0..n {
                     let i = 4 * (((y * n + sy) * frame.width) + x * n + sx) as usize;
-                    for c in 0..3 {
-                        sum[c] += lut[frame.rgba[i + c] as usize];
+                    for (c, v) in sum.iter_mut().enumerate() {
+                        *v += lut[frame.rgba[i + c] as usize];
                     }
                 }
             }
             let o = (y * w + x) as usize;
             let k = (n * n) as f64;
-            for c in 0..3 {
-                out.rgba[4 * o + c] = encode(sum[c] / k);
+            for (c, v) in sum.iter().enumerate() {
+                out.rgba[4 * o + c] = encode(v / k);
             }
             out.rgba[4 * o + 3] = 255;
             if aux {

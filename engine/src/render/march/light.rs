@@ -189,9 +189,9 @@ impl Marcher<'_, '_> {
             j += 1;
         }
         // Spare lanes repeat the first lit one (and are not lit).
-        for c in 0..7 {
-            let first = g[c][0];
-            g[c][count..].fill(first);
+        for col in g.iter_mut() {
+            let first = col[0];
+            col[count..].fill(first);
         }
         let (sh, ao) = match count {
             ..=4 => self.light_gathered::<f32x4>(&g, count),
