@@ -22,7 +22,9 @@ fn windows(hw, half_d, rows, axis_y) {
 
 // A building with its base at z = 0.3 (on the sidewalk), footprint hw x hd, height h.
 fn building(hw, hd, h, seed) {
-    let tint = 0.45 + 0.35 * rnd(seed + 100);
+    // A grey picked in display terms, squared to linear (about what the sRGB curve does).
+    let grey = 0.45 + 0.35 * rnd(seed + 100);
+    let tint = grey * grey;
     let body = box(hw, hd, h / 2.0).at(0, 0, 0.3 + h / 2.0);
     // Rooftop details blended into the roof: a plant room and, on some, a water tank.
     let top = 0.3 + h;
@@ -82,7 +84,7 @@ add(sphere(0.2).at(0.8, 0, 4.5).repeat(8, 24, 1, 12, 4, 1).at(0, -7.5, 0).glow(1
 
 // ---- light, camera and the flyover ---------------------------------------------------------------
 sun(-0.6, -1, 1.4);
-ambient(0.25);
+ambient(0.15);
 diffuse(0.9);
 background(0.263, 0.38, 0.604);
 fog(0.263, 0.38, 0.604, 0.004);

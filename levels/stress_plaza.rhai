@@ -42,7 +42,7 @@ for i in 0..count {
 }
 
 sun(-0.5, -0.8, 1.2);
-ambient(0.3);
+ambient(0.2);
 diffuse(0.8);
 background(0.319, 0.448, 0.692);
 fog(0.319, 0.448, 0.692, 0.01);

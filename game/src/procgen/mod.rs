@@ -47,7 +47,7 @@ pub fn generate(seed: u64) -> Result<Scene, String> {
         camera,
         lighting: Lighting {
             sun: Vec3::new(-0.45, -0.7, 1.2).normalize(),
-            ambient: 0.35,
+            ambient: 0.25,
             diffuse: 0.8,
             ..Lighting::default()
         },
