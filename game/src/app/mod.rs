@@ -22,6 +22,7 @@ mod hud;
 mod input;
 mod inspect;
 mod legend;
+mod lighting_menu;
 mod menu;
 mod reload;
 mod render_thread;
@@ -210,6 +211,7 @@ impl GameApp {
         if let Some(s) = args.scale {
             settings.resolution_scale = Some(s);
         }
+        settings.effects = args.effects.choice().or(settings.effects);
         let ctx = cc.egui_ctx.clone();
         ctx.set_visuals(egui::Visuals::dark());
         let renderer = RenderThread::start(args.threads, move || ctx.request_repaint())?;
@@ -465,6 +467,7 @@ impl GameApp {
             method: self.settings.effective_method(),
             quality: self.settings.preset.apply(scene.env.quality),
             debug: self.settings.debug,
+            effects: (self.settings.effects).resolve(&scene, Some(self.settings.preset)),
         };
         let key = ViewKey {
             camera,
@@ -706,6 +709,8 @@ impl eframe::App for GameApp {
             Mode::Menu => {
                 let level = self.source.name();
                 let path = self.store.path().map(|p| p.to_path_buf());
+                let effects = (self.settings.effects)
+                    .resolve(&self.world.render_scene(), Some(self.settings.preset));
                 let action = menu::show(
                     &ctx,
                     &mut self.settings,
@@ -713,6 +718,7 @@ impl eframe::App for GameApp {
                         level: &level,
                         procedural: matches!(self.source, LevelSource::Procedural(_)),
                         settings_path: path.as_deref(),
+                        effects,
                     },
                 );
                 self.apply_settings_changes();

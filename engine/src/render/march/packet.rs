@@ -147,6 +147,8 @@ pub(super) struct Hit {
     pub(super) point: Vec3,
     pub(super) normal: Vec3,
     pub(super) color: Vec3,
+    /// Sun and ambient visibility.
+    pub(super) light: (f32, f32),
 }
 
 impl Marcher<'_, '_> {
@@ -306,12 +308,30 @@ impl Marcher<'_, '_> {
         // Light every lane (misses are ignored), with each lane's material.
         let lanes =
             |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
+        let (nrm, rt) = (lanes(&normal), L::load(&rays.rt));
+        let light = if self.ctx.light.is_some() && rays.found != 0 {
+            // Shadows and occlusion of the hits that are not emissive.
+            let dir = V3::new(
+                L::load(&rays.dir[0]),
+                L::load(&rays.dir[1]),
+                L::load(&rays.dir[2]),
+            );
+            // (Not the idle lanes: resolved pixels riding along.)
+            let busy: [f32; MAX_LANES] = std::array::from_fn(|k| {
+                (rays.found >> k & 1 != 0 && todo.idle >> k & 1 == 0) as u8 as f32
+            });
+            let hit = L::load(&busy).cmp_gt(L::splat(0.5)) & emissive.cmp_le(L::splat(0.0));
+            self.light_lanes(dir * rt, nrm, rt, hit)
+        } else {
+            (L::splat(super::light::CLEAR), L::splat(1.0))
+        };
         let lit = self
             .ctx
             .shader
-            .surface_lanes(color, emissive, lanes(&normal), L::load(&rays.rt));
+            .surface_lanes(color, emissive, nrm, rt, light);
         let rgba = pack_lanes(lit);
         let lit = [lit.x.lanes(), lit.y.lanes(), lit.z.lanes()];
+        let light = (light.0.lanes(), light.1.lanes());
         let mut rec = Recorder::new(self.ctx, self.sky, span);
         rec.lerp &= todo.read_back;
         let ray_steps = L::load(&rays.steps).trunc_lanes();
@@ -377,10 +397,76 @@ impl Marcher<'_, '_> {
                 let dir = Vec3::new(rays.dir[0][k], rays.dir[1][k], rays.dir[2][k]);
                 let normal = Vec3::new(normal[0][k], normal[1][k], normal[2][k]);
                 let color = Vec3::new(lit[0].as_ref()[k], lit[1].as_ref()[k], lit[2].as_ref()[k]);
-                (dir * rays.rt[k], normal, color)
+                let light = (light.0.as_ref()[k], light.1.as_ref()[k]);
+                (dir * rays.rt[k], normal, color, light)
             };
             rec.record(g, i, hit(k), rgba[k], ray_steps[k] as u32, surface);
         }
+    }
+
+    /// The linear colours the rays through the image points `pts` (four of them) see, traced
+    /// together from `span` as one four-lane packet and lit as traced pixels are: the extra samples
+    /// of silhouette anti-aliasing ([`super::resample`]).
+    pub(super) fn sample_points(&mut self, pts: &[(f32, f32); 4], span: &Span) -> [Vec3; 4] {
+        type L = f32x4;
+        let mut rays = Rays {
+            count: 4,
+            ..Rays::default()
+        };
+        let xs = L::from(pts.map(|p| p.0));
+        let ys = L::from(pts.map(|p| p.1));
+        let dir = self.ctx.view.dir_lanes(xs, ys);
+        for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
+            rays.dir[c][..4].copy_from_slice(d.lanes().as_ref());
+        }
+        rays.t[..4].copy_from_slice(span.start(dir).lanes().as_ref());
+        self.trace_lanes::<L>(&mut rays, span);
+        let steps = L::load(&rays.steps).trunc_lanes();
+        self.stats.steps += steps.as_ref().iter().map(|&s| s as u64).sum::<u64>();
+        let objects = &self.ctx.field.objects;
+        let mut normal = [[0.0; MAX_LANES]; 3];
+        let zero = L::splat(0.0);
+        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
+        let rwho = L::load(&rays.rwho);
+        let mut left = rays.found;
+        while left != 0 {
+            let who = rays.rwho[left.trailing_zeros() as usize];
+            let same = rwho.cmp_eq(L::splat(who));
+            let set = same.bitmask() & left;
+            left &= !set;
+            let who = who as Local;
+            let m = objects[who as usize].material;
+            color = V3::new(
+                L::select(same, L::splat(m.color.x), color.x),
+                L::select(same, L::splat(m.color.y), color.y),
+                L::select(same, L::splat(m.color.z), color.z),
+            );
+            emissive = L::select(same, L::splat(m.emissive), emissive);
+            self.normals_lanes::<L>(&rays, set, who, &mut normal);
+        }
+        let nrm = V3::new(
+            L::load(&normal[0]),
+            L::load(&normal[1]),
+            L::load(&normal[2]),
+        );
+        let rt = L::load(&rays.rt);
+        let hit = rwho.cmp_lt(L::splat(NO_HIT as f32));
+        let light = if self.ctx.light.is_some() && rays.found != 0 {
+            let lit = hit & emissive.cmp_le(L::splat(0.0));
+            self.light_lanes(dir * rt, nrm, rt, lit)
+        } else {
+            (L::splat(super::light::CLEAR), L::splat(1.0))
+        };
+        let shader = self.ctx.shader;
+        let c = shader.fogged_lanes(shader.lit_lanes(color, emissive, nrm, light), rt);
+        let (r, g, b) = (c.x.lanes(), c.y.lanes(), c.z.lanes());
+        std::array::from_fn(|k| {
+            if rays.found >> k & 1 != 0 {
+                Vec3::new(r[k], g[k], b[k])
+            } else {
+                shader.sky_linear
+            }
+        })
     }
 
     /// Evaluate the field at one point per lane, and with `ray` its reach along it (else the
