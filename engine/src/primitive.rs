@@ -316,7 +316,7 @@ impl<L: Lane> M3<L> {
     #[inline(always)]
     pub fn splat(m: Mat3) -> Self {
         // (Spelt out: `array::map` over wide lanes can be left as a call per column, see
-        // `tape::by_axis`.)
+        // `tape::repeat::by_axis`.)
         M3 {
             cols: [
                 V3::splat(m.x_axis),
