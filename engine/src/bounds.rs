@@ -5,7 +5,7 @@
 //! bounds without producing NaN.
 
 use crate::primitive::{Lane, V3};
-use crate::shape::{Node, Shape};
+use crate::shape::{Node, Shape, Sweep, Warp};
 use glam::{DMat3, DVec3, Vec3};
 
 /// A box in world coordinates (`f64`), possibly infinite or empty (`lo > hi`).
@@ -346,6 +346,51 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
             cb
         }
         Node::Material(_, c) => shape_bounds(c),
+        Node::SmoothUnionAll(children, k) => children
+            .iter()
+            .fold(Aabb::EMPTY, |acc, c| acc.union(&shape_bounds(c)))
+            .expand(*k as f64 * 0.25),
+        Node::Warp(w, c) => warp_bounds(w, &shape_bounds(c)),
+        Node::Sweep(sweep, profile) => {
+            let (lo, hi) = profile.bounds();
+            let (lo, hi) = (lo.as_dvec2(), hi.as_dvec2());
+            match sweep {
+                Sweep::Extrude(h) => Aabb {
+                    lo: lo.extend(-*h as f64),
+                    hi: hi.extend(*h as f64),
+                },
+                Sweep::Revolve(o) => {
+                    let r = (lo.x + *o as f64).abs().max((hi.x + *o as f64).abs());
+                    Aabb {
+                        lo: DVec3::new(-r, -r, lo.y),
+                        hi: DVec3::new(r, r, hi.y),
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The box of a warped child whose box is `cb`.
+fn warp_bounds(w: &Warp, cb: &Aabb) -> Aabb {
+    // The child's box turned about Z: its farthest corner's radius.
+    let about_z = |cb: &Aabb| {
+        let r = cb.lo.truncate().abs().max(cb.hi.truncate().abs()).length();
+        Aabb {
+            lo: DVec3::new(-r, -r, cb.lo.z),
+            hi: DVec3::new(r, r, cb.hi.z),
+        }
+    };
+    match w {
+        Warp::Offset(r) => cb.expand((*r as f64).max(0.0)),
+        Warp::Shell(t) => cb.expand(*t as f64),
+        Warp::Elongate(h) => Aabb {
+            lo: cb.lo - h.as_dvec3(),
+            hi: cb.hi + h.as_dvec3(),
+        },
+        Warp::RepeatPolar(_) | Warp::Twist(_) => about_z(cb),
+        // The noise is at most √3 in size (unit corner gradients, weights summing to one).
+        Warp::Noise { amplitude, .. } => cb.expand(*amplitude as f64 * 3f64.sqrt()),
     }
 }
 
@@ -361,6 +406,9 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
 ///   below the distance to a box holding it, and growing a box by `δ` per side lowers its signed
 ///   distance by at least `δ` everywhere (inside by exactly `δ`; outside, the grown box holds the
 ///   `δ`-neighbourhood of the box) — and their box is the operands' union grown by `k/4`;
+/// - n-ary smooth unions of such shapes, by the same argument (their value is the smooth minimum
+///   of two operands' values);
+/// - offsets and shells of such shapes (see the match);
 /// - smooth differences whose base is one: the smooth maximum is never below `max(a, −b) ≥ a`,
 ///   and their box is the base's;
 /// - translated, rotated or uniformly scaled such shapes (rotation only grows the box);
@@ -383,8 +431,15 @@ pub fn distance_above_bounds(shape: &Shape) -> bool {
         | Node::Cylinder { .. }
         | Node::InfiniteCylinder { .. }
         | Node::Torus { .. }
-        | Node::Cone { .. } => true,
-        Node::Union(children) => children.iter().all(distance_above_bounds),
+        | Node::Cone { .. }
+        | Node::Sweep(..) => true,
+        Node::Union(children) | Node::SmoothUnionAll(children, _) => {
+            children.iter().all(distance_above_bounds)
+        }
+        // `d − r ≥ box(B) − r ≥ box(B grown by r)` (and shrinking only raises `d`); `|d| − t ≥
+        // d − t` likewise against the box grown by `t`.
+        Node::Warp(Warp::Offset(_) | Warp::Shell(_), c) => distance_above_bounds(c),
+        Node::Warp(..) => false,
         Node::Subtract(a, _) | Node::SmoothSubtract(a, _, _) => distance_above_bounds(a),
         Node::SmoothUnion(a, c, _) => distance_above_bounds(a) && distance_above_bounds(c),
         Node::Translate(_, c) | Node::Rotate(_, c) | Node::Scale(_, c) | Node::Material(_, c) => {

@@ -2,7 +2,9 @@
 //!
 //! The pipeline, module by module:
 //! - [`shape`] — the scene description (primitives, CSG, smooth blends, transforms, repetition,
-//!   materials), validated on construction; [`primitive`] holds the distance formulas;
+//!   materials, n-ary blends, warps, swept profiles), validated on construction; [`primitive`]
+//!   holds the distance formulas, [`profile`] the 2D profiles and their sweeps, [`warp`] the
+//!   one-operand operators (offset, shell, elongation, polar repetition, twist, noise);
 //! - [`scene`] — top-level objects with conservative [`bounds`] in a [`bvh`], plus camera
 //!   ([`camera`]), lighting, fog and camera paths;
 //! - [`tape`] — each object compiled once, with the scene, into a tree of specialised closures
@@ -29,6 +31,7 @@ pub mod gradient;
 pub mod guard;
 pub mod outline;
 pub mod primitive;
+pub mod profile;
 pub mod prune;
 pub mod query;
 pub mod reach;
@@ -37,6 +40,7 @@ pub mod scene;
 pub mod script;
 pub mod shape;
 pub mod tape;
+pub mod warp;
 pub mod wide16;
 
 pub use camera::{Camera, CameraPath, Keyframe, View};

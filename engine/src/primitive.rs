@@ -463,6 +463,23 @@ pub fn smooth_min<L: Lane>(a: L, b: L, r: f32) -> L {
     a.min(b) - h * h * k(r) * k(0.25)
 }
 
+/// The smooth union of `n` operands (`d(i)` the value of operand `i`, in order) with blend radius
+/// `r`: [`smooth_min`] of the least two values. That is 1-Lipschitz (the two least of 1-Lipschitz
+/// functions are, and the blend's weights sum to one), continuous where operands swap places,
+/// exactly [`smooth_min`] of two operands, and an operand farther than the second nearest, or `r`
+/// beyond the nearest, changes nothing (what region pruning drops).
+#[inline(always)]
+pub fn smooth_min_all<L: Lane>(n: usize, r: f32, d: impl Fn(usize) -> L) -> L {
+    let inf = k::<L>(f32::INFINITY);
+    let (mut m1, mut m2) = (inf, inf);
+    for i in 0..n {
+        let v = d(i);
+        m2 = m2.min(m1.max(v));
+        m1 = m1.min(v);
+    }
+    smooth_min(m1, m2, r)
+}
+
 /// Polynomial smooth maximum with blend radius `r > 0`.
 #[inline(always)]
 pub fn smooth_max<L: Lane>(a: L, b: L, r: f32) -> L {

@@ -15,6 +15,11 @@
 //!   blend's weight `max(k − |a − b|, 0)` is then exactly 0, so the value is `min(a, b)`, which
 //!   is `a`; a smooth difference drops `b` where `−lo_b ≤ lo_a − k`, a smooth intersection where
 //!   `hi_b ≤ lo_a − k`. Their intervals are the sharp operator's, widened by the bulge `k / 4`;
+//! - an n-ary smooth union drops an operand whose `lo` is above the second least `hi` of the
+//!   others, or `k` above the least (see [`Walk::smooth_union_all`]);
+//! - an offset shifts its child's interval, a shell folds it, an elongation moves the ball by a
+//!   1-Lipschitz map (their children are pruned inside); a polar repetition, a twist and a noise
+//!   displacement are kept whole, their interval the ball around their value at the centre;
 //! - a finite repetition is at most its own copy's value (its bound starts from that copy and
 //!   only goes down), so its `hi` is the largest `hi` of the copies whose cells the ball reaches
 //!   (at most [`MAX_COPIES`] of them); its `lo` is its box's distance where it never goes below it
@@ -33,7 +38,7 @@
 //! compiled tape per distinct pruning (see [`crate::cells`]).
 
 use crate::bounds::{distance_above_bounds, shape_bounds, Aabb};
-use crate::shape::{Node, Shape};
+use crate::shape::{Node, Shape, Warp};
 use crate::tape;
 use glam::DVec3;
 use std::sync::Arc;
@@ -220,6 +225,12 @@ impl Walk {
                 count,
                 child,
             } => self.repeat(s, q, scale, spacing.as_dvec3(), *count, child),
+            Node::SmoothUnionAll(cs, k) => {
+                let outs: Vec<Out> = cs.iter().map(|c| self.node(c, q, scale)).collect();
+                self.smooth_union_all(outs, s, *k, scale)
+            }
+            Node::Warp(w, c) => self.warp(s, w, c, q, scale),
+            Node::Sweep(..) => unreachable!("swept profiles are evaluated by `primitive_at`"),
             Node::Sphere { .. }
             | Node::Box { .. }
             | Node::RoundBox { .. }
@@ -259,6 +270,89 @@ impl Walk {
             _ => make(Node::Union(shapes)),
         };
         (shape, lo, hi)
+    }
+
+    /// An n-ary smooth union of radius `k` (the smooth minimum of the two least operands): an
+    /// operand goes where its `lo` is above the second least `hi` of the others still kept (it
+    /// is never one of the two least), or more than `k` above the least (then its weight is 0
+    /// wherever it is the second least, and with it gone the second least is farther still).
+    /// Dropping in order keeps the value: each drop leaves the blend of what remains unchanged.
+    fn smooth_union_all(&mut self, outs: Vec<Out>, s: &Shape, k: f32, scale: f64) -> Out {
+        let kw = k as f64 * scale;
+        let lo = outs.iter().map(|o| o.1).fold(f64::INFINITY, f64::min) - kw / 4.0;
+        let hi = outs.iter().map(|o| o.2).fold(f64::INFINITY, f64::min);
+        let mut order: Vec<usize> = (0..outs.len()).collect();
+        order.sort_by(|&a, &b| outs[a].2.total_cmp(&outs[b].2));
+        let mut kept = vec![true; outs.len()];
+        for i in 0..outs.len() {
+            let mut least = [f64::INFINITY; 2];
+            let mut found = 0;
+            for &j in &order {
+                if j != i && kept[j] {
+                    least[found] = outs[j].2;
+                    found += 1;
+                    if found == 2 {
+                        break;
+                    }
+                }
+            }
+            let drop = outs[i].1 > least[1] || outs[i].1 - least[0] > kw;
+            kept[i] = self.decide(!drop);
+        }
+        let mut shapes: Vec<Shape> = outs
+            .into_iter()
+            .zip(&kept)
+            .filter(|(_, &k)| k)
+            .map(|(o, _)| o.0)
+            .collect();
+        let shape = match shapes.len() {
+            0 => s.clone(),
+            1 => shapes.pop().expect("one left"),
+            _ => make(Node::SmoothUnionAll(shapes, k)),
+        };
+        (shape, lo, hi)
+    }
+
+    /// A one-operand operator: offsets and shells shift or fold the child's range, elongation
+    /// moves the ball's centre by a 1-Lipschitz map, and the child is pruned inside them; the
+    /// others (polar repetition, twist, noise) are kept whole, their range the ball around their
+    /// value at the centre (each is a 1-Lipschitz bound).
+    fn warp(&mut self, s: &Shape, w: &Warp, c: &Shape, q: DVec3, scale: f64) -> Out {
+        let wrap = |c: Shape| make(Node::Warp(w.clone(), c));
+        match w {
+            Warp::Offset(r) => {
+                let (c, lo, hi) = self.node(c, q, scale);
+                let r = *r as f64 * scale;
+                (wrap(c), lo - r, hi - r)
+            }
+            Warp::Shell(t) => {
+                let (c, lo, hi) = self.node(c, q, scale);
+                let t = *t as f64 * scale;
+                let (alo, ahi) = if lo >= 0.0 {
+                    (lo, hi)
+                } else if hi <= 0.0 {
+                    (-hi, -lo)
+                } else {
+                    (0.0, hi.max(-lo))
+                };
+                (wrap(c), alo - t, ahi - t)
+            }
+            Warp::Elongate(h) => {
+                let h = h.as_dvec3();
+                let (c, lo, hi) = self.node(c, q - q.clamp(-h, h), scale);
+                (wrap(c), lo, hi)
+            }
+            Warp::RepeatPolar(_) | Warp::Twist(_) | Warp::Noise { .. } => {
+                let v = tape::compile(s, DVec3::ZERO)
+                    .map(|t| t.eval(q.as_vec3()) as f64 * scale)
+                    .unwrap_or(f64::NAN);
+                if !v.is_finite() {
+                    return (s.clone(), f64::NEG_INFINITY, f64::INFINITY);
+                }
+                let m = self.r + margin(self.r, q, scale, v);
+                (s.clone(), v - m, v + m)
+            }
+        }
     }
 
     /// A repetition: not pruned inside; at most the largest of its own copies' values over the

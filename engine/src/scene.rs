@@ -380,7 +380,9 @@ fn first_material(s: &Shape) -> Option<Material> {
         | Node::Rotate(_, c)
         | Node::Scale(_, c)
         | Node::ScaleXyz(_, c)
-        | Node::Mirror(_, c) => first_material(c),
+        | Node::Mirror(_, c)
+        | Node::Warp(_, c) => first_material(c),
+        Node::SmoothUnionAll(cs, _) => cs.first().and_then(first_material),
         Node::Repeat { child, .. } => first_material(child),
         _ => None,
     }

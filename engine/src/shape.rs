@@ -113,6 +113,64 @@ pub enum Node {
     Mirror([bool; 3], Shape),
     /// Child with a material (the innermost material wins; the default is grey).
     Material(Material, Shape),
+    /// Smooth union of any number of shapes with blend radius `k`, as one node: the two nearest
+    /// operands at each point blended by the polynomial smooth minimum (so two operands give
+    /// exactly [`Node::SmoothUnion`], and an operand farther than the second nearest, or `k`
+    /// beyond the nearest, changes nothing).
+    SmoothUnionAll(Vec<Shape>, f32),
+    /// A child under a one-operand operator that maps the point or the distance.
+    Warp(Warp, Shape),
+    /// A 2D profile swept into a solid (a primitive: no shape children).
+    Sweep(Sweep, Arc<Profile>),
+}
+
+/// What a [`Node::Warp`] does to its child (see `levels/README.md` for each one's exactness).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Warp {
+    /// The child's distance less `r`: grown by `r > 0`, shrunk by `r < 0`.
+    Offset(f32),
+    /// `|d| − t`: a wall of thickness `2t` around the child's surface.
+    Shell(f32),
+    /// The child pulled apart by `2·h` along each axis (its middle stretched).
+    Elongate(Vec3),
+    /// `n` copies of the child around the Z axis, copy 0 where the child is.
+    RepeatPolar(u32),
+    /// The child twisted about the Z axis by `rate` radians per unit of height.
+    Twist(f32),
+    /// Gradient noise of amplitude `amplitude` and feature size `scale` added to the distance.
+    Noise {
+        amplitude: f32,
+        scale: f32,
+        seed: u32,
+    },
+}
+
+/// A 2D shape in the XY plane of its own frame, swept by a [`Sweep`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Profile {
+    /// Disc of radius `r`.
+    Circle(f32),
+    /// Rectangle of half-extents `half`, corners rounded by `r` (`r = 0`: sharp).
+    Rect { half: glam::Vec2, r: f32 },
+    /// Polygon through the points (either winding; at least three, not self-intersecting).
+    Polygon(Vec<glam::Vec2>),
+    /// Ring of radius `radius` and half-thickness `thickness`, cut to `aperture` radians either
+    /// side of +Y.
+    Arc {
+        radius: f32,
+        thickness: f32,
+        aperture: f32,
+    },
+}
+
+/// How a [`Profile`] becomes a solid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sweep {
+    /// Along Z, from `−h` to `h`.
+    Extrude(f32),
+    /// About the Z axis: the profile's x is the distance from the axis less `offset`, its y the
+    /// height.
+    Revolve(f32),
 }
 
 /// A shared, immutable shape tree.
@@ -133,6 +191,93 @@ impl std::error::Error for ShapeError {}
 
 /// Largest size or coordinate a shape may use; beyond it `f32` evaluation loses all precision.
 pub const MAX_EXTENT: f64 = 1.0e7;
+
+/// Most copies of a polar repetition.
+pub const MAX_POLAR: u32 = 1024;
+
+/// Most copies of a polar repetition whose shape does not fit its sector.
+pub const MAX_POLAR_UNFITTED: u32 = 64;
+
+/// Most points of a polygon profile.
+pub const MAX_POLYGON: usize = 4096;
+
+impl Profile {
+    /// The profile with every number checked: sizes finite and positive, a polygon's points
+    /// finite, at least three, spanning an area.
+    pub fn validated(self) -> Result<Profile, ShapeError> {
+        match &self {
+            Profile::Circle(r) => {
+                positive("circle radius", *r)?;
+            }
+            Profile::Rect { half, r } => {
+                positive("rectangle half-width", half.x)?;
+                positive("rectangle half-height", half.y)?;
+                non_negative("rectangle corner radius", *r)?;
+                if *r > half.min_element() {
+                    return Err(ShapeError(format!(
+                        "rectangle corner radius {r} is larger than its smallest half-size {}",
+                        half.min_element()
+                    )));
+                }
+            }
+            Profile::Polygon(pts) => {
+                if pts.len() < 3 || pts.len() > MAX_POLYGON {
+                    return Err(ShapeError(format!(
+                        "a polygon needs between 3 and {MAX_POLYGON} points, got {}",
+                        pts.len()
+                    )));
+                }
+                for (i, p) in pts.iter().enumerate() {
+                    if !p.is_finite() || p.abs().max_element() as f64 > MAX_EXTENT {
+                        return Err(ShapeError(format!(
+                            "polygon point {i} must be finite, got {p}"
+                        )));
+                    }
+                }
+                let area: f32 = (0..pts.len())
+                    .map(|i| pts[i].perp_dot(pts[(i + 1) % pts.len()]))
+                    .sum();
+                if area.abs() < 1e-9 {
+                    return Err(ShapeError("a polygon's points must span an area".into()));
+                }
+            }
+            Profile::Arc {
+                radius,
+                thickness,
+                aperture,
+            } => {
+                positive("arc radius", *radius)?;
+                positive("arc thickness", *thickness)?;
+                if !(aperture.is_finite() && *aperture > 0.0 && *aperture <= std::f32::consts::PI) {
+                    return Err(ShapeError(format!(
+                        "arc aperture must be between 0 and 180 degrees either side, got {}",
+                        aperture.to_degrees()
+                    )));
+                }
+            }
+        }
+        Ok(self)
+    }
+
+    /// The profile's 2D box: `(lo, hi)`.
+    pub fn bounds(&self) -> (glam::Vec2, glam::Vec2) {
+        use glam::Vec2;
+        match self {
+            Profile::Circle(r) => (Vec2::splat(-r), Vec2::splat(*r)),
+            Profile::Rect { half, .. } => (-*half, *half),
+            Profile::Polygon(pts) => pts.iter().fold(
+                (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            ),
+            Profile::Arc {
+                radius, thickness, ..
+            } => (
+                Vec2::splat(-(radius + thickness)),
+                Vec2::splat(radius + thickness),
+            ),
+        }
+    }
+}
 
 type R = Result<Shape, ShapeError>;
 
@@ -189,7 +334,8 @@ impl Node {
             | Node::Cylinder { .. }
             | Node::InfiniteCylinder { .. }
             | Node::Torus { .. }
-            | Node::Cone { .. } => true,
+            | Node::Cone { .. }
+            | Node::Sweep(..) => true,
             // (Spelt out, so a new kind of node has to say whether it is one.)
             Node::Union(_)
             | Node::Intersect(..)
@@ -203,7 +349,9 @@ impl Node {
             | Node::ScaleXyz(..)
             | Node::Repeat { .. }
             | Node::Mirror(..)
-            | Node::Material(..) => false,
+            | Node::Material(..)
+            | Node::SmoothUnionAll(..)
+            | Node::Warp(..) => false,
         }
     }
 }
@@ -438,6 +586,161 @@ impl Shape {
         Self::new(Node::Mirror(axes, self.clone()))
     }
 
+    /// Intersection of several shapes (one operator level however many: chains of
+    /// intersections are flattened when compiled, and this one is built balanced).
+    pub fn intersect_all(mut shapes: Vec<Shape>) -> R {
+        if shapes.is_empty() {
+            return Err(ShapeError("intersection of nothing".into()));
+        }
+        while shapes.len() > 1 {
+            let mut next = Vec::with_capacity(shapes.len().div_ceil(2));
+            let mut it = shapes.into_iter();
+            while let Some(a) = it.next() {
+                next.push(match it.next() {
+                    Some(b) => a.intersect(&b),
+                    None => a,
+                });
+            }
+            shapes = next;
+        }
+        Ok(shapes.pop().expect("one left"))
+    }
+
+    /// Smooth union of several shapes with blend radius `k`, as one node (see
+    /// [`Node::SmoothUnionAll`]); `k = 0` is the sharp union.
+    pub fn smooth_union_all(shapes: Vec<Shape>, k: f32) -> R {
+        let k = non_negative("blend radius", k)?;
+        if shapes.is_empty() {
+            return Err(ShapeError("smooth union of nothing".into()));
+        }
+        if k == 0.0 || shapes.len() == 1 {
+            return Self::union_all(shapes);
+        }
+        Ok(Self::new(Node::SmoothUnionAll(shapes, k)))
+    }
+
+    /// Grown by `r` (shrunk for `r < 0`): the distance less `r`. Growing rounds convex edges.
+    pub fn offset(&self, r: f32) -> R {
+        if !r.is_finite() || r.abs() as f64 > MAX_EXTENT {
+            return Err(ShapeError(format!(
+                "offset must be a finite number within {MAX_EXTENT:e}, got {r}"
+            )));
+        }
+        Ok(if r == 0.0 {
+            self.clone()
+        } else {
+            Self::new(Node::Warp(Warp::Offset(r), self.clone()))
+        })
+    }
+
+    /// A hollow wall of total thickness `thickness` centred on the surface.
+    pub fn shell(&self, thickness: f32) -> R {
+        let t = positive("shell thickness", thickness)?;
+        Ok(Self::new(Node::Warp(Warp::Shell(t * 0.5), self.clone())))
+    }
+
+    /// Pulled apart by `2·h` along each axis, the middle stretched (`h` non-negative).
+    pub fn elongate(&self, h: Vec3) -> R {
+        let h = finite_vec("elongation", h)?;
+        if h.min_element() < 0.0 {
+            return Err(ShapeError(format!(
+                "elongation must not be negative, got {h}"
+            )));
+        }
+        Ok(if h == Vec3::ZERO {
+            self.clone()
+        } else {
+            Self::new(Node::Warp(Warp::Elongate(h), self.clone()))
+        })
+    }
+
+    /// `n` copies around the Z axis, `360/n` degrees apart (copy 0 is the shape as it is).
+    pub fn repeat_polar(&self, n: u32) -> R {
+        if n == 0 || n > MAX_POLAR {
+            return Err(ShapeError(format!(
+                "repeat_polar count must be between 1 and {MAX_POLAR}, got {n}"
+            )));
+        }
+        if n == 1 {
+            return Ok(self.clone());
+        }
+        let b = crate::bounds::shape_bounds(self);
+        if !b.is_finite() {
+            return Err(ShapeError(
+                "cannot repeat an infinite shape (a plane or infinite cylinder)".into(),
+            ));
+        }
+        // A shape outside its sector makes every copy be evaluated at every point.
+        let fits = crate::warp::sector_fits(b.lo.truncate(), b.hi.truncate(), n);
+        if !fits && n > MAX_POLAR_UNFITTED {
+            return Err(ShapeError(format!(
+                "repeat_polar: the shape reaches outside its {:.3}° sector around +X, so all copies are evaluated everywhere: at most {MAX_POLAR_UNFITTED} copies then (move it out along +X or make it narrower)",
+                360.0 / n as f64
+            )));
+        }
+        Ok(Self::new(Node::Warp(Warp::RepeatPolar(n), self.clone())))
+    }
+
+    /// Twisted about the Z axis by `deg_per_unit` degrees per unit of height.
+    pub fn twist(&self, deg_per_unit: f32) -> R {
+        if !deg_per_unit.is_finite() || deg_per_unit.abs() > 36_000.0 {
+            return Err(ShapeError(format!(
+                "twist must be a finite number of degrees per unit within 36000, got {deg_per_unit}"
+            )));
+        }
+        if deg_per_unit == 0.0 {
+            return Ok(self.clone());
+        }
+        let b = crate::bounds::shape_bounds(self);
+        if !b.is_finite() {
+            return Err(ShapeError(
+                "cannot twist an infinite shape (a plane or infinite cylinder)".into(),
+            ));
+        }
+        Ok(Self::new(Node::Warp(
+            Warp::Twist(deg_per_unit.to_radians()),
+            self.clone(),
+        )))
+    }
+
+    /// Gradient noise of amplitude `amplitude` and feature size `scale` added to the surface
+    /// (rock, terrain); the same `seed` gives the same noise.
+    pub fn displace_noise(&self, amplitude: f32, scale: f32, seed: u32) -> R {
+        let amplitude = positive("noise amplitude", amplitude)?;
+        let scale = positive("noise scale", scale)?;
+        if amplitude > scale {
+            return Err(ShapeError(format!(
+                "noise amplitude {amplitude} must not exceed its scale {scale} (the surface would fold)"
+            )));
+        }
+        Ok(Self::new(Node::Warp(
+            Warp::Noise {
+                amplitude,
+                scale,
+                seed,
+            },
+            self.clone(),
+        )))
+    }
+
+    /// The 2D `profile` swept by `sweep` into a solid.
+    pub fn sweep(profile: Profile, sweep: Sweep) -> R {
+        let profile = profile.validated()?;
+        match sweep {
+            Sweep::Extrude(h) => {
+                positive("extrusion half-height", h)?;
+            }
+            Sweep::Revolve(o) => {
+                if !o.is_finite() || o.abs() as f64 > MAX_EXTENT {
+                    return Err(ShapeError(format!(
+                        "revolve offset must be finite, got {o}"
+                    )));
+                }
+            }
+        }
+        Ok(Self::new(Node::Sweep(sweep, Arc::new(profile))))
+    }
+
     /// With material `m`.
     pub fn with_material(&self, m: Material) -> R {
         if !m.color.is_finite() || !m.emissive.is_finite() {
@@ -464,7 +767,9 @@ impl Shape {
             | Node::Scale(_, c)
             | Node::ScaleXyz(_, c)
             | Node::Mirror(_, c)
-            | Node::Material(_, c) => c.node_count(),
+            | Node::Material(_, c)
+            | Node::Warp(_, c) => c.node_count(),
+            Node::SmoothUnionAll(c, _) => c.iter().map(Shape::node_count).sum(),
             Node::Repeat { child, .. } => child.node_count(),
             _ => 0,
         }

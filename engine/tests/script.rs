@@ -441,6 +441,7 @@ fn all_levels_load_with_their_paths() {
         ("seed_demo.rhai", "orbit"),
         ("colonnade.rhai", "walk"),
         ("city_block.rhai", "flyover"),
+        ("grotto.rhai", "tour"),
     ] {
         let s = load_file(&level(file)).unwrap_or_else(|e| panic!("{e}"));
         assert!(!s.objects().is_empty(), "{file}");
@@ -451,7 +452,12 @@ fn all_levels_load_with_their_paths() {
 
 #[test]
 fn level_cameras_and_paths_stay_outside_solids() {
-    for file in ["seed_demo.rhai", "colonnade.rhai", "city_block.rhai"] {
+    for file in [
+        "seed_demo.rhai",
+        "colonnade.rhai",
+        "city_block.rhai",
+        "grotto.rhai",
+    ] {
         let s = load_file(&level(file)).unwrap_or_else(|e| panic!("{e}"));
         let d = scene_distance(&s, s.env.camera.position);
         assert!(d > 0.3, "{file}: main camera is {d} from a surface");

@@ -550,6 +550,7 @@ fn every_shipped_level_has_a_recorded_path() {
         ("seed_demo.json", "seed_demo.rhai"),
         ("colonnade.json", "colonnade.rhai"),
         ("city_block.json", "city_block.rhai"),
+        ("grotto.json", "grotto.rhai"),
     ] {
         let rec = match PathFile::load(&dir.join(file)).unwrap_or_else(|e| panic!("{e}")) {
             PathFile::Recording(r) => r,

@@ -680,3 +680,153 @@ fn no_holes(cases: &[Shape], methods: &[Method]) {
         }
     }
 }
+
+// ---- the designers' operators ------------------------------------------------------------------------
+
+/// One of each new operator, about 2 units across at the origin.
+fn operators() -> Vec<(&'static str, Shape)> {
+    use engine::shape::{Profile, Sweep};
+    use glam::Vec2;
+    let ball = |x: f32, r: f32| {
+        Shape::sphere(r)
+            .unwrap()
+            .translate(DVec3::new(x as f64, 0.0, 0.0))
+            .unwrap()
+    };
+    vec![
+        (
+            "smooth_union_all",
+            Shape::smooth_union_all(vec![ball(-0.6, 0.5), ball(0.0, 0.45), ball(0.6, 0.5)], 0.3)
+                .unwrap(),
+        ),
+        (
+            "repeat_polar",
+            Shape::cuboid(Vec3::new(0.15, 0.1, 0.4))
+                .unwrap()
+                .translate(DVec3::new(0.8, 0.0, 0.0))
+                .unwrap()
+                .repeat_polar(9)
+                .unwrap(),
+        ),
+        (
+            "shell",
+            Shape::sphere(0.9).unwrap().shell(0.1).unwrap().subtract(
+                &Shape::cuboid(Vec3::splat(1.0))
+                    .unwrap()
+                    .translate(DVec3::new(0.0, -1.0, 0.5))
+                    .unwrap(),
+            ),
+        ),
+        (
+            "offset elongate",
+            Shape::cuboid(Vec3::splat(0.3))
+                .unwrap()
+                .elongate(Vec3::new(0.4, 0.0, 0.2))
+                .unwrap()
+                .offset(0.15)
+                .unwrap(),
+        ),
+        (
+            "revolve",
+            Shape::sweep(
+                Profile::Polygon(vec![
+                    Vec2::new(0.0, -0.8),
+                    Vec2::new(0.7, -0.8),
+                    Vec2::new(0.3, 0.0),
+                    Vec2::new(0.6, 0.8),
+                    Vec2::new(0.0, 0.8),
+                ]),
+                Sweep::Revolve(0.0),
+            )
+            .unwrap(),
+        ),
+        (
+            "extrude arc",
+            Shape::sweep(
+                Profile::Arc {
+                    radius: 0.7,
+                    thickness: 0.12,
+                    aperture: 2.2,
+                },
+                Sweep::Extrude(0.5),
+            )
+            .unwrap(),
+        ),
+        (
+            "twist",
+            Shape::cuboid(Vec3::new(0.6, 0.2, 0.9))
+                .unwrap()
+                .twist(60.0)
+                .unwrap(),
+        ),
+        (
+            "displace_noise",
+            Shape::sphere(0.8)
+                .unwrap()
+                .displace_noise(0.08, 0.4, 5)
+                .unwrap(),
+        ),
+    ]
+}
+
+/// Every new operator, a millimetre, a metre and a kilometre across, at the origin and 10⁵ away,
+/// looks the same in pixels as at unit size: every frame sane and lit, hit/miss against the tight
+/// reference differing only along silhouettes, nothing hit behind the reference surface.
+#[test]
+fn operators_tiny_huge_and_far() {
+    let (w, h) = (64, 48);
+    for (name, shape) in operators() {
+        for size in [1e-3f32, 1.0, 1e3] {
+            for far in [0.0, 1e5] {
+                let o = DVec3::new(0.6, -0.7, 0.4).normalize() * far * size.max(1.0) as f64;
+                let q = Quality {
+                    eps_min: size * 1e-5,
+                    max_distance: size * 100.0,
+                    ..Quality::default()
+                };
+                let s = scene(vec![shape.scale(size).unwrap().translate(o).unwrap()], q);
+                let cam = Camera::look_at(o + DVec3::new(0.9, -3.6, 1.4) * size as f64, o, 60.0);
+                let what = format!("{name} at size {size:e}, {far:e} away");
+                let (r, frames) = check_all(&s, &cam, q, (w, h), &what);
+                let hits = r.depth.iter().filter(|d| d.is_finite()).count();
+                assert!(hits > 100, "{what}: reference hits only {hits}");
+                for (m, f) in &frames {
+                    assert_eq!(mismatch_off_edge(f, &r, 2), 0, "{what} {m}");
+                    assert_not_behind(f, &r, slack(*m), &format!("{what} {m}"));
+                }
+            }
+        }
+    }
+}
+
+/// Rays grazing an extruded profile's flat top and a revolved profile's side: no holes away from
+/// edges and nothing behind the reference.
+#[test]
+fn operators_under_grazing_rays() {
+    use engine::shape::{Profile, Sweep};
+    use glam::Vec2;
+    let q = Quality::default();
+    let slab = Shape::sweep(
+        Profile::Rect {
+            half: Vec2::new(10.0, 10.0),
+            r: 1.0,
+        },
+        Sweep::Extrude(1.0),
+    )
+    .unwrap();
+    let drum = Shape::sweep(Profile::Circle(1.0), Sweep::Revolve(8.0))
+        .unwrap()
+        .translate(DVec3::new(0.0, 30.0, 1.0))
+        .unwrap();
+    let s = scene(vec![slab, drum], q);
+    let cam = Camera::look_at(
+        DVec3::new(0.0, -40.0, 1.001),
+        DVec3::new(0.0, 0.0, 1.001),
+        60.0,
+    );
+    let (r, frames) = check_all(&s, &cam, q, (96, 64), "grazing operators");
+    for (m, f) in &frames {
+        assert_eq!(mismatch_off_edge(f, &r, 1), 0, "{m}");
+        assert_not_behind(f, &r, slack(*m), &format!("grazing operators {m}"));
+    }
+}

@@ -235,7 +235,12 @@ fn corpus_and_levels() -> Vec<String> {
         .iter()
         .map(|e| std::fs::read_to_string(corpus_dir().join(e.0)).unwrap())
         .collect();
-    for l in ["seed_demo.rhai", "colonnade.rhai", "city_block.rhai"] {
+    for l in [
+        "seed_demo.rhai",
+        "colonnade.rhai",
+        "city_block.rhai",
+        "grotto.rhai",
+    ] {
         v.push(std::fs::read_to_string(sdf_tests::level_path(l)).unwrap());
     }
     v

@@ -34,6 +34,8 @@ pub fn kind(v: &Dynamic) -> &'static str {
         "()"
     } else if v.is::<ScriptShape>() {
         "Shape"
+    } else if v.is::<super::profiles::ScriptProfile>() {
+        "Profile"
     } else {
         "value"
     }
@@ -69,6 +71,21 @@ pub fn count(v: &Dynamic, func: &str, what: &str) -> RResult<u32> {
         ));
     }
     Ok(x as u32)
+}
+
+/// A noise seed: a whole number from 0 to 2³¹.
+pub fn seed(v: &Dynamic, func: &str) -> RResult<u32> {
+    match v.as_int() {
+        Ok(i) if (0..=i32::MAX as i64).contains(&(i as i64)) => Ok(i as u32),
+        _ => fail(format!(
+            "{func}: seed must be a whole number of at least 0, got {}",
+            if v.is_int() {
+                v.to_string()
+            } else {
+                kind(v).to_string()
+            }
+        )),
+    }
 }
 
 /// A boolean.

@@ -10,12 +10,14 @@
 //! always ends in a [`ScriptError`] carrying `file:line:col` — never a hang, a panic or exhausted memory.
 //! Each script runs on its own thread with a large stack, behind `catch_unwind`.
 //!
-//! Submodules: `args` converts Rhai values, `shapes` registers the shape language, `world` the scene
+//! Submodules: `args` converts Rhai values, `shapes` registers the shape language, `profiles` its
+//! 2D profiles and their sweeps, `world` the scene
 //! functions and the builder state, `sandbox` assembles the engine, `errors` turns Rhai errors into
 //! readable messages.
 
 mod args;
 mod errors;
+mod profiles;
 mod sandbox;
 mod shapes;
 mod world;
@@ -90,8 +92,9 @@ impl Default for Limits {
     }
 }
 
-/// Deepest shape tree a script may build. Compiling, bounding and dropping a tree recurse over its depth,
-/// so this keeps them well inside any thread's stack.
+/// Deepest shape tree a script may build, in nodes from the root to a leaf (transforms included).
+/// Compiling, bounding and dropping a tree recurse over its depth, so this keeps them well inside
+/// any thread's stack; the evaluator's own limit on nested operators is [`crate::tape::MAX_DEPTH`].
 pub const MAX_SHAPE_DEPTH: usize = 500;
 
 /// Stack of the thread a script runs on (Rhai's evaluator recurses over the script's nesting).

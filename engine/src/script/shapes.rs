@@ -9,6 +9,7 @@
 use super::args::{self, fail, finite, flag, num, RResult};
 use super::MAX_SHAPE_DEPTH;
 use crate::shape::{Axis, Material, Node, Shape, ShapeError};
+use crate::tape;
 use glam::Vec3;
 use rhai::{Dynamic, Engine};
 
@@ -20,6 +21,10 @@ pub struct ScriptShape {
     pub nodes: usize,
     /// Longest root-to-leaf chain of nodes.
     pub depth: usize,
+    /// Most operators on a root-to-leaf path, counted as the evaluator nests them (chains of
+    /// unions, intersections and differences are one level, transforms none): at most
+    /// [`tape::MAX_DEPTH`].
+    pub levels: usize,
 }
 
 /// Builds [`ScriptShape`]s, enforcing the size limits.
@@ -29,12 +34,13 @@ pub struct Rules {
 }
 
 impl Rules {
-    fn check(
+    pub(super) fn check(
         &self,
         func: &str,
         built: Result<Shape, ShapeError>,
         nodes: usize,
         depth: usize,
+        levels: usize,
     ) -> RResult<ScriptShape> {
         // Shape errors already name what is wrong ("box half-size.y must be positive, got -2").
         let shape = built.or_else(|e| fail(e.to_string()))?;
@@ -46,19 +52,83 @@ impl Rules {
         }
         if depth > MAX_SHAPE_DEPTH {
             return fail(format!(
-                "{func}: shape is nested too deeply ({depth} levels; at most {MAX_SHAPE_DEPTH})"
+                "{func}: shape is nested too deeply ({depth} nodes from its root to a leaf; at most {MAX_SHAPE_DEPTH})"
+            ));
+        }
+        if levels > tape::MAX_DEPTH {
+            return fail(format!(
+                "{func}: shape is nested too deeply ({levels} levels of operators; the evaluator takes at most {}); to combine many shapes use union_all, smooth_union_all or intersect_all, one level however many they hold",
+                tape::MAX_DEPTH
             ));
         }
         Ok(ScriptShape {
             shape,
             nodes,
             depth,
+            levels,
         })
     }
 
     /// A primitive.
-    fn leaf(&self, func: &str, built: Result<Shape, ShapeError>) -> RResult<ScriptShape> {
-        self.check(func, built, 1, 1)
+    pub(super) fn leaf(
+        &self,
+        func: &str,
+        built: Result<Shape, ShapeError>,
+    ) -> RResult<ScriptShape> {
+        self.check(func, built, 1, 1, 0)
+    }
+
+    /// An operator over one child: one node and one level above it.
+    fn unary(
+        &self,
+        func: &str,
+        child: &ScriptShape,
+        built: Result<Shape, ShapeError>,
+    ) -> RResult<ScriptShape> {
+        // (Operators that change nothing return the child itself.)
+        let same = built
+            .as_ref()
+            .is_ok_and(|b| std::sync::Arc::ptr_eq(&b.0, &child.shape.0));
+        if same {
+            return Ok(child.clone());
+        }
+        self.check(
+            func,
+            built,
+            child.nodes.saturating_add(1),
+            child.depth + 1,
+            child.levels + 1,
+        )
+    }
+
+    /// One node over `items` (`own` nodes of its own, `extra_depth` of them on the way to the
+    /// deepest item: 1 for an n-ary node, a balanced tree's height for one of binary nodes), one
+    /// level above the deepest item.
+    fn nary(
+        &self,
+        func: &str,
+        items: &[ScriptShape],
+        own: usize,
+        extra_depth: usize,
+        built: impl FnOnce() -> Result<Shape, ShapeError>,
+    ) -> RResult<ScriptShape> {
+        let (mut nodes, mut depth, mut levels) = (own, 0usize, 0usize);
+        for s in items {
+            nodes = nodes.saturating_add(s.nodes);
+            depth = depth.max(s.depth);
+            levels = levels.max(s.levels);
+            if nodes > self.max_nodes {
+                // Fail before building a huge child list.
+                return fail(format!(
+                    "{func}: shape has too many nodes (more than {}; at most {} allowed)",
+                    self.max_nodes, self.max_nodes
+                ));
+            }
+        }
+        if items.len() == 1 {
+            return Ok(items[0].clone());
+        }
+        self.check(func, built(), nodes, depth + extra_depth, levels + 1)
     }
 
     /// One node above `child` (a translation of a translation folds into one node).
@@ -76,6 +146,7 @@ impl Rules {
             built,
             child.nodes.saturating_add(extra),
             child.depth + extra,
+            child.levels,
         )
     }
 
@@ -88,16 +159,27 @@ impl Rules {
         built: Result<Shape, ShapeError>,
     ) -> RResult<ScriptShape> {
         let nodes = a.nodes.saturating_add(b.nodes).saturating_add(1);
-        self.check(func, built, nodes, a.depth.max(b.depth) + 1)
+        // The evaluator flattens chains: `a − b` whose `a` is a difference (and whose `b` is a
+        // union) and `a ∩ b` whose operands are intersections are one level.
+        let flat = |x: &ScriptShape, chain: bool| x.levels - usize::from(chain);
+        let levels = match built.as_ref().map(Shape::node) {
+            Ok(Node::Subtract(..)) => flat(a, matches!(a.shape.node(), Node::Subtract(..)))
+                .max(flat(b, matches!(b.shape.node(), Node::Union(_)))),
+            Ok(Node::Intersect(..)) => flat(a, matches!(a.shape.node(), Node::Intersect(..)))
+                .max(flat(b, matches!(b.shape.node(), Node::Intersect(..)))),
+            _ => a.levels.max(b.levels),
+        } + 1;
+        self.check(func, built, nodes, a.depth.max(b.depth) + 1, levels)
     }
 
     /// The union of `items`, flattening nested unions as [`Shape::union_all`] does.
     fn union(&self, func: &str, items: &[ScriptShape]) -> RResult<ScriptShape> {
-        let (mut nodes, mut depth) = (0usize, 0usize);
+        let (mut nodes, mut depth, mut levels) = (0usize, 0usize, 0usize);
         for s in items {
             let is_union = usize::from(matches!(s.shape.node(), Node::Union(_)));
             nodes = nodes.saturating_add(s.nodes - is_union);
             depth = depth.max(s.depth - is_union);
+            levels = levels.max(s.levels - is_union);
             if nodes > self.max_nodes {
                 break; // fail before building a huge child list
             }
@@ -108,12 +190,12 @@ impl Rules {
             Shape::union_all(items.iter().map(|s| s.shape.clone()).collect())
         };
         let single = items.len() == 1;
-        let (nodes, depth) = if single {
-            (items[0].nodes, items[0].depth)
+        let (nodes, depth, levels) = if single {
+            (items[0].nodes, items[0].depth, items[0].levels)
         } else {
-            (nodes.saturating_add(1), depth + 1)
+            (nodes.saturating_add(1), depth + 1, levels + 1)
         };
-        self.check(func, built, nodes, depth)
+        self.check(func, built, nodes, depth, levels)
     }
 }
 
@@ -124,6 +206,8 @@ pub fn register(engine: &mut Engine, rules: Rules) {
     register_operators(engine, rules);
     register_combinators(engine, rules);
     register_transforms(engine, rules);
+    register_warps(engine, rules);
+    super::profiles::register(engine, rules);
     register_materials(engine, rules);
 }
 
@@ -274,6 +358,24 @@ fn register_combinators(engine: &mut Engine, rules: Rules) {
             )
         },
     );
+    engine.register_fn("smooth_union_all", move |list: Dynamic, k: Dynamic| {
+        let shapes = shape_list(&list, "smooth_union_all")?;
+        let k = num(&k, "smooth_union_all", "blend radius")?;
+        if k == 0.0 {
+            return rules.union("smooth_union_all", &shapes);
+        }
+        rules.nary("smooth_union_all", &shapes, 1, 1, || {
+            Shape::smooth_union_all(shapes.iter().map(|s| s.shape.clone()).collect(), k)
+        })
+    });
+    engine.register_fn("intersect_all", move |list: Dynamic| {
+        let shapes = shape_list(&list, "intersect_all")?;
+        // A balanced tree of intersections: one level for the evaluator, which flattens it.
+        let height = (usize::BITS - (shapes.len() - 1).leading_zeros()) as usize;
+        rules.nary("intersect_all", &shapes, shapes.len() - 1, height, || {
+            Shape::intersect_all(shapes.iter().map(|s| s.shape.clone()).collect())
+        })
+    });
     engine.register_fn("union_all", move |list: Dynamic| {
         let items = args::array(&list, "union_all", "argument")?;
         if items.is_empty() {
@@ -286,6 +388,68 @@ fn register_combinators(engine: &mut Engine, rules: Rules) {
             .collect::<RResult<Vec<_>>>()?;
         rules.union("union_all", &shapes)
     });
+}
+
+/// The non-empty array of shapes `func` takes.
+fn shape_list(list: &Dynamic, func: &str) -> RResult<Vec<ScriptShape>> {
+    let items = args::array(list, func, "argument")?;
+    if items.is_empty() {
+        return fail(format!("{func}: the array is empty"));
+    }
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, v)| args::shape(v, func, &format!("item {i}")))
+        .collect()
+}
+
+/// The one-operand operators: offsets, shells, elongation, polar repetition, twist, noise.
+fn register_warps(engine: &mut Engine, rules: Rules) {
+    for name in ["offset", "round"] {
+        engine.register_fn(name, move |s: Dynamic, r: Dynamic| {
+            let s = args::shape(&s, name, "the receiver")?;
+            let r = finite(&r, name, "radius")?;
+            if name == "round" && r < 0.0 {
+                return fail(format!(
+                    "round: radius must not be negative, got {r} (use offset to shrink)"
+                ));
+            }
+            rules.unary(name, &s, s.shape.offset(r))
+        });
+    }
+    engine.register_fn("shell", move |s: Dynamic, t: Dynamic| {
+        let s = args::shape(&s, "shell", "the receiver")?;
+        let t = num(&t, "shell", "thickness")?;
+        rules.unary("shell", &s, s.shape.shell(t))
+    });
+    engine.register_fn(
+        "elongate",
+        move |s: Dynamic, x: Dynamic, y: Dynamic, z: Dynamic| {
+            let s = args::shape(&s, "elongate", "the receiver")?;
+            let h = args::vec3(&x, &y, &z, "elongate", "half-length")?;
+            rules.unary("elongate", &s, s.shape.elongate(h))
+        },
+    );
+    engine.register_fn("repeat_polar", move |s: Dynamic, n: Dynamic| {
+        let s = args::shape(&s, "repeat_polar", "the receiver")?;
+        let n = args::count(&n, "repeat_polar", "count")?;
+        rules.unary("repeat_polar", &s, s.shape.repeat_polar(n))
+    });
+    engine.register_fn("twist", move |s: Dynamic, rate: Dynamic| {
+        let s = args::shape(&s, "twist", "the receiver")?;
+        let rate = finite(&rate, "twist", "degrees per unit")?;
+        rules.unary("twist", &s, s.shape.twist(rate))
+    });
+    engine.register_fn(
+        "displace_noise",
+        move |s: Dynamic, a: Dynamic, scale: Dynamic, seed: Dynamic| {
+            let s = args::shape(&s, "displace_noise", "the receiver")?;
+            let a = num(&a, "displace_noise", "amplitude")?;
+            let scale = num(&scale, "displace_noise", "scale")?;
+            let seed = args::seed(&seed, "displace_noise")?;
+            rules.unary("displace_noise", &s, s.shape.displace_noise(a, scale, seed))
+        },
+    );
 }
 
 fn register_transforms(engine: &mut Engine, rules: Rules) {
@@ -345,7 +509,7 @@ fn register_transforms(engine: &mut Engine, rules: Rules) {
             let spacing = args::vec3(&sx, &sy, &sz, "repeat", "spacing")?;
             let c = |v: &Dynamic, axis: &str| args::count(v, "repeat", &format!("count {axis}"));
             let counts = [c(&nx, "x")?, c(&ny, "y")?, c(&nz, "z")?];
-            rules.wrap("repeat", &s, s.shape.repeat(spacing, counts))
+            rules.unary("repeat", &s, s.shape.repeat(spacing, counts))
         },
     );
     engine.register_fn(
@@ -354,7 +518,7 @@ fn register_transforms(engine: &mut Engine, rules: Rules) {
             let s = args::shape(&s, "mirror", "the receiver")?;
             let f = |v: &Dynamic, axis: &str| flag(v, "mirror", &format!("{axis} flag"));
             let axes = [f(&x, "x")?, f(&y, "y")?, f(&z, "z")?];
-            rules.wrap("mirror", &s, Ok(s.shape.mirror(axes)))
+            rules.unary("mirror", &s, Ok(s.shape.mirror(axes)))
         },
     );
 }

@@ -410,7 +410,10 @@ pub(super) fn basic_formula(s: &Shape) -> Option<Basic> {
         | Node::ScaleXyz(..)
         | Node::Repeat { .. }
         | Node::Mirror(..)
-        | Node::Material(..) => return None,
+        | Node::Material(..)
+        | Node::SmoothUnionAll(..)
+        | Node::Warp(..)
+        | Node::Sweep(..) => return None,
     })
 }
 

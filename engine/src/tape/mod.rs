@@ -44,19 +44,21 @@
 
 //!
 //! Submodules: `leaves` holds the primitives' formulas and their wrapping, `operators` the
-//! operators over children, `repeat` finite repetition.
+//! operators over children, `repeat` finite repetition, `warps` the one-operand operators and
+//! swept profiles.
 
 #[macro_use]
 mod leaves;
 mod operators;
 mod repeat;
+mod warps;
 
 use crate::bounds::{distance_above_bounds, shape_bounds};
 use crate::dual::Dual;
 use crate::guard::Guard;
 use crate::primitive::{f32x16, f32x4, f32x8, f32x8x2, Lane, V3};
 use crate::reach::Ray;
-use crate::shape::{Node, Shape, ShapeError};
+use crate::shape::{Node, Shape, ShapeError, Warp};
 use glam::{DMat3, DVec3, Vec3};
 use leaves::{
     basic, basic_formula, leaf, plane_grad, plane_lanes, plane_reach, pre, Basic, Formula, Inline,
@@ -299,6 +301,11 @@ pub(crate) fn primitive_at(s: &Shape, q: Vec3) -> Option<f32> {
         Node::Plane { normal, offset } => {
             Some((normal.as_dvec3().dot(q.as_dvec3()) - offset) as f32)
         }
+        Node::Sweep(sweep, profile) => Some(crate::profile::swept(
+            *sweep,
+            profile,
+            V3::new(q.x, q.y, q.z),
+        )),
         _ => None,
     }
 }
@@ -330,7 +337,7 @@ fn intersect_chain(s: &Shape, out: &mut Vec<Shape>) {
 fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeError> {
     if depth > MAX_DEPTH {
         return Err(ShapeError(format!(
-            "shape is nested too deeply (more than {MAX_DEPTH} levels of operators)"
+            "shape is nested too deeply (more than {MAX_DEPTH} levels of operators); combine many shapes with union_all, smooth_union_all or intersect_all, one level for any number"
         )));
     }
     let d = depth + 1;
@@ -520,6 +527,63 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             leaf(Repeated { rep: Arc::new(rep) }, &p, neg)
         }
         Node::Material(_, c) => node(c, p, depth, neg)?,
+        Node::SmoothUnionAll(cs, r) => {
+            let (cs, shift) = all(cs)?;
+            let n = cs.len();
+            Op::SmoothMinAll(k(*r)).apply(cs, &vec![None; n], neg, shift)
+        }
+        Node::Sweep(sweep, profile) => leaf(
+            warps::Swept {
+                sweep: *sweep,
+                profile: profile.clone(),
+            },
+            &p,
+            neg,
+        ),
+        Node::Warp(w, c) => {
+            let child = node(
+                c,
+                Pending {
+                    scale: p.scale,
+                    ..Pending::IDENTITY
+                },
+                d,
+                false,
+            )?;
+            let sc = p.scale as f32;
+            let kind = match w {
+                Warp::Offset(r) => warps::Kind::Offset(k(*r)),
+                Warp::Shell(t) => warps::Kind::Shell(k(*t)),
+                Warp::Elongate(h) => warps::Kind::Elongate(*h),
+                Warp::RepeatPolar(n) => {
+                    let b = shape_bounds(c);
+                    let fits = crate::warp::sector_fits(b.lo.truncate(), b.hi.truncate(), *n);
+                    warps::Kind::Polar(Arc::new(crate::warp::Polar::new(*n, fits, sc)))
+                }
+                Warp::Twist(rate) => {
+                    let b = shape_bounds(c);
+                    let radius = b.lo.truncate().abs().max(b.hi.truncate().abs()).length();
+                    warps::Kind::Twist(Arc::new(crate::warp::Twist {
+                        rate: *rate,
+                        radius: radius as f32,
+                        z: (b.lo.z as f32, b.hi.z as f32),
+                        inv_lipschitz: (1.0 / crate::warp::twist_lipschitz(*rate, radius)) as f32,
+                        scale: sc,
+                    }))
+                }
+                Warp::Noise {
+                    amplitude,
+                    scale,
+                    seed,
+                } => warps::Kind::Noise {
+                    amplitude: k(*amplitude),
+                    inv_scale: 1.0 / scale,
+                    seed: *seed,
+                    inv_lipschitz: 1.0 / (1.0 + amplitude * crate::warp::NOISE_LIPSCHITZ / scale),
+                },
+            };
+            pre(warps::Warped { kind, child }, &p, neg)
+        }
         _ => unreachable!("primitives are compiled by `basic_formula` above"),
     })
 }

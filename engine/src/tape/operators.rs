@@ -87,6 +87,8 @@ pub(super) enum Op {
     SmoothMin(f32),
     SmoothMax(f32),
     SmoothSubtract(f32),
+    /// The smooth union of all operands ([`prim::smooth_min_all`]).
+    SmoothMinAll(f32),
 }
 
 impl Op {
@@ -134,6 +136,13 @@ impl Op {
                 Arc::new(move |x, y, z| {
                     let (x, y, z) = sh.apply(x, y, z);
                     prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r)
+                })
+            }
+            Op::SmoothMinAll(r) => {
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z| {
+                    let (x, y, z) = sh.apply(x, y, z);
+                    prim::smooth_min_all(cs.len(), r, |i| cs[i].at(x, y, z))
                 })
             }
             Op::SmoothSubtract(r) => {
@@ -208,8 +217,11 @@ impl Op {
                     prim::smooth_max(a, -b.at(sx, sy, sz), r)
                 })
             }
-            // Intersections take no guards (a box bounds an operand from below, not above).
-            Op::Max | Op::SmoothMax(_) => unreachable!("intersections have no guards"),
+            // Intersections take no guards (a box bounds an operand from below, not above), nor
+            // n-ary blends (region pruning drops their operands instead).
+            Op::Max | Op::SmoothMax(_) | Op::SmoothMinAll(_) => {
+                unreachable!("no guards here")
+            }
         }
     }
 
@@ -252,6 +264,10 @@ impl Op {
                     prim::smooth_max(a.at(x, y, z), b.at(x, y, z), r)
                 })
             }
+            Op::SmoothMinAll(r) => Arc::new(move |x, y, z| {
+                let (x, y, z) = sh.apply(x, y, z);
+                prim::smooth_min_all(cs.len(), r, |i| cs[i].at(x, y, z))
+            }),
             Op::SmoothSubtract(r) => {
                 let [a, b] = two(cs);
                 Arc::new(move |x, y, z| {
@@ -302,7 +318,7 @@ impl Op {
                     join(a.at(x, y, z, ray), (vb, rb))
                 })
             }
-            Op::SmoothMin(_) | Op::SmoothMax(_) | Op::SmoothSubtract(_) => {
+            Op::SmoothMin(_) | Op::SmoothMax(_) | Op::SmoothSubtract(_) | Op::SmoothMinAll(_) => {
                 Arc::new(move |x, y, z, ray: &Ray<L>| {
                     let v = value(x, y, z);
                     (v, reach::ball(v, neg, ray))

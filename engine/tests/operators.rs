@@ -1,0 +1,425 @@
+//! The designers' operators (n-ary blends, polar repetition, offsets, shells, elongation, swept
+//! profiles, twist, noise): per node, a 1-Lipschitz bound on sampled pairs, exact where
+//! `levels/README.md` says exact (against `f64` references), SIMD lanes equal to `f32` bit for
+//! bit, gradients against central differences; and the script side (the over-deep error, the
+//! 400-sphere cave, 10,000 operands in one blend).
+
+use engine::primitive::{f32x16, f32x4, f32x8, V3};
+use engine::shape::{Profile, Sweep};
+use engine::tape::{compile, Tape};
+use engine::Shape;
+use glam::{DVec3, Vec2, Vec3};
+use proptest::prelude::*;
+
+fn sphere(r: f32, at: Vec3) -> Shape {
+    Shape::sphere(r).unwrap().translate(at.as_dvec3()).unwrap()
+}
+
+fn cuboid(h: Vec3, at: Vec3) -> Shape {
+    Shape::cuboid(h).unwrap().translate(at.as_dvec3()).unwrap()
+}
+
+/// Every new node, by name, as a designer would build it.
+fn nodes() -> Vec<(&'static str, Shape)> {
+    let blobs: Vec<Shape> = (0..6)
+        .map(|i| {
+            let a = i as f32;
+            sphere(
+                0.6 + 0.1 * a,
+                Vec3::new(a.cos() * 1.5, a.sin() * 1.2, 0.3 * a - 0.5),
+            )
+        })
+        .chain([cuboid(Vec3::new(0.8, 0.3, 0.5), Vec3::new(0.2, 0.4, 0.0))])
+        .collect();
+    let polygon = Profile::Polygon(vec![
+        Vec2::new(-1.0, -1.0),
+        Vec2::new(1.5, -1.0),
+        Vec2::new(1.5, 0.2),
+        Vec2::new(0.0, 0.2),
+        Vec2::new(0.0, 1.5),
+        Vec2::new(-1.0, 1.5),
+    ]);
+    vec![
+        (
+            "smooth_union_all",
+            Shape::smooth_union_all(blobs.clone(), 0.7).unwrap(),
+        ),
+        (
+            "intersect_all",
+            Shape::intersect_all(blobs[..3].to_vec()).unwrap(),
+        ),
+        (
+            "repeat_polar fitted",
+            cuboid(Vec3::new(0.5, 0.4, 1.0), Vec3::new(3.0, 0.0, 0.0))
+                .repeat_polar(8)
+                .unwrap(),
+        ),
+        (
+            "repeat_polar unfitted",
+            cuboid(Vec3::new(1.0, 0.4, 0.5), Vec3::new(0.5, 0.0, 0.0))
+                .repeat_polar(5)
+                .unwrap(),
+        ),
+        (
+            "offset",
+            cuboid(Vec3::new(1.0, 0.5, 0.7), Vec3::ZERO)
+                .offset(0.3)
+                .unwrap(),
+        ),
+        (
+            "offset shrink",
+            Shape::union_all(blobs[..2].to_vec())
+                .unwrap()
+                .offset(-0.2)
+                .unwrap(),
+        ),
+        ("shell", Shape::sphere(1.5).unwrap().shell(0.2).unwrap()),
+        (
+            "elongate",
+            Shape::sphere(0.7)
+                .unwrap()
+                .elongate(Vec3::new(1.0, 0.5, 0.0))
+                .unwrap(),
+        ),
+        (
+            "extrude polygon",
+            Shape::sweep(polygon.clone(), Sweep::Extrude(0.8)).unwrap(),
+        ),
+        (
+            "revolve polygon",
+            Shape::sweep(polygon, Sweep::Revolve(1.0)).unwrap(),
+        ),
+        (
+            "revolve arc",
+            Shape::sweep(
+                Profile::Arc {
+                    radius: 1.0,
+                    thickness: 0.15,
+                    aperture: 2.0,
+                },
+                Sweep::Revolve(0.5),
+            )
+            .unwrap(),
+        ),
+        (
+            "extrude round rect",
+            Shape::sweep(
+                Profile::Rect {
+                    half: Vec2::new(1.0, 0.6),
+                    r: 0.3,
+                },
+                Sweep::Extrude(0.4),
+            )
+            .unwrap(),
+        ),
+        (
+            "twist",
+            cuboid(Vec3::new(1.0, 0.4, 2.0), Vec3::ZERO)
+                .twist(40.0)
+                .unwrap(),
+        ),
+        (
+            "displace_noise",
+            Shape::sphere(1.6)
+                .unwrap()
+                .displace_noise(0.15, 0.8, 7)
+                .unwrap(),
+        ),
+    ]
+}
+
+fn tape(s: &Shape) -> Tape {
+    compile(s, DVec3::ZERO).unwrap()
+}
+
+fn v(p: [f32; 3]) -> Vec3 {
+    Vec3::from_array(p)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(384))]
+
+    /// `|f(a) − f(b)| ≤ |a − b|` for pairs near and far apart, for every node.
+    #[test]
+    fn every_node_is_1_lipschitz(
+        a in prop::array::uniform3(-4.0f32..4.0),
+        d in prop::array::uniform3(-1.0f32..1.0),
+        far in prop::bool::ANY,
+    ) {
+        let (a, d) = (v(a), v(d) * if far { 3.0 } else { 0.05 });
+        let b = a + d;
+        for (name, s) in nodes() {
+            let t = tape(&s);
+            let (fa, fb) = (t.eval(a) as f64, t.eval(b) as f64);
+            let dist = (b.as_dvec3() - a.as_dvec3()).length();
+            prop_assert!(
+                (fa - fb).abs() <= dist * (1.0 + 1e-4) + 2e-6,
+                "{name}: |{fa} − {fb}| > {dist} between {a} and {b}"
+            );
+        }
+    }
+
+    /// Sixteen, eight and four lanes give each lane's `f32` value bit for bit, and the gradient
+    /// trees on four and eight lanes each lane's `f32` value and gradient.
+    #[test]
+    fn lanes_equal_scalars_bit_for_bit(
+        pts in prop::collection::vec(prop::array::uniform3(-4.0f32..4.0), 16),
+    ) {
+        let xs: [f32; 16] = std::array::from_fn(|i| pts[i][0]);
+        let ys: [f32; 16] = std::array::from_fn(|i| pts[i][1]);
+        let zs: [f32; 16] = std::array::from_fn(|i| pts[i][2]);
+        for (name, s) in nodes() {
+            let t = tape(&s);
+            let want: Vec<u32> = (0..16).map(|i| t.eval(v(pts[i])).to_bits()).collect();
+            let got16 = t.eval16(f32x16::new(xs), f32x16::new(ys), f32x16::new(zs)).to_array();
+            let got4 = t.eval4(
+                f32x4::new(xs[..4].try_into().unwrap()),
+                f32x4::new(ys[..4].try_into().unwrap()),
+                f32x4::new(zs[..4].try_into().unwrap()),
+            ).to_array();
+            for i in 0..16 {
+                prop_assert_eq!(got16[i].to_bits(), want[i], "{} lane {} of 16", name, i);
+            }
+            for i in 0..4 {
+                prop_assert_eq!(got4[i].to_bits(), want[i], "{} lane {} of 4", name, i);
+            }
+            let p8 = V3::new(
+                f32x8::new(xs[..8].try_into().unwrap()),
+                f32x8::new(ys[..8].try_into().unwrap()),
+                f32x8::new(zs[..8].try_into().unwrap()),
+            );
+            let g8 = t.gradient_lanes(p8);
+            for i in 0..8 {
+                let g1 = t.gradient_lanes(V3::new(xs[i], ys[i], zs[i]));
+                prop_assert_eq!(g1.v.to_bits(), want[i], "{} gradient value", name);
+                prop_assert_eq!(g8.v.to_array()[i].to_bits(), want[i], "{} 8-lane gradient value", name);
+                let g8i = [g8.g.x.to_array()[i], g8.g.y.to_array()[i], g8.g.z.to_array()[i]];
+                let g1a = [g1.g.x, g1.g.y, g1.g.z];
+                prop_assert_eq!(g8i.map(f32::to_bits), g1a.map(f32::to_bits), "{} gradient lane {}", name, i);
+            }
+        }
+    }
+
+    /// The gradient trees' gradients match central differences of the value, wherever the
+    /// differences are stable (two step sizes agree: not across a kink).
+    #[test]
+    fn gradients_match_central_differences(p in prop::array::uniform3(-4.0f32..4.0)) {
+        let p = v(p);
+        for (name, s) in nodes() {
+            let t = tape(&s);
+            let fd = |h: f32| {
+                let c = |e: Vec3| (t.eval(p + e * h) - t.eval(p - e * h)) / (2.0 * h);
+                Vec3::new(c(Vec3::X), c(Vec3::Y), c(Vec3::Z))
+            };
+            let (a, b) = (fd(2e-3), fd(1e-3));
+            if (a - b).length() > 2e-3 {
+                continue; // a kink between the probes
+            }
+            let g = t.gradient_lanes(V3::new(p.x, p.y, p.z)).g;
+            let g = Vec3::new(g.x, g.y, g.z);
+            prop_assert!((g - b).length() < 1e-2, "{name} at {p}: gradient {g}, differences {b}");
+        }
+    }
+
+    /// Exact where the table says exact: an offset box outside it, a shell of a sphere, an
+    /// elongated sphere outside it, an extruded rectangle, a revolved circle, a fitted polar
+    /// repetition near its copies; against `f64` formulas and brute force.
+    #[test]
+    fn exact_nodes_are_exact(p in prop::array::uniform3(-4.0f32..4.0)) {
+        let q = v(p).as_dvec3();
+        let boxd = |q: DVec3, h: DVec3| {
+            let d = q.abs() - h;
+            d.max(DVec3::ZERO).length() + d.max_element().min(0.0)
+        };
+        let close = |got: f32, want: f64, what: &str| -> Result<(), TestCaseError> {
+            prop_assert!((got as f64 - want).abs() < 2e-5 * (1.0 + want.abs()), "{what} at {q}: {got} vs {want}");
+            Ok(())
+        };
+        let h = DVec3::new(1.0, 0.5, 0.7);
+        let offset = tape(&cuboid(h.as_vec3(), Vec3::ZERO).offset(0.3).unwrap());
+        if boxd(q, h) > 0.0 {
+            close(offset.eval(q.as_vec3()), boxd(q, h) - 0.3, "offset")?;
+        }
+        let shell = tape(&Shape::sphere(1.5).unwrap().shell(0.2).unwrap());
+        close(shell.eval(q.as_vec3()), (q.length() - 1.5).abs() - 0.1, "shell")?;
+        let el = tape(&Shape::sphere(0.7).unwrap().elongate(Vec3::new(1.0, 0.0, 0.0)).unwrap());
+        let cap = (q - DVec3::new(q.x.clamp(-1.0, 1.0), 0.0, 0.0)).length() - 0.7;
+        if cap > 0.0 {
+            close(el.eval(q.as_vec3()), cap, "elongate")?;
+        }
+        let ex = tape(&Shape::sweep(Profile::Rect { half: Vec2::new(1.0, 0.5), r: 0.0 }, Sweep::Extrude(0.7)).unwrap());
+        close(ex.eval(q.as_vec3()), boxd(q, h), "extrude")?;
+        let rev = tape(&Shape::sweep(Profile::Circle(0.4), Sweep::Revolve(2.0)).unwrap());
+        let torus = (DVec3::new(q.x, q.y, 0.0).length() - 2.0).hypot(q.z) - 0.4;
+        close(rev.eval(q.as_vec3()), torus, "revolve")?;
+        // Eight boxes around Z: the nearest copy by brute force, where it is within 1 (the
+        // sectors beyond the neighbours are farther than that from points 2 or more from the axis).
+        let polar = tape(&cuboid(Vec3::new(0.5, 0.4, 1.0), Vec3::new(3.0, 0.0, 0.0)).repeat_polar(8).unwrap());
+        let brute = (0..8)
+            .map(|i| {
+                let a = -(i as f64) * std::f64::consts::TAU / 8.0;
+                let r = DVec3::new(a.cos() * q.x - a.sin() * q.y, a.sin() * q.x + a.cos() * q.y, q.z);
+                boxd(r - DVec3::new(3.0, 0.0, 0.0), DVec3::new(0.5, 0.4, 1.0))
+            })
+            .fold(f64::INFINITY, f64::min);
+        let got = polar.eval(q.as_vec3()) as f64;
+        prop_assert!(got <= brute + 1e-4, "polar bound {got} above {brute}");
+        if brute < 1.0 && q.truncate().length() >= 2.0 {
+            close(got as f32, brute, "repeat_polar")?;
+        }
+    }
+
+    /// The n-ary blend of two shapes is the binary smooth union, bit for bit.
+    #[test]
+    fn two_operand_blend_is_the_smooth_union(p in prop::array::uniform3(-3.0f32..3.0), k in 0.05f32..2.0) {
+        let (a, b) = (sphere(1.0, Vec3::new(-0.7, 0.0, 0.0)), cuboid(Vec3::splat(0.6), Vec3::new(0.8, 0.2, 0.0)));
+        let n = tape(&Shape::smooth_union_all(vec![a.clone(), b.clone()], k).unwrap());
+        let two = tape(&a.smooth_union(&b, k).unwrap());
+        prop_assert_eq!(n.eval(v(p)).to_bits(), two.eval(v(p)).to_bits());
+    }
+}
+
+/// The twist's bound depends on its stated constant: with the constant 1 (no correction) the
+/// sampled slope of a twisted slab exceeds 1, with the stated one it never does.
+#[test]
+fn a_wrong_twist_constant_breaks_the_bound() {
+    use engine::warp::{twist_lipschitz, Twist};
+    let child = |q: V3<f32>| {
+        let d = Vec3::new(q.x.abs() - 1.5, q.y.abs() - 0.2, q.z.abs() - 3.0);
+        d.max(Vec3::ZERO).length() + d.max_element().min(0.0)
+    };
+    let radius = Vec3::new(1.5, 0.2, 0.0).length();
+    let rate = 60f32.to_radians();
+    let make = |inv: f32| Twist {
+        rate,
+        radius,
+        z: (-3.0, 3.0),
+        inv_lipschitz: inv,
+        scale: 1.0,
+    };
+    let steepest = |t: &Twist| {
+        let mut worst = 0.0f64;
+        for i in 0..40 {
+            for j in 0..40 {
+                let a = Vec3::new(-2.0 + 0.1 * i as f32, 0.3, -2.5 + 0.125 * j as f32);
+                for d in [Vec3::X, Vec3::Y, Vec3::Z] {
+                    let b = a + d * 0.01;
+                    let f = |p: Vec3| t.eval(V3::new(p.x, p.y, p.z), child) as f64;
+                    worst = worst.max((f(a) - f(b)).abs() / 0.01);
+                }
+            }
+        }
+        worst
+    };
+    let right = (1.0 / twist_lipschitz(rate, radius as f64)) as f32;
+    let (good, bad) = (steepest(&make(right)), steepest(&make(1.0)));
+    assert!(good <= 1.0 + 1e-3, "stated constant: slope {good}");
+    assert!(bad > 1.2, "no correction: slope only {bad}");
+}
+
+fn load(src: &str) -> Result<engine::Scene, engine::script::ScriptError> {
+    engine::script::load_str(src, "test.rhai")
+}
+
+/// Pairwise blends nested beyond the evaluator's limit are refused at the call, with the limit
+/// that applies and the n-ary form to use instead.
+#[test]
+fn over_deep_blends_name_the_limit_and_the_nary_form() {
+    let e = load(
+        "let s = sphere(1);\nfor i in 0..400 {\n    s = smooth_union(s, sphere(1).at(i, 0, 0), 0.8);\n}\nadd(s);",
+    )
+    .unwrap_err();
+    assert_eq!(e.line, 3, "{e}");
+    assert!(e.message.contains("at most 200"), "{e}");
+    assert!(e.message.contains("smooth_union_all"), "{e}");
+    assert_eq!(engine::tape::MAX_DEPTH, 200);
+}
+
+/// The cave of 400 balls blended in a loop with `smooth_union_all` loads, is one object that
+/// gets a grid of pruned cells, prunes to a few balls per cell, and renders.
+#[test]
+fn four_hundred_ball_cave_loads_prunes_and_renders() {
+    let src = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cave.rhai"),
+    )
+    .unwrap();
+    let scene = load(&src).unwrap();
+    assert_eq!(scene.objects().len(), 1);
+    let o = &scene.objects()[0];
+    let mut s = o.shape.clone();
+    while let engine::shape::Node::Material(_, c) | engine::shape::Node::Translate(_, c) = s.node()
+    {
+        s = c.clone();
+    }
+    assert!(
+        matches!(s.node(), engine::shape::Node::SmoothUnionAll(cs, _) if cs.len() == 400),
+        "not one blend of 400"
+    );
+    // A ball of 1 m in the tunnel keeps a small part of the 400 balls.
+    let pruned = engine::prune::prune(&o.shape, DVec3::new(20.0, 2.0 * 5f64.sin(), 1.5), 1.0);
+    let (kept, all) = (pruned.shape.node_count(), o.shape.node_count());
+    assert!(kept * 8 < all, "{kept} nodes kept of {all}");
+    let cam = scene.env.camera;
+    let mut frame = engine::Frame::new(160, 90);
+    let settings = engine::RenderSettings::default();
+    engine::render(&scene, &cam, &settings, &mut frame).unwrap();
+    let hits = frame.depth.iter().filter(|d| d.is_finite()).count();
+    assert!(
+        hits > frame.depth.len() / 2,
+        "only {hits} pixels hit the cave"
+    );
+    assert!(scene.pruning_stats().built > 0, "no pruned cell was used");
+}
+
+/// 10,000 operands in one `smooth_union_all` load within the default script limits.
+#[test]
+fn ten_thousand_operands_load_within_the_limits() {
+    let src = "let balls = [];\nfor i in 0..10000 {\n    let a = i.to_float() * 0.37;\n    balls.push(sphere(0.3).at(a.cos() * (i % 97).to_float(), a.sin() * (i % 89).to_float(), (i % 7).to_float()));\n}\nadd(smooth_union_all(balls, 0.5));";
+    let scene = load(src).unwrap();
+    assert_eq!(scene.objects().len(), 1);
+    assert!(scene.objects()[0].shape.node_count() > 10_000);
+}
+
+/// Bad arguments are errors at the call that name the function and the argument.
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let cases = [
+        ("add(sphere(1).shell(-1));", "shell thickness"),
+        (
+            "add(sphere(1).offset(\"a\"));",
+            "offset: radius must be a number",
+        ),
+        ("add(sphere(1).round(-0.5));", "round"),
+        ("add(sphere(1).elongate(1, -1, 0));", "elongation"),
+        (
+            "add(sphere(1).at(3, 0, 0).repeat_polar(0));",
+            "repeat_polar",
+        ),
+        ("add(sphere(1).repeat_polar(200));", "sector"),
+        ("add(plane(0, 0, 1, 0).twist(10));", "infinite"),
+        ("add(sphere(1).displace_noise(2, 1, 3));", "amplitude"),
+        ("add(sphere(1).displace_noise(0.1, 1, -3));", "seed"),
+        (
+            "add(polygon([[0, 0], [1, 0]]).extrude(1));",
+            "polygon needs",
+        ),
+        (
+            "add(polygon([[0, 0], [1, 0], [2, 0]]).extrude(1));",
+            "span an area",
+        ),
+        ("add(polygon([[0, 0], [1, 0], [1]]).extrude(1));", "point 2"),
+        ("add(circle(-1).extrude(1));", "circle radius"),
+        ("add(circle(1).extrude(0));", "extrusion half-height"),
+        ("add(round_rect(1, 1, 2).revolve(1));", "corner radius"),
+        ("add(arc(1, 0.1, 270).revolve(0));", "aperture"),
+        ("add(smooth_union_all([], 1));", "empty"),
+        ("add(smooth_union_all([sphere(1), 3], 1));", "item 1"),
+        ("add(circle(1));", "Profile"),
+        ("add(sphere(1).extrude(1));", "Profile"),
+    ];
+    for (src, want) in cases {
+        let e = load(src).unwrap_err();
+        assert!(e.line == 1 && e.col > 0, "{src}: {e}");
+        assert!(e.message.contains(want), "{src}: {e}");
+    }
+}
