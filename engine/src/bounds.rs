@@ -351,6 +351,13 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
             .fold(Aabb::EMPTY, |acc, c| acc.union(&shape_bounds(c)))
             .expand(*k as f64 * 0.25),
         Node::Warp(w, c) => warp_bounds(w, &shape_bounds(c)),
+        Node::Heightfield(h) => {
+            let (lo, hi) = h.bounds();
+            Aabb {
+                lo: lo.as_dvec3(),
+                hi: hi.as_dvec3(),
+            }
+        }
         Node::Sweep(sweep, profile) => {
             let (lo, hi) = profile.bounds();
             let (lo, hi) = (lo.as_dvec2(), hi.as_dvec2());
@@ -432,7 +439,9 @@ pub fn distance_above_bounds(shape: &Shape) -> bool {
         | Node::InfiniteCylinder { .. }
         | Node::Torus { .. }
         | Node::Cone { .. }
-        | Node::Sweep(..) => true,
+        | Node::Sweep(..)
+        // (Its value is the maximum of a bound and its box's distance.)
+        | Node::Heightfield(_) => true,
         Node::Union(children) | Node::SmoothUnionAll(children, _) => {
             children.iter().all(distance_above_bounds)
         }

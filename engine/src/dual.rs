@@ -220,6 +220,11 @@ impl<L: Lane> Lane for Dual<L> {
     fn floor(self) -> Self {
         Dual::constant(self.v.floor())
     }
+    /// Table entries are constants: zero gradient (an interpolation's comes from its weights).
+    #[inline(always)]
+    fn gather(table: &[f32], i: Self) -> Self {
+        Dual::constant(L::gather(table, i.v))
+    }
     #[inline(always)]
     fn recip_below(self) -> Self {
         let v = self.v.recip_below();

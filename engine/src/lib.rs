@@ -4,7 +4,8 @@
 //! - [`shape`] — the scene description (primitives, CSG, smooth blends, transforms, repetition,
 //!   materials, n-ary blends, warps, swept profiles), validated on construction; [`primitive`]
 //!   holds the distance formulas, [`profile`] the 2D profiles and their sweeps, [`warp`] the
-//!   one-operand operators (offset, shell, elongation, polar repetition, twist, noise);
+//!   one-operand operators (offset, shell, elongation, polar repetition, twist, noise),
+//!   [`heightfield`] terrain;
 //! - [`scene`] — top-level objects with conservative [`bounds`] in a [`bvh`], plus camera
 //!   ([`camera`]), lighting, fog and camera paths;
 //! - [`tape`] — each object compiled once, with the scene, into a tree of specialised closures
@@ -29,6 +30,7 @@ pub mod dual;
 pub mod field;
 pub mod gradient;
 pub mod guard;
+pub mod heightfield;
 pub mod outline;
 pub mod primitive;
 pub mod profile;

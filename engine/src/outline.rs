@@ -280,9 +280,11 @@ fn build(shape: &Shape, parts: &mut Vec<Part>) -> usize {
         | Node::Plane { .. }
         | Node::Capsule { .. }
         | Node::Cone { .. } => Kind::Convex(Round::Boxed),
-        Node::Torus { .. } | Node::Sweep(..) | Node::SmoothUnionAll(..) | Node::Warp(..) => {
-            Kind::Unknown
-        }
+        Node::Torus { .. }
+        | Node::Sweep(..)
+        | Node::Heightfield(_)
+        | Node::SmoothUnionAll(..)
+        | Node::Warp(..) => Kind::Unknown,
         Node::Union(children) => Kind::Union(children.iter().map(|c| build(c, parts)).collect()),
         Node::Subtract(a, b) => Kind::Subtract(build(a, parts), build(b, parts)),
         Node::Intersect(a, b) => Kind::Intersect(build(a, parts), build(b, parts), true),

@@ -75,6 +75,10 @@ pub trait Lane:
         (x * x + y * y + z * z).sqrt()
     }
 
+    /// `table[i]` per lane, for whole-number lane values `i` (a NaN or out-of-range index reads
+    /// `table[0]` or the last entry: a table lookup never fails).
+    fn gather(table: &[f32], i: Self) -> Self;
+
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).
     #[inline(always)]
     fn clamp(self, lo: f32, hi: f32) -> Self {
@@ -153,6 +157,10 @@ impl Lane for f32 {
     fn floor(self) -> f32 {
         f32::floor(self)
     }
+    #[inline(always)]
+    fn gather(table: &[f32], i: f32) -> f32 {
+        table[(i as usize).min(table.len() - 1)]
+    }
 }
 
 /// The [`Lane`] impl of a `wide` SIMD float type (every one follows the same rules, see the trait).
@@ -223,6 +231,10 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn recip_below(self) -> $t {
                 self.recip() * $t::splat(1.0 - 1.0 / 2048.0)
+            }
+            #[inline(always)]
+            fn gather(table: &[f32], i: $t) -> $t {
+                $t::new(i.to_array().map(|i| <f32 as Lane>::gather(table, i)))
             }
         }
     };

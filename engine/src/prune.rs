@@ -230,7 +230,9 @@ impl Walk {
                 self.smooth_union_all(outs, s, *k, scale)
             }
             Node::Warp(w, c) => self.warp(s, w, c, q, scale),
-            Node::Sweep(..) => unreachable!("swept profiles are evaluated by `primitive_at`"),
+            Node::Sweep(..) | Node::Heightfield(_) => {
+                unreachable!("swept profiles and terrain are evaluated by `primitive_at`")
+            }
             Node::Sphere { .. }
             | Node::Box { .. }
             | Node::RoundBox { .. }

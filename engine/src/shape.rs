@@ -19,6 +19,7 @@
 //! | non-uniform scale | bound (scaled by the smallest factor) |
 //! | mirror | exact for children on the kept side of the mirror planes, bound otherwise |
 //! | finite repetition | bound (own copy exact, the other copies bounded by their boxes) |
+//! | the operators of `levels/README.md` (n-ary blends, polar repetition, offset, shell, elongation, swept profiles, twist, noise, heightfield) | as that table says |
 
 use glam::{DQuat, DVec3, Vec3};
 use std::fmt;
@@ -122,6 +123,8 @@ pub enum Node {
     Warp(Warp, Shape),
     /// A 2D profile swept into a solid (a primitive: no shape children).
     Sweep(Sweep, Arc<Profile>),
+    /// A terrain of interpolated heights (a primitive).
+    Heightfield(Arc<crate::heightfield::Heightfield>),
 }
 
 /// What a [`Node::Warp`] does to its child (see `levels/README.md` for each one's exactness).
@@ -335,7 +338,8 @@ impl Node {
             | Node::InfiniteCylinder { .. }
             | Node::Torus { .. }
             | Node::Cone { .. }
-            | Node::Sweep(..) => true,
+            | Node::Sweep(..)
+            | Node::Heightfield(_) => true,
             // (Spelt out, so a new kind of node has to say whether it is one.)
             Node::Union(_)
             | Node::Intersect(..)
@@ -721,6 +725,11 @@ impl Shape {
             },
             self.clone(),
         )))
+    }
+
+    /// A heightfield terrain (validated when made: see [`crate::heightfield::Heightfield::new`]).
+    pub fn heightfield(h: Arc<crate::heightfield::Heightfield>) -> Shape {
+        Self::new(Node::Heightfield(h))
     }
 
     /// The 2D `profile` swept by `sweep` into a solid.

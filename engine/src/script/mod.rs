@@ -5,13 +5,14 @@
 //! camera, lights, fog, camera paths and quality defaults; [`load_file`] / [`load_str`] run it and return the
 //! scene. The language is documented for designers in `levels/README.md`.
 //!
-//! Scripts are untrusted: the engine has no file, network or module access, and [`Limits`] bounds
+//! Scripts are untrusted: the engine has no network or module access and reads no file but a
+//! heightfield's PNG named directly in the level's own folder (see `terrain`), and [`Limits`] bounds
 //! operations, wall-clock time, call depth, string/array sizes, shape nodes and objects, so a bad script
 //! always ends in a [`ScriptError`] carrying `file:line:col` — never a hang, a panic or exhausted memory.
 //! Each script runs on its own thread with a large stack, behind `catch_unwind`.
 //!
 //! Submodules: `args` converts Rhai values, `shapes` registers the shape language, `profiles` its
-//! 2D profiles and their sweeps, `world` the scene
+//! 2D profiles and their sweeps, `terrain` heightfields, `world` the scene
 //! functions and the builder state, `sandbox` assembles the engine, `errors` turns Rhai errors into
 //! readable messages.
 
@@ -20,6 +21,7 @@ mod errors;
 mod profiles;
 mod sandbox;
 mod shapes;
+mod terrain;
 mod world;
 
 use crate::scene::Scene;
@@ -152,7 +154,12 @@ fn panicked(file_name: &str, payload: &(dyn std::any::Any + Send)) -> ScriptErro
 /// Compile and evaluate the script, then assemble the scene.
 fn run(source: &str, file_name: &str, limits: &Limits) -> Result<Scene, ScriptError> {
     let world = world::World::shared(limits);
-    let engine = sandbox::engine(limits, &world);
+    // Heightfield images are read from the level's own folder.
+    let dir = std::path::Path::new(file_name)
+        .parent()
+        .map(|d| d.to_path_buf())
+        .unwrap_or_default();
+    let engine = sandbox::engine(limits, &world, dir);
     let ast = engine
         .compile(source)
         .map_err(|e| errors::from_parse(file_name, &e))?;

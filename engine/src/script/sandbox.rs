@@ -1,9 +1,9 @@
 //! The Rhai engine a level runs in: the standard language packages and the level API, and nothing that
-//! reaches outside the process (no `import`, no `eval`, no module resolver, `print` discarded), with every
-//! limit from [`Limits`] applied.
+//! reaches outside the process (no `import`, no `eval`, no module resolver, `print` discarded) but the
+//! heightfield images of the level's own folder, with every limit from [`Limits`] applied.
 
 use super::world::{self, SharedWorld};
-use super::{shapes, Limits};
+use super::{shapes, terrain, Limits};
 use rhai::packages::{Package, StandardPackage};
 use rhai::{Dynamic, Engine};
 use std::time::{Duration, Instant};
@@ -15,7 +15,7 @@ const MAX_EXPR_DEPTH: (usize, usize) = (128, 64);
 const CLOCK_EVERY: u64 = 256;
 
 /// A fresh sandboxed engine whose scene functions write into `world`.
-pub fn engine(limits: &Limits, world: &SharedWorld) -> Engine {
+pub fn engine(limits: &Limits, world: &SharedWorld, dir: std::path::PathBuf) -> Engine {
     let mut engine = Engine::new_raw();
     engine.register_global_module(StandardPackage::new().as_shared_module());
     for symbol in ["import", "export", "eval"] {
@@ -23,12 +23,11 @@ pub fn engine(limits: &Limits, world: &SharedWorld) -> Engine {
     }
     engine.set_strict_variables(true);
     apply_limits(&mut engine, limits);
-    shapes::register(
-        &mut engine,
-        shapes::Rules {
-            max_nodes: limits.max_nodes,
-        },
-    );
+    let rules = shapes::Rules {
+        max_nodes: limits.max_nodes,
+    };
+    shapes::register(&mut engine, rules);
+    terrain::register(&mut engine, rules, dir);
     world::register(&mut engine, world);
     engine
 }

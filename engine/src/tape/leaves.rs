@@ -413,7 +413,8 @@ pub(super) fn basic_formula(s: &Shape) -> Option<Basic> {
         | Node::Material(..)
         | Node::SmoothUnionAll(..)
         | Node::Warp(..)
-        | Node::Sweep(..) => return None,
+        | Node::Sweep(..)
+        | Node::Heightfield(_) => return None,
     })
 }
 

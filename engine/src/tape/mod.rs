@@ -306,6 +306,7 @@ pub(crate) fn primitive_at(s: &Shape, q: Vec3) -> Option<f32> {
             profile,
             V3::new(q.x, q.y, q.z),
         )),
+        Node::Heightfield(h) => Some(h.eval(V3::new(q.x, q.y, q.z))),
         _ => None,
     }
 }
@@ -540,6 +541,7 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             &p,
             neg,
         ),
+        Node::Heightfield(h) => leaf(warps::Terrain { h: h.clone() }, &p, neg),
         Node::Warp(w, c) => {
             let child = node(
                 c,

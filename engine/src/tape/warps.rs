@@ -1,7 +1,8 @@
 //! The leaves of a tape that wrap a child or sweep a profile: the one-operand operators of
 //! [`crate::warp`] around a child's tree, and the swept 2D profiles of [`crate::profile`]. Each
 //! is one formula over lanes, evaluated on [`Dual`] lanes for its gradient (the child's gradient
-//! taken through the warp by the chain rule), its reach the ball of its value.
+//! taken through the warp by the chain rule), its reach the ball of its value; and heightfield
+//! terrain ([`crate::heightfield`]).
 
 use super::leaves::Formula;
 use super::{GradLane, Tape, TapeLane};
@@ -89,6 +90,24 @@ impl Formula for Warped {
     #[inline(always)]
     fn grad<L: GradLane>(&self, q: V3<L>) -> Dual<L> {
         self.kind.eval(Dual::point(q), |q| chain(&self.child, q))
+    }
+}
+
+/// A heightfield terrain (a primitive).
+#[derive(Clone)]
+pub(super) struct Terrain {
+    pub(super) h: Arc<crate::heightfield::Heightfield>,
+}
+
+impl Formula for Terrain {
+    #[inline(always)]
+    fn at<L: TapeLane>(&self, q: V3<L>) -> L {
+        self.h.eval(q)
+    }
+
+    #[inline(always)]
+    fn grad<L: GradLane>(&self, q: V3<L>) -> Dual<L> {
+        self.h.eval(Dual::point(q))
     }
 }
 
