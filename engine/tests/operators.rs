@@ -125,6 +125,13 @@ fn nodes() -> Vec<(&'static str, Shape)> {
                 .displace_noise(0.15, 0.8, 7)
                 .unwrap(),
         ),
+        (
+            "heightfield",
+            Shape::heightfield(std::sync::Arc::new(
+                engine::heightfield::Heightfield::noise(33, Vec2::new(3.0, 2.5), 1.5, 2.0, 4, 0.5)
+                    .unwrap(),
+            )),
+        ),
     ]
 }
 
@@ -422,4 +429,63 @@ fn bad_arguments_are_clear_errors() {
         assert!(e.line == 1 && e.col > 0, "{src}: {e}");
         assert!(e.message.contains(want), "{src}: {e}");
     }
+}
+
+/// A heightfield from a grayscale PNG next to the level loads; an image elsewhere, a missing one
+/// and a path out of the folder are errors at the call.
+#[test]
+fn heightfield_images_come_from_the_level_folder_only() {
+    let dir = std::env::temp_dir().join(format!("heightfield-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let img = image::GrayImage::from_fn(16, 12, |x, y| image::Luma([(x * 10 + y * 5) as u8]));
+    img.save(dir.join("hills.png")).unwrap();
+    let level = |src: &str| {
+        let path = dir.join("level.rhai");
+        std::fs::write(&path, src).unwrap();
+        engine::script::load_file(&path)
+    };
+    let scene =
+        level("add(heightfield(#{ half: [8, 6], height: 3, image: \"hills.png\" }));").unwrap();
+    let o = &scene.objects()[0];
+    let t = tape(&o.shape);
+    // The black corner at (-8, +6) (row 0 is the +y edge) is height 0: a point 1 above it is at
+    // most 1 away.
+    let low = t.eval(Vec3::new(-7.9, 5.9, 1.0));
+    assert!(low > 0.3 && low <= 1.0, "{low}");
+    let b = engine::bounds::shape_bounds(&o.shape);
+    assert!(b.hi.z > 1.0 && b.hi.z <= 3.0 && b.lo.z < 0.0, "{b:?}");
+    for (src, want) in [
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3, image: \"../hills.png\" }));",
+            "next to the level",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3, image: \"none.png\" }));",
+            "cannot read image",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3 }));",
+            "give image",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: -3, seed: 1 }));",
+            "height must be positive",
+        ),
+        (
+            "add(heightfield(#{ half: [8], height: 3, seed: 1 }));",
+            "half must be",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3, seed: 1, samples: 5000 }));",
+            "samples",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], hieght: 3, seed: 1 }));",
+            "unknown key",
+        ),
+    ] {
+        let e = level(src).unwrap_err();
+        assert!(e.line == 1 && e.message.contains(want), "{src}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
