@@ -13,7 +13,7 @@ let space = smooth_union_all([
     cylinder(3.6, 5).at(-11, 0, 4),
     cylinder(1.6, 4).at(0, 0, 11),
 ], 1.5).displace_noise(0.25, 2.0, 11);
-add((box(26, 16, 8).at(6, 0, 5) - space).color(0.43, 0.38, 0.34));
+add((box(26, 16, 8).at(6, 0, 5) - space).color(0.58, 0.5, 0.42));
 add(box(26, 16, 0.5).at(6, 0, -0.5).color(0.56, 0.5, 0.42));
 
 // ---- a ring of columns under the dome --------------------------------------------------------------
@@ -65,10 +65,10 @@ add((ring.at(0, 0, 1.6) | jambs).at(11, 0, 0).color(0.8, 0.74, 0.62));
 
 // ---- light and camera ----------------------------------------------------------------------------------
 sun(0.25, 0.35, 1);
-ambient(0.32);
+ambient(0.42);
 diffuse(0.85);
 background(0.55, 0.68, 0.85);
-fog(0.1, 0.08, 0.07, 0.012);
+fog(0.16, 0.13, 0.11, 0.008);
 quality(#{ max_distance: 120 });
 camera(#{ pos: [21, 0, 1.7], look_at: [0, 0, 3], fov: 70 });
 

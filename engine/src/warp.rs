@@ -12,8 +12,8 @@
 //! - elongation evaluates the child at `p − clamp(p, −h, h)`, a 1-Lipschitz map;
 //! - a polar repetition whose child fits its sector (`360/n` degrees wide) takes the own sector's
 //!   copy, both neighbours', and the distance to the sectors beyond (no copy there is nearer
-//!   than that): continuous across sector boundaries and exact where a copy is the nearest
-//!   thing; children that do not fit take the least of all `n` copies (exact union);
+//!   than that, nor nearer than the ring of radii and heights every copy's box lies in):
+//!   continuous across sector boundaries and exact where a copy is the nearest thing; children that do not fit take the least of all `n` copies (exact union);
 //! - a twist by `k` radians per unit stretches space at radius `r` by at most
 //!   `σ(kr) = kr/2 + √(1 + (kr/2)²)` (the largest singular value of its Jacobian), so inside the
 //!   child's cylinder (radius `R`) the child's distance is divided by `σ(kR)`; outside it the
@@ -105,11 +105,15 @@ pub struct Polar {
     pub beyond: (f32, f32),
     /// The frame's distance scale (for the bound to the sectors beyond).
     pub scale: f32,
+    /// The ring every copy's box lies in: radii from the axis and heights.
+    pub radii: (f32, f32),
+    pub z: (f32, f32),
 }
 
 impl Polar {
-    /// `n` copies; `fits` when the child's box lies within its sector (see [`sector_fits`]).
-    pub fn new(n: u32, fits: bool, scale: f32) -> Polar {
+    /// `n` copies of a child whose box is `lo`..`hi`; `fits` when that box lies within its sector
+    /// (see [`sector_fits`]).
+    pub fn new(n: u32, fits: bool, scale: f32, lo: glam::Vec3, hi: glam::Vec3) -> Polar {
         let step = std::f64::consts::TAU / n as f64;
         let turn = |a: f64| (a.cos() as f32, a.sin() as f32);
         let fits = fits && n >= 4;
@@ -123,6 +127,13 @@ impl Polar {
             },
             beyond: turn(1.5 * step),
             scale,
+            // The box's nearest point to the axis (it lies out along +X when it fits) and its
+            // farthest corner.
+            radii: (
+                glam::Vec2::new(lo.x.max(0.0), 0f32.clamp(lo.y, hi.y)).length(),
+                lo.truncate().abs().max(hi.truncate().abs()).length(),
+            ),
+            z: (lo.z, hi.z),
         }
     }
 
@@ -157,7 +168,14 @@ impl Polar {
             let across = (x * sy - y * bc).abs();
             L::select(along.cmp_ge(k(0.0)), across, L::hypot2(x, y))
         };
-        let far = ray(bs).min(ray(-bs)) * k(self.scale);
+        // And no copy is nearer than the ring all copies lie in (without it the sectors' common
+        // edge, the axis, would stop rays passing through the middle).
+        let r = L::hypot2(x, y);
+        let ring = (k::<L>(self.radii.0) - r)
+            .max(r - k(self.radii.1))
+            .max(k::<L>(self.z.0) - p.z)
+            .max(p.z - k(self.z.1));
+        let far = ray(bs).min(ray(-bs)).max(ring) * k(self.scale);
         own.min(next).min(prev).min(far)
     }
 }

@@ -271,6 +271,11 @@ proptest! {
             .fold(f64::INFINITY, f64::min);
         let got = polar.eval(q.as_vec3()) as f64;
         prop_assert!(got <= brute + 1e-4, "polar bound {got} above {brute}");
+        // On and near the axis, where every sector meets, the copies' ring keeps the bound
+        // from collapsing (rays through the middle of a ring of columns).
+        if q.truncate().length() < 0.5 && q.z.abs() < 1.0 {
+            prop_assert!(got >= 2.0, "polar bound {got} near the axis, copies {brute} away");
+        }
         if brute < 1.0 && q.truncate().length() >= 2.0 {
             close(got as f32, brute, "repeat_polar")?;
         }

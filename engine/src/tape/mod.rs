@@ -560,7 +560,13 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                 Warp::RepeatPolar(n) => {
                     let b = shape_bounds(c);
                     let fits = crate::warp::sector_fits(b.lo.truncate(), b.hi.truncate(), *n);
-                    warps::Kind::Polar(Arc::new(crate::warp::Polar::new(*n, fits, sc)))
+                    warps::Kind::Polar(Arc::new(crate::warp::Polar::new(
+                        *n,
+                        fits,
+                        sc,
+                        b.lo.as_vec3(),
+                        b.hi.as_vec3(),
+                    )))
                 }
                 Warp::Twist(rate) => {
                     let b = shape_bounds(c);
