@@ -18,7 +18,7 @@
 //! - an n-ary smooth union drops an operand whose `lo` is above the second least `hi` of the
 //!   others, or `k` above the least (see [`Walk::smooth_union_all`]);
 //! - an offset shifts its child's interval, a shell folds it, an elongation moves the ball by a
-//!   1-Lipschitz map (their children are pruned inside); a polar repetition, a twist and a noise
+//!   1-Lipschitz map (their children are pruned inside); a polar repetition, a twist, a bend and a noise
 //!   displacement are kept whole, their interval the ball around their value at the centre;
 //! - a finite repetition is at most its own copy's value (its bound starts from that copy and
 //!   only goes down), so its `hi` is the largest `hi` of the copies whose cells the ball reaches
@@ -344,7 +344,7 @@ impl Walk {
                 let (c, lo, hi) = self.node(c, q - q.clamp(-h, h), scale);
                 (wrap(c), lo, hi)
             }
-            Warp::RepeatPolar(_) | Warp::Twist(_) | Warp::Noise { .. } => {
+            Warp::RepeatPolar(_) | Warp::Twist(_) | Warp::Bend(_) | Warp::Noise { .. } => {
                 let v = tape::compile(s, DVec3::ZERO)
                     .map(|t| t.eval(q.as_vec3()) as f64 * scale)
                     .unwrap_or(f64::NAN);

@@ -140,6 +140,8 @@ pub enum Warp {
     RepeatPolar(u32),
     /// The child twisted about the Z axis by `rate` radians per unit of height.
     Twist(f32),
+    /// The child's X axis curled towards +Z by `rate` radians per unit along it.
+    Bend(f32),
     /// Gradient noise of amplitude `amplitude` and feature size `scale` added to the distance.
     Noise {
         amplitude: f32,
@@ -703,6 +705,27 @@ impl Shape {
         }
         Ok(Self::new(Node::Warp(
             Warp::Twist(deg_per_unit.to_radians()),
+            self.clone(),
+        )))
+    }
+
+    /// Bent: its X axis curled towards +Z by `deg_per_unit` degrees per unit along it.
+    pub fn bend(&self, deg_per_unit: f32) -> R {
+        if !deg_per_unit.is_finite() || deg_per_unit.abs() > 36_000.0 {
+            return Err(ShapeError(format!(
+                "bend must be a finite number of degrees per unit within 36000, got {deg_per_unit}"
+            )));
+        }
+        if deg_per_unit == 0.0 {
+            return Ok(self.clone());
+        }
+        if !crate::bounds::shape_bounds(self).is_finite() {
+            return Err(ShapeError(
+                "cannot bend an infinite shape (a plane or infinite cylinder)".into(),
+            ));
+        }
+        Ok(Self::new(Node::Warp(
+            Warp::Bend(deg_per_unit.to_radians()),
             self.clone(),
         )))
     }

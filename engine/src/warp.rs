@@ -1,5 +1,5 @@
 //! The math of the one-operand operators ([`crate::shape::Warp`]): offsets, shells, elongation,
-//! polar repetition, twist and noise displacement, written once over a [`Lane`] with the child
+//! polar repetition, twist, bend and noise displacement, written once over a [`Lane`] with the child
 //! evaluated by a closure, so the tape runs the same code on every lane type (every SIMD lane
 //! equals the `f32` value bit for bit) and on [`crate::dual::Dual`] lanes for the gradient.
 //!
@@ -19,6 +19,7 @@
 //!   child's cylinder (radius `R`) the child's distance is divided by `σ(kR)`; outside it the
 //!   bound is `√(e² + g²)` with `e` the distance to the cylinder and `g` the bound at the nearest
 //!   point of it (the cylinder is convex: the nearest surface point is no nearer than that);
+//! - a bend is a twist's kin (see [`Bend`], [`bend_lipschitz`]);
 //! - noise displacement adds `a·n(p/s)` to the distance, `n` a gradient noise whose slope is at
 //!   most [`NOISE_LIPSCHITZ`], and divides by `1 + a·NOISE_LIPSCHITZ/s`.
 
@@ -228,6 +229,51 @@ impl Twist {
         let c = V3::new(p.x * f, p.y * f, p.z.clamp(self.z.0, self.z.1));
         let (s, co) = sin_cos(c.z * k(-self.rate));
         let q = V3::new(co * c.x - s * c.y, s * c.x + co * c.y, c.z);
+        let g = child(q) * k(self.inv_lipschitz);
+        let e = (p - c).length() * k(self.scale);
+        let g0 = g.max(k(0.0));
+        L::select(e.cmp_gt(k(0.0)), (e * e + g0 * g0).sqrt(), g)
+    }
+}
+
+/// The largest stretch of a bend by `rate` radians per unit over the square `|x|, |z| ≤ r`: the
+/// map `(x, z) ↦ rot(−rate·x)(x, z)` has the Jacobian `rot · [[1 + kz, 0], [−kx, 1]]` (by
+/// columns `∂/∂x`, `∂/∂z`; `y` unchanged), whose spectral norm is convex in `(x, z)`, so its
+/// largest value over the square is at a corner.
+pub fn bend_lipschitz(rate: f32, r: f64) -> f64 {
+    let k = rate as f64;
+    let mut worst = 1.0f64;
+    for (x, z) in [(r, r), (r, -r), (-r, r), (-r, -r)] {
+        let (a, b) = (1.0 + k * z, -k * x);
+        let t = a * a + b * b + 1.0;
+        let s2 = (t + (t * t - 4.0 * a * a).max(0.0).sqrt()) * 0.5;
+        worst = worst.max(s2.sqrt());
+    }
+    worst
+}
+
+/// A bend: the child's X axis curled towards +Z, each point turned about the Y axis by `rate`
+/// radians per unit of its `x` (Quilez's `opCheapBend` in the XZ plane). Turning keeps the
+/// distance from the Y axis, so the bent child lies in the cylinder about Y through its box's
+/// farthest corner; inside it the child's distance is divided by [`bend_lipschitz`], outside it
+/// is `√(e² + g²)` as for [`Twist`].
+#[derive(Clone, Debug)]
+pub struct Bend {
+    pub rate: f32,
+    pub radius: f32,
+    pub y: (f32, f32),
+    pub inv_lipschitz: f32,
+    pub scale: f32,
+}
+
+impl Bend {
+    #[inline(always)]
+    pub fn eval<L: Lane>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
+        let r = L::hypot2(p.x, p.z);
+        let f = (k::<L>(self.radius) / r.max(k(1e-30))).min(k(1.0));
+        let c = V3::new(p.x * f, p.y.clamp(self.y.0, self.y.1), p.z * f);
+        let (s, co) = sin_cos(c.x * k(-self.rate));
+        let q = V3::new(co * c.x - s * c.z, c.y, s * c.x + co * c.z);
         let g = child(q) * k(self.inv_lipschitz);
         let e = (p - c).length() * k(self.scale);
         let g0 = g.max(k(0.0));

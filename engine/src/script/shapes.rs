@@ -403,7 +403,7 @@ fn shape_list(list: &Dynamic, func: &str) -> RResult<Vec<ScriptShape>> {
         .collect()
 }
 
-/// The one-operand operators: offsets, shells, elongation, polar repetition, twist, noise.
+/// The one-operand operators: offsets, shells, elongation, polar repetition, twist, bend, noise.
 fn register_warps(engine: &mut Engine, rules: Rules) {
     for name in ["offset", "round"] {
         engine.register_fn(name, move |s: Dynamic, r: Dynamic| {
@@ -439,6 +439,11 @@ fn register_warps(engine: &mut Engine, rules: Rules) {
         let s = args::shape(&s, "twist", "the receiver")?;
         let rate = finite(&rate, "twist", "degrees per unit")?;
         rules.unary("twist", &s, s.shape.twist(rate))
+    });
+    engine.register_fn("bend", move |s: Dynamic, rate: Dynamic| {
+        let s = args::shape(&s, "bend", "the receiver")?;
+        let rate = finite(&rate, "bend", "degrees per unit")?;
+        rules.unary("bend", &s, s.shape.bend(rate))
     });
     engine.register_fn(
         "displace_noise",

@@ -579,6 +579,22 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                         scale: sc,
                     }))
                 }
+                Warp::Bend(rate) => {
+                    let b = shape_bounds(c);
+                    let radius = DVec3::new(
+                        b.lo.x.abs().max(b.hi.x.abs()),
+                        0.0,
+                        b.lo.z.abs().max(b.hi.z.abs()),
+                    )
+                    .length();
+                    warps::Kind::Bend(Arc::new(crate::warp::Bend {
+                        rate: *rate,
+                        radius: radius as f32,
+                        y: (b.lo.y as f32, b.hi.y as f32),
+                        inv_lipschitz: (1.0 / crate::warp::bend_lipschitz(*rate, radius)) as f32,
+                        scale: sc,
+                    }))
+                }
                 Warp::Noise {
                     amplitude,
                     scale,

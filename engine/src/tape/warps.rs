@@ -10,7 +10,7 @@ use crate::dual::Dual;
 use crate::primitive::{Lane, V3};
 use crate::profile;
 use crate::shape::{Profile, Sweep};
-use crate::warp::{self, Polar, Twist};
+use crate::warp::{self, Bend, Polar, Twist};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -23,6 +23,7 @@ pub(super) enum Kind {
     Elongate(Vec3),
     Polar(Arc<Polar>),
     Twist(Arc<Twist>),
+    Bend(Arc<Bend>),
     Noise {
         /// World units.
         amplitude: f32,
@@ -49,6 +50,7 @@ impl Kind {
             )),
             Kind::Polar(polar) => polar.eval(p, child),
             Kind::Twist(t) => t.eval(p, child),
+            Kind::Bend(b) => b.eval(p, child),
             Kind::Noise {
                 amplitude,
                 inv_scale,
