@@ -78,7 +78,8 @@ let eye = 1.7;
 path("tour", [
     #{ pos: [21, 0, eye], look_at: [0, 0, 3] },
     #{ pos: [12, 0, eye], look_at: [0, 0, 4] },
-    #{ pos: [6, -5.5, eye], look_at: [0, 0, 2.5] },
+    #{ pos: [6.3, -0.9, eye], look_at: [0, -3, 2.5] },
+    #{ pos: [4.5, -4.3, eye], look_at: [0, 0, 2.5] },
     #{ pos: [-2, -6.3, eye], look_at: [-11, 0, 3] },
     #{ pos: [-6.3, -1.5, 2.2], look_at: [-11, 0, 4.5] },
     #{ pos: [-4.5, 4.5, eye], look_at: [4, 2, 3] },

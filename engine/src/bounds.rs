@@ -398,8 +398,12 @@ fn warp_bounds(w: &Warp, cb: &Aabb) -> Aabb {
         Warp::RepeatPolar(_) | Warp::Twist(_) => about_z(cb),
         // Turned about Y: the farthest corner's distance from the Y axis.
         Warp::Bend(_) => {
-            let r = DVec3::new(cb.lo.x.abs().max(cb.hi.x.abs()), 0.0, cb.lo.z.abs().max(cb.hi.z.abs()))
-                .length();
+            let r = DVec3::new(
+                cb.lo.x.abs().max(cb.hi.x.abs()),
+                0.0,
+                cb.lo.z.abs().max(cb.hi.z.abs()),
+            )
+            .length();
             Aabb {
                 lo: DVec3::new(-r, cb.lo.y, -r),
                 hi: DVec3::new(r, cb.hi.y, r),

@@ -43,7 +43,7 @@ impl Heightfield {
         if nx < 2 || ny < 2 || nx > MAX_SAMPLES || ny > MAX_SAMPLES || heights.len() != nx * ny {
             return None;
         }
-        if !heights.iter().all(|h| h.is_finite()) || !(half.min_element() > 0.0) {
+        if !heights.iter().all(|h| h.is_finite()) || half.is_nan() || half.min_element() <= 0.0 {
             return None;
         }
         let (cx, cy) = (

@@ -330,7 +330,6 @@ pub fn noise<L: Lane>(p: V3<L>, seed: u32) -> L {
     let (fx, fy, fz) = (p.x - ix, p.y - iy, p.z - iz);
     let fade = |t: L| t * t * t * (t * (t * k(6.0) - k(15.0)) + k(10.0));
     let (ux, uy, uz) = (fade(fx), fade(fy), fade(fz));
-    let one = k::<L>(1.0);
     let g = |a: f32, b: f32, c: f32| {
         corner(
             ix + k(a),
@@ -347,7 +346,6 @@ pub fn noise<L: Lane>(p: V3<L>, seed: u32) -> L {
     let x10 = lerp(g(0.0, 1.0, 0.0), g(1.0, 1.0, 0.0), ux);
     let x01 = lerp(g(0.0, 0.0, 1.0), g(1.0, 0.0, 1.0), ux);
     let x11 = lerp(g(0.0, 1.0, 1.0), g(1.0, 1.0, 1.0), ux);
-    let _ = one;
     lerp(lerp(x00, x10, uy), lerp(x01, x11, uy), uz)
 }
 

@@ -429,7 +429,10 @@ fn bad_arguments_are_clear_errors() {
         ("add(sphere(1).repeat_polar(200));", "sector"),
         ("add(plane(0, 0, 1, 0).twist(10));", "infinite"),
         ("add(plane(0, 0, 1, 0).bend(10));", "infinite"),
-        ("add(box(1, 1, 1).bend(\"x\"));", "bend: degrees per unit must be a number"),
+        (
+            "add(box(1, 1, 1).bend(\"x\"));",
+            "bend: degrees per unit must be a number",
+        ),
         ("add(sphere(1).displace_noise(2, 1, 3));", "amplitude"),
         ("add(sphere(1).displace_noise(0.1, 1, -3));", "seed"),
         (
