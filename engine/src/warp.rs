@@ -50,7 +50,7 @@ pub fn sin_cos<L: Lane>(x: L) -> (L, L) {
     let j = (x * k(2.0 / PI) + k(0.5)).floor();
     // π/2 as a sum of two floats: the first has few mantissa bits, so `j·HI` is exact.
     const HI: f32 = 1.570_312_5;
-    const LO: f32 = 4.838_267_9e-4;
+    const LO: f32 = 4.838_268e-4;
     let r = x - j * k(HI) - j * k(LO);
     let r2 = r * r;
     let s = r + r

@@ -214,7 +214,7 @@ proptest! {
     }
 
     /// The gradient trees' gradients match central differences of the value, wherever the
-    /// differences are stable (two step sizes agree: not across a kink).
+    /// differences are stable (two step sizes agree, and both one-sided ones: not at a kink).
     #[test]
     fn gradients_match_central_differences(p in prop::array::uniform3(-4.0f32..4.0)) {
         let p = v(p);
@@ -225,7 +225,15 @@ proptest! {
                 Vec3::new(c(Vec3::X), c(Vec3::Y), c(Vec3::Z))
             };
             let (a, b) = (fd(2e-3), fd(1e-3));
-            if (a - b).length() > 2e-3 {
+            // One-sided differences disagree at a kink the central ones straddle evenly (the
+            // axis of a polar repetition, where every copy is as near).
+            let h = 1e-3;
+            let one_sided = |e: Vec3| {
+                let f0 = t.eval(p);
+                ((t.eval(p + e * h) - f0) / h - (f0 - t.eval(p - e * h)) / h).abs()
+            };
+            let bent = [Vec3::X, Vec3::Y, Vec3::Z].iter().any(|&e| one_sided(e) > 2e-2);
+            if (a - b).length() > 2e-3 || bent {
                 continue; // a kink between the probes
             }
             let g = t.gradient_lanes(V3::new(p.x, p.y, p.z)).g;

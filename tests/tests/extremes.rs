@@ -778,7 +778,7 @@ fn operators_tiny_huge_and_far() {
     for (name, shape) in operators() {
         for size in [1e-3f32, 1.0, 1e3] {
             for far in [0.0, 1e5] {
-                let o = DVec3::new(0.6, -0.7, 0.4).normalize() * far * size.max(1.0) as f64;
+                let o = DVec3::new(0.6, -0.7, 0.4).normalize() * far;
                 let q = Quality {
                     eps_min: size * 1e-5,
                     max_distance: size * 100.0,
