@@ -770,9 +770,8 @@ fn operators() -> Vec<(&'static str, Shape)> {
 }
 
 /// Every new operator, a millimetre, a metre and a kilometre across, at the origin and 10⁵ away,
-/// renders like the tight reference: every frame sane and lit, hit/miss differing along the
-/// silhouettes only (at most two pixels elsewhere, under 2 % in all), nothing hit behind the
-/// reference surface.
+/// renders like the tight reference: every frame sane and lit, no holes away from the
+/// silhouettes, nothing hit behind the reference surface.
 #[test]
 fn operators_tiny_huge_and_far() {
     let (w, h) = (64, 48);
@@ -792,11 +791,11 @@ fn operators_tiny_huge_and_far() {
                 let hits = r.depth.iter().filter(|d| d.is_finite()).count();
                 assert!(hits > 100, "{what}: reference hits only {hits}");
                 for (m, f) in &frames {
-                    // (At most two pixels off the silhouettes: the shell's cut rim is thinner
-                    // than a pixel at this size.)
-                    let off = mismatch_off_edge(f, &r, 2);
-                    assert!(off <= 2, "{what} {m}: {off} pixels differ off the edges");
-                    assert!(mismatch_fraction(f, &r) < 0.02, "{what} {m}");
+                    // No holes: nowhere away from the silhouettes does a ray miss what the
+                    // reference hits (a looser hit threshold may hit more, at the bumps of a
+                    // noisy surface or a shell's rim thinner than a pixel, never less).
+                    let (_, holes_off_edge) = holes(f, &r, 2);
+                    assert_eq!(holes_off_edge, 0, "{what} {m}: holes away from the edges");
                     assert_not_behind(f, &r, slack(*m), &format!("{what} {m}"));
                 }
             }
