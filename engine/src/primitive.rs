@@ -75,6 +75,10 @@ pub trait Lane:
         (x * x + y * y + z * z).sqrt()
     }
 
+    /// `table[i]` per lane, for whole-number lane values `i` (a NaN or out-of-range index reads
+    /// `table[0]` or the last entry: a table lookup never fails).
+    fn gather(table: &[f32], i: Self) -> Self;
+
     /// `self` limited to `[lo, hi]`; exactly `f32::clamp` (a NaN stays NaN).
     #[inline(always)]
     fn clamp(self, lo: f32, hi: f32) -> Self {
@@ -153,6 +157,10 @@ impl Lane for f32 {
     fn floor(self) -> f32 {
         f32::floor(self)
     }
+    #[inline(always)]
+    fn gather(table: &[f32], i: f32) -> f32 {
+        table[(i as usize).min(table.len() - 1)]
+    }
 }
 
 /// The [`Lane`] impl of a `wide` SIMD float type (every one follows the same rules, see the trait).
@@ -223,6 +231,10 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn recip_below(self) -> $t {
                 self.recip() * $t::splat(1.0 - 1.0 / 2048.0)
+            }
+            #[inline(always)]
+            fn gather(table: &[f32], i: $t) -> $t {
+                $t::new(i.to_array().map(|i| <f32 as Lane>::gather(table, i)))
             }
         }
     };
@@ -316,7 +328,7 @@ impl<L: Lane> M3<L> {
     #[inline(always)]
     pub fn splat(m: Mat3) -> Self {
         // (Spelt out: `array::map` over wide lanes can be left as a call per column, see
-        // `tape::by_axis`.)
+        // `tape::repeat::by_axis`.)
         M3 {
             cols: [
                 V3::splat(m.x_axis),
@@ -461,6 +473,23 @@ pub fn cone<P: Point>(p: P, h: f32, r1: f32, r2: f32) -> P::L {
 pub fn smooth_min<L: Lane>(a: L, b: L, r: f32) -> L {
     let h = (k::<L>(r) - (a - b).abs()).max(k(0.0)) / k(r);
     a.min(b) - h * h * k(r) * k(0.25)
+}
+
+/// The smooth union of `n` operands (`d(i)` the value of operand `i`, in order) with blend radius
+/// `r`: [`smooth_min`] of the least two values. That is 1-Lipschitz (the two least of 1-Lipschitz
+/// functions are, and the blend's weights sum to one), continuous where operands swap places,
+/// exactly [`smooth_min`] of two operands, and an operand farther than the second nearest, or `r`
+/// beyond the nearest, changes nothing (what region pruning drops).
+#[inline(always)]
+pub fn smooth_min_all<L: Lane>(n: usize, r: f32, d: impl Fn(usize) -> L) -> L {
+    let inf = k::<L>(f32::INFINITY);
+    let (mut m1, mut m2) = (inf, inf);
+    for i in 0..n {
+        let v = d(i);
+        m2 = m2.min(m1.max(v));
+        m1 = m1.min(v);
+    }
+    smooth_min(m1, m2, r)
 }
 
 /// Polynomial smooth maximum with blend radius `r > 0`.
