@@ -209,6 +209,59 @@ impl Cells {
             .clone()
     }
 
+    /// This grid for the object edited into `shape` (compiled as `full`, relative to the same
+    /// anchor and over the same box): cells for which `touched(centre, radius)` holds for their
+    /// ball start empty (they prune again on their next sample), every other cell keeps its
+    /// tape. The caller vouches that the edit leaves the field unchanged, bit for bit, in the
+    /// balls it calls untouched. Returns the grid and how many cells were cleared.
+    pub fn edited(
+        &self,
+        shape: &Shape,
+        full: Arc<Tape>,
+        touched: impl Fn(DVec3, f64) -> bool,
+    ) -> (Cells, usize) {
+        let mut cleared = 0;
+        let slots = (0..self.slots.len())
+            .map(|i| {
+                let slot = OnceLock::new();
+                let (centre, r) = self.ball(i);
+                if touched(centre, r) {
+                    cleared += 1;
+                } else if let Some(t) = self.slots[i].get() {
+                    let _ = slot.set(t.clone());
+                }
+                slot
+            })
+            .collect();
+        let cells = Cells {
+            lo: self.lo,
+            side: self.side,
+            inv: self.inv,
+            dims: self.dims,
+            shape: shape.clone(),
+            anchor: self.anchor,
+            full,
+            slots,
+            variants: Mutex::new(HashMap::new()),
+        };
+        (cells, cleared)
+    }
+
+    /// Cell `i`'s tape, if it has been built (to check which cells an edit kept).
+    pub fn built(&self, i: usize) -> Option<&Arc<Tape>> {
+        self.slots[i].get()
+    }
+
+    /// Cells in the grid.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// A grid always has a cell; for symmetry with [`Cells::len`].
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
     /// How much of the grid has been built.
     pub fn stats(&self) -> CellStats {
         CellStats {

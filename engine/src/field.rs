@@ -102,67 +102,39 @@ impl Field {
         let objects = ids
             .par_iter()
             .with_min_len(256)
-            .map(|&id| {
-                let o = &scene.objects()[id as usize];
-                let bounds = o.bounds.relative_to(origin);
-                let bounded = o.bounds.is_finite();
-                let (center, half) = if bounded {
-                    ((bounds.lo + bounds.hi) * 0.5, (bounds.hi - bounds.lo) * 0.5)
-                } else {
-                    (Vec3::ZERO, Vec3::ZERO)
-                };
-                let (tape, anchor) = match (&o.tape, &unbounded) {
-                    (Some(t), _) => (t.clone(), o.anchor),
-                    (None, Some((anchor, tapes))) => {
-                        let i = tapes.partition_point(|(i, _)| *i < id);
-                        (tapes[i].1.clone(), *anchor)
-                    }
-                    (None, None) => unreachable!("unbounded tapes are fetched for unbounded ids"),
-                };
-                FieldObject {
-                    tape,
-                    shift: (origin - anchor).as_vec3(),
-                    cells: o.cells.clone(),
-                    bounds,
-                    center,
-                    half,
-                    bounded,
-                    tight: o.tight,
-                    material: o.material,
-                    scene_id: id,
-                    outline: o.outline.clone(),
-                }
-            })
+            .map(|&id| field_object(scene, origin, id, unbounded.as_ref()))
             .collect::<Vec<FieldObject>>();
-        let boxes = objects
-            .iter()
-            .map(|o| {
-                if o.bounded {
-                    [o.center, o.half, o.shift]
-                } else {
-                    [Vec3::ZERO, Vec3::INFINITY, o.shift]
-                }
-            })
-            .collect();
-        Field {
+        let mut field = Field {
             origin,
-            boxes,
-            tight: objects.iter().map(|o| o.tight).collect(),
-            culling: objects
-                .iter()
-                .map(|o| {
-                    if o.bounded {
-                        o.bounds
-                    } else {
-                        Aabb32 {
-                            lo: Vec3::NEG_INFINITY,
-                            hi: Vec3::INFINITY,
-                        }
-                    }
-                })
-                .collect(),
             objects,
-        }
+            ..Field::default()
+        };
+        field.pack();
+        field
+    }
+
+    /// Take object `local` again from `scene` (which must hold its scene id), after the scene
+    /// moved or edited it; every other object keeps its entry.
+    pub fn refresh(&mut self, scene: &Scene, local: Local) {
+        let i = local as usize;
+        let id = self.objects[i].scene_id;
+        let unbounded = scene.objects()[id as usize]
+            .tape
+            .is_none()
+            .then(|| scene.unbounded_tapes(self.origin));
+        self.objects[i] = field_object(scene, self.origin, id, unbounded.as_ref());
+        let (b, c) = packed(&self.objects[i]);
+        self.boxes[i] = b;
+        self.tight[i] = self.objects[i].tight;
+        self.culling[i] = c;
+    }
+
+    /// The packed per-object arrays the scans read.
+    fn pack(&mut self) {
+        let (boxes, culling) = self.objects.iter().map(packed).unzip();
+        self.boxes = boxes;
+        self.culling = culling;
+        self.tight = self.objects.iter().map(|o| o.tight).collect();
     }
 
     /// All local indices, `0..len`.
@@ -331,6 +303,60 @@ impl Field {
             reach = reach.min(r);
         }
         (best, who, reach)
+    }
+}
+
+/// Object `id` of `scene` for points relative to `origin` (`unbounded`: the unbounded objects'
+/// tapes at an anchor near `origin`, needed when `id` is one).
+fn field_object(
+    scene: &Scene,
+    origin: DVec3,
+    id: u32,
+    unbounded: Option<&(DVec3, crate::scene::AnchoredTapes)>,
+) -> FieldObject {
+    let o = &scene.objects()[id as usize];
+    let bounds = o.bounds.relative_to(origin);
+    let bounded = o.bounds.is_finite();
+    let (center, half) = if bounded {
+        ((bounds.lo + bounds.hi) * 0.5, (bounds.hi - bounds.lo) * 0.5)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
+    };
+    let (tape, anchor) = match (&o.tape, unbounded) {
+        (Some(t), _) => (t.clone(), o.anchor),
+        (None, Some((anchor, tapes))) => {
+            let i = tapes.partition_point(|(i, _)| *i < id);
+            (tapes[i].1.clone(), *anchor)
+        }
+        (None, None) => unreachable!("unbounded tapes are fetched for unbounded ids"),
+    };
+    FieldObject {
+        tape,
+        shift: (origin - anchor).as_vec3(),
+        cells: o.cells.clone(),
+        bounds,
+        center,
+        half,
+        bounded,
+        tight: o.tight,
+        material: o.material,
+        scene_id: id,
+        outline: o.outline.clone(),
+    }
+}
+
+/// An object's packed box for the scans (centre, half-extent, shift) and for the cone tests.
+fn packed(o: &FieldObject) -> ([Vec3; 3], Aabb32) {
+    if o.bounded {
+        ([o.center, o.half, o.shift], o.bounds)
+    } else {
+        (
+            [Vec3::ZERO, Vec3::INFINITY, o.shift],
+            Aabb32 {
+                lo: Vec3::NEG_INFINITY,
+                hi: Vec3::INFINITY,
+            },
+        )
     }
 }
 

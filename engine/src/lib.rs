@@ -14,6 +14,8 @@
 //!   [`reach`] — how far along a ray a bound provably stays above a threshold (directional steps);
 //! - [`render`] — frustum culling, per-quad cone culling, per-pixel sphere tracing, over-relaxed
 //!   tracing, recursive cone marching and interpolated patches, flat shading, on all cores;
+//! - [`motion`] — where a moving object is at a time; [`edit`] — carving and adding material
+//!   to a built scene, rebuilding only what an edit reaches;
 //! - [`query`] — distance, normal, ray cast and sphere sweep for collision;
 //! - [`script`] — level scripts in Rhai, sandboxed, turned into scenes.
 //!
@@ -24,9 +26,11 @@ pub mod bvh;
 pub mod camera;
 pub mod cells;
 pub mod dual;
+pub mod edit;
 pub mod field;
 pub mod gradient;
 pub mod guard;
+pub mod motion;
 pub mod outline;
 pub mod primitive;
 pub mod prune;

@@ -75,6 +75,25 @@ impl Collider {
         }
     }
 
+    /// Follow `scene` after it changed: the objects `changed` (by id) moved or were edited, and
+    /// objects may have been added. Only those are taken again; when the scene grew (an edit cut
+    /// an object into pieces), the whole field is rebuilt, which copies boxes and shares tapes.
+    pub fn update(&mut self, scene: &Scene, changed: &[u32]) {
+        if scene.objects().len() != self.local.len() {
+            *self = Collider::new(scene);
+            return;
+        }
+        for &id in changed {
+            let l = self.local[id as usize];
+            if l != Local::MAX {
+                self.field.refresh(scene, l);
+            }
+        }
+        if !changed.is_empty() {
+            self.bvh = scene.bvh().clone();
+        }
+    }
+
     /// Objects whose box passes `keep`.
     fn candidates(&self, keep: impl FnMut(&Aabb) -> bool) -> Candidates {
         let mut ids = Vec::new();

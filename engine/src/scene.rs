@@ -3,6 +3,16 @@
 //!
 //! Adding a union splits it into separate objects (each keeps its own material and box), so culling works
 //! per part; translations, rotations and scales above a union are distributed over its parts.
+//!
+//! A scene can change after it is built, always one object at a time so that everything else
+//! keeps its compiled state. **Movers** ([`Mover`], [`crate::motion`]) are objects placed by
+//! the scene's clock ([`Scene::set_time`]): one that only slides keeps the tape compiled when
+//! it was added (its anchor moves with it, so the tape sees the same numbers), and only its box,
+//! outline and place in the BVH's short list of moving objects change; one that turns is
+//! compiled again at each new angle (a door or a lift: a few nodes, microseconds). Movers get no
+//! cell grid, since a grid's cells are fixed in the world. **Edits** (carving and adding
+//! material, [`crate::edit`]) rebuild the objects whose box they reach and clear only the cells
+//! whose tapes they can change.
 
 use crate::bounds::{shape_bounds, Aabb};
 use crate::bvh::Bvh;
@@ -102,11 +112,48 @@ impl Default for Environment {
     }
 }
 
+/// An object placed by the scene's clock.
+#[derive(Clone, Debug)]
+pub struct Mover {
+    /// The object's id in the scene.
+    pub object: u32,
+    /// The object's shape at rest (where the script wrote it) with its top-level translation
+    /// taken off (`home`), and its material.
+    local: Shape,
+    home: DVec3,
+    pub material: Material,
+    pub motion: crate::motion::Motion,
+    /// `local` compiled relative to the origin: the tape of the shape at any offset relative to
+    /// its placement (for motions that never turn).
+    tape: Arc<Tape>,
+    /// The pose the object is built at now.
+    pose: crate::motion::Pose,
+}
+
+impl Mover {
+    /// The object's shape at `pose`: rest shape turned about the pivot, then moved by the offset.
+    pub fn shape_at(&self, pose: &crate::motion::Pose) -> Result<Shape, ShapeError> {
+        let m = &self.motion;
+        if !m.turns() {
+            return self.local.translate(self.home + pose.offset);
+        }
+        let q = m.rotation(pose);
+        let rest = self.local.translate(self.home - m.pivot)?;
+        Shape(Arc::new(Node::Rotate(q, rest))).translate(m.pivot + pose.offset)
+    }
+}
+
 /// A scene ready to render.
 #[derive(Clone, Debug, Default)]
 pub struct Scene {
     objects: Vec<Object>,
     bvh: Bvh,
+    /// Moving objects, by ascending object id.
+    movers: Vec<Mover>,
+    /// The clock the movers are placed by (s).
+    time: f64,
+    /// The edits applied so far, in order (see [`crate::edit`]).
+    pub(crate) edits: Vec<crate::edit::Edit>,
     /// The unbounded objects' tapes for the last few anchors asked for (shared by clones).
     unbounded: Arc<Mutex<Vec<UnboundedTapes>>>,
     pub env: Environment,
@@ -150,9 +197,135 @@ impl Scene {
         Scene {
             bvh: Bvh::build(&boxes),
             objects,
+            movers: Vec::new(),
+            time: 0.0,
+            edits: Vec::new(),
             unbounded: Arc::default(),
             env,
         }
+    }
+
+    /// Add `shape` (split at unions like any object) as moving objects that follow `motion`,
+    /// placed at the scene's current time. Moving objects must be bounded.
+    pub fn add_mover(
+        &mut self,
+        shape: &Shape,
+        material: Option<Material>,
+        motion: crate::motion::Motion,
+    ) -> Result<(), ShapeError> {
+        motion
+            .validate()
+            .map_err(|e| ShapeError(format!("mover: {e}")))?;
+        let parts = split_parts(shape, material)?;
+        if self.objects.len() + parts.len() > MAX_OBJECTS {
+            return Err(ShapeError(format!(
+                "too many objects (at most {MAX_OBJECTS})"
+            )));
+        }
+        for (shape, material) in parts {
+            if !shape_bounds(&shape).is_finite() {
+                return Err(ShapeError(
+                    "mover: a moving object must be bounded (no planes or infinite cylinders)"
+                        .into(),
+                ));
+            }
+            let (home, local) = match shape.node() {
+                Node::Translate(o, c) => (*o, c.clone()),
+                _ => (DVec3::ZERO, shape.clone()),
+            };
+            let mut mover = Mover {
+                object: self.objects.len() as u32,
+                tape: Arc::new(tape::compile(&local, DVec3::ZERO)?),
+                local,
+                home,
+                material,
+                pose: motion.pose(self.time),
+                motion: motion.clone(),
+            };
+            let object = mover.build(&mover.pose)?;
+            mover.object = self.objects.len() as u32;
+            self.objects.push(object);
+            self.movers.push(mover);
+        }
+        self.rebuild_bvh();
+        Ok(())
+    }
+
+    /// The BVH over the objects as they are now, with the movers kept aside.
+    pub(crate) fn rebuild_bvh(&mut self) {
+        let boxes: Vec<Aabb> = self.objects.iter().map(|o| o.bounds).collect();
+        let dynamic: Vec<u32> = self.movers.iter().map(|m| m.object).collect();
+        self.bvh = Bvh::build_with(&boxes, &dynamic);
+    }
+
+    /// The moving objects.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
+    }
+
+    /// The mover that object `id` is, if it is one.
+    pub fn mover(&self, id: u32) -> Option<&Mover> {
+        self.movers
+            .binary_search_by_key(&id, |m| m.object)
+            .ok()
+            .map(|i| &self.movers[i])
+    }
+
+    /// The time the movers are placed at (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Place every mover at time `t` (s); returns the ids of the objects that moved. Only those
+    /// change: their box, outline and place in the BVH, and for turning movers their tape.
+    pub fn set_time(&mut self, t: f64) -> Vec<u32> {
+        self.time = t;
+        let mut moved = Vec::new();
+        for i in 0..self.movers.len() {
+            let pose = self.movers[i].motion.pose(t);
+            if pose == self.movers[i].pose {
+                continue;
+            }
+            // A valid mover stays valid at any pose of a valid motion; should a pose not build
+            // (an offset beyond the extent limit), the object stays where it was.
+            let Ok(object) = self.movers[i].build(&pose) else {
+                continue;
+            };
+            let id = self.movers[i].object;
+            self.movers[i].pose = pose;
+            self.bvh.set_box(id, object.bounds);
+            self.objects[id as usize] = object;
+            moved.push(id);
+        }
+        moved
+    }
+
+    /// Replace object `id` (a still object; its box may have grown) and refit the BVH.
+    pub(crate) fn replace_object(&mut self, id: u32, object: Object) {
+        let grew = object.bounds != self.objects[id as usize].bounds;
+        let unbounded = object.tape.is_none();
+        self.objects[id as usize] = object;
+        if grew {
+            self.bvh.set_box(id, self.objects[id as usize].bounds);
+        }
+        if unbounded {
+            // Clones of the scene share the old cache; this scene gets its own.
+            self.unbounded = Arc::default();
+        }
+    }
+
+    /// Append a still object (a piece an edit split off) and rebuild the BVH.
+    pub(crate) fn push_objects(&mut self, objects: Vec<Object>) -> Result<Vec<u32>, ShapeError> {
+        if self.objects.len() + objects.len() > MAX_OBJECTS {
+            return Err(ShapeError(format!(
+                "too many objects (at most {MAX_OBJECTS})"
+            )));
+        }
+        let first = self.objects.len() as u32;
+        let ids = (first..first + objects.len() as u32).collect();
+        self.objects.extend(objects);
+        self.rebuild_bvh();
+        Ok(ids)
     }
 
     /// The unbounded objects' tapes (by object id) for evaluation at points relative to
@@ -297,10 +470,39 @@ pub fn build_object(shape: Shape, material: Material) -> Result<Option<Object>, 
     Ok(Some(object))
 }
 
+impl Mover {
+    /// The object at `pose`: for a motion that never turns, the tape compiled when the mover
+    /// was added, anchored at the new placement (so it sees the numbers it was compiled for);
+    /// else compiled anew.
+    fn build(&self, pose: &crate::motion::Pose) -> Result<Object, ShapeError> {
+        let shape = self.shape_at(pose)?;
+        if self.motion.turns() {
+            let mut o = build_object(shape, self.material)?
+                .ok_or_else(|| ShapeError("mover: the shape is empty".into()))?;
+            o.cells = None;
+            return Ok(o);
+        }
+        let bounds = shape_bounds(&shape);
+        if bounds.is_empty() {
+            return Err(ShapeError("mover: the shape is empty".into()));
+        }
+        Ok(Object {
+            outline: Arc::new(crate::outline::Outline::new(&shape)),
+            cells: None,
+            tape: Some(self.tape.clone()),
+            anchor: self.home + pose.offset,
+            tight: crate::bounds::distance_above_bounds(&shape),
+            shape,
+            material: self.material,
+            bounds,
+        })
+    }
+}
+
 impl Object {
     /// The object's grid of pruned cells, where it has a tape and a grid pays (see
     /// [`crate::cells::Cells::new`]).
-    fn grid(&self) -> Option<Arc<crate::cells::Cells>> {
+    pub(crate) fn grid(&self) -> Option<Arc<crate::cells::Cells>> {
         let tape = self.tape.as_ref()?;
         crate::cells::Cells::new(&self.shape, &self.bounds, self.anchor, tape.clone()).map(Arc::new)
     }
@@ -358,7 +560,7 @@ fn distribute(
 
 /// The translation that places `s` in the world, if its top is one (through materials): compiled
 /// relative to it, the object's tape has no translation of its own left to add.
-fn placement(s: &Shape) -> Option<DVec3> {
+pub(crate) fn placement(s: &Shape) -> Option<DVec3> {
     match s.node() {
         Node::Translate(o, c) => Some(*o + placement(c).unwrap_or(DVec3::ZERO)),
         Node::Material(_, c) => placement(c),

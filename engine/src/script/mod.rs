@@ -11,10 +11,11 @@
 //! Each script runs on its own thread with a large stack, behind `catch_unwind`.
 //!
 //! Submodules: `args` converts Rhai values, `shapes` registers the shape language, `world` the scene
-//! functions and the builder state, `sandbox` assembles the engine, `errors` turns Rhai errors into
+//! functions and the builder state, `dynamic` the moving objects and edits (`mover`, `carve`, `blob`), `sandbox` assembles the engine, `errors` turns Rhai errors into
 //! readable messages.
 
 mod args;
+mod dynamic;
 mod errors;
 mod sandbox;
 mod shapes;

@@ -7,6 +7,8 @@ use super::errors;
 use super::shapes::{rgb, ScriptShape};
 use super::{Limits, ScriptError};
 use crate::camera::{Camera, CameraPath, Keyframe};
+use crate::edit::{Edit, EditKind};
+use crate::motion::Motion;
 use crate::render::Quality;
 use crate::scene::{build_object, split_parts, Environment, Fog, Scene};
 use crate::shape::{Material, Shape};
@@ -29,6 +31,10 @@ pub struct World {
     env: Environment,
     /// Where the last `camera(...)` call is, for reporting an invalid camera.
     camera_call: Option<Position>,
+    /// Moving objects (`mover`) and edits (`carve`, `blob`), with their calls: added and applied
+    /// in script order once the still objects are built.
+    pub(super) movers: Vec<(Shape, Motion, Position)>,
+    pub(super) edits: Vec<(Edit, Position)>,
 }
 
 /// The world shared by the registered functions.
@@ -42,11 +48,26 @@ impl World {
             nodes: 0,
             env: Environment::default(),
             camera_call: None,
+            movers: Vec::new(),
+            edits: Vec::new(),
         }
     }
 
     pub fn shared(limits: &Limits) -> SharedWorld {
         Rc::new(RefCell::new(World::new(limits)))
+    }
+
+    /// Count `s` against the node limit (for shapes kept outside `add`, such as movers).
+    pub(super) fn count_nodes(&mut self, s: &ScriptShape, func: &str) -> RResult<()> {
+        let nodes = self.nodes.saturating_add(s.nodes);
+        if nodes > self.limits.max_nodes {
+            return fail(format!(
+                "{func}: the scene has too many shape nodes ({nodes}; at most {})",
+                self.limits.max_nodes
+            ));
+        }
+        self.nodes = nodes;
+        Ok(())
     }
 
     /// Split `s` into top-level objects and append them, within the object and node limits.
@@ -96,7 +117,22 @@ impl World {
                 Err((at, e)) => return Err(errors::placed(file, at, format!("add: {e}"))),
             }
         }
-        Ok(Scene::from_objects(objects, self.env))
+        let mut scene = Scene::from_objects(objects, self.env);
+        for (shape, motion, at) in self.movers {
+            scene
+                .add_mover(&shape, None, motion)
+                .map_err(|e| errors::placed(file, at, format!("mover: {}", e.0)))?;
+        }
+        for (edit, at) in self.edits {
+            let func = match edit.kind {
+                EditKind::Carve => "carve",
+                EditKind::Add { .. } => "blob",
+            };
+            scene
+                .apply_edit(edit)
+                .map_err(|e| errors::placed(file, at, format!("{func}: {e}")))?;
+        }
+        Ok(scene)
     }
 }
 
@@ -121,6 +157,7 @@ pub fn register(engine: &mut Engine, world: &SharedWorld) {
     );
     register_lighting(engine, world);
     register_markers(engine, world);
+    super::dynamic::register(engine, world);
     let w = world.clone();
     engine.register_fn("path", move |name: Dynamic, keys: Dynamic| -> RResult<()> {
         let name = args::string(&name, "path", "name")?;
