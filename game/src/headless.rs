@@ -1,12 +1,15 @@
 //! Headless play: the simulation driven by seeded random input (walking, sprinting into walls,
-//! jumping, crouching, turning) at randomly varying frame rates, with a JSON report of how the
-//! controller held up: deepest penetration, whether the player fell out, pickups collected. With
+//! jumping, crouching, turning, carving walls and adding material, now and then heading for the
+//! nearest moving platform) at randomly varying frame rates, with a JSON report of how the
+//! controller held up: deepest penetration (movers included), whether the player fell out,
+//! pickups collected, carves made, ticks spent riding movers. With
 //! `record_path` it also records the player's camera at every frame step ([`crate::recording`]),
 //! the views a frame-time capture can replay.
 
 use crate::procgen::rng::Rng;
 use crate::recording::{Recorder, Recording};
 use crate::sim::clock::TICK_DT;
+use crate::sim::tool::Mode;
 use crate::sim::{Event, Input, World};
 use glam::Vec2;
 use std::path::PathBuf;
@@ -46,6 +49,13 @@ pub struct Report {
     pub jumps: u32,
     pub landings: u32,
     pub footsteps: u32,
+    /// Edits the carving tool made, and how long the median and slowest took (ms).
+    pub carves: u64,
+    pub carve_median_ms: f64,
+    pub carve_max_ms: f64,
+    /// Ticks spent standing on a moving object, and ticks a mover pushed the player.
+    pub rides: u64,
+    pub pushes: u64,
 }
 
 /// Random input that holds each choice for a while, like a (restless) player.
@@ -55,14 +65,23 @@ struct Driver {
     /// Turn rate in degrees per second.
     turn: Vec2,
     hold: f64,
+    /// Heading for the nearest mover for the rest of this hold.
+    seek: bool,
 }
 
 impl Driver {
-    fn next(&mut self, dt: f64) -> Input {
+    fn next(&mut self, dt: f64, world: &World) -> Input {
         self.hold -= dt;
         if self.hold <= 0.0 {
             let r = &mut self.rng;
             self.hold = r.range(0.2, 2.0);
+            self.seek = r.chance(0.25);
+            // Fire the tool now and then: mostly carving, sometimes adding.
+            self.input.tool = if r.chance(0.35) {
+                Some(if r.chance(0.8) { Mode::Carve } else { Mode::Add })
+            } else {
+                None
+            };
             let forward = if r.chance(0.8) {
                 1.0
             } else {
@@ -84,8 +103,40 @@ impl Driver {
         // Jumping is pressed in short bursts; turning follows the frame time.
         input.jump = self.input.jump && self.rng.chance(0.5);
         input.look_delta = self.turn * dt as f32;
+        if self.seek {
+            if let Some(yaw) = heading_to_mover(world) {
+                // Turn toward it (at most 360 degrees per second) and walk.
+                let d = (yaw - world.player().yaw + 540.0).rem_euclid(360.0) - 180.0;
+                input.look_delta = Vec2::new((-d).clamp(-360.0, 360.0) * dt as f32, 0.0);
+                input.move_axis = Vec2::new(0.0, 1.0);
+                input.crouch = false;
+            }
+        }
+        // The tool only fires at walls (near-vertical surfaces), so the bot never digs itself
+        // out of the level through a floor.
+        if input.tool.is_some() && world.aim().is_none_or(|h| h.normal.z.abs() > 0.3) {
+            input.tool = None;
+        }
         input
     }
+}
+
+/// The heading (degrees, [`engine::Camera::from_yaw_pitch`] convention) from the player to the
+/// nearest mover's centre, if the level has one within 40 m.
+fn heading_to_mover(world: &World) -> Option<f32> {
+    let p = world.position();
+    let scene = world.scene();
+    let (d, c) = scene
+        .movers()
+        .iter()
+        .map(|m| scene.objects()[m.object as usize].bounds.center())
+        .map(|c| ((c - p).truncate().length(), c))
+        .min_by(|a, b| a.0.total_cmp(&b.0))?;
+    if d > 40.0 || d < 0.3 {
+        return None;
+    }
+    let v = (c - p).truncate();
+    Some((-v.x).atan2(v.y).to_degrees() as f32)
 }
 
 /// Run the simulation as configured and return the report (nothing is written).
@@ -112,6 +163,7 @@ pub fn simulate_recorded(
         input: Input::default(),
         turn: Vec2::ZERO,
         hold: 0.0,
+        seek: false,
     };
     let mut frame_rng = Rng::new(cfg.random_input_seed ^ 0x5EED);
     let mut r = Report {
@@ -129,12 +181,17 @@ pub fn simulate_recorded(
         jumps: 0,
         landings: 0,
         footsteps: 0,
+        carves: 0,
+        carve_median_ms: 0.0,
+        carve_max_ms: 0.0,
+        rides: 0,
+        pushes: 0,
     };
     while world.ticks() < cfg.ticks {
         // Frame times between 240 and 15 FPS, never more than the ticks left.
         let left = (cfg.ticks - world.ticks()) as f64 * TICK_DT;
         let dt = frame_rng.range(1.0 / 240.0, 1.0 / 15.0).min(left + 1e-6);
-        let input = driver.next(dt);
+        let input = driver.next(dt, &world);
         let events = world.update(&input, dt);
         if let Some(rec) = &mut recorder {
             rec.advance(dt, world.camera(hfov));
@@ -148,7 +205,10 @@ pub fn simulate_recorded(
                 Event::Jump => r.jumps += 1,
                 Event::Land { .. } => r.landings += 1,
                 Event::Footstep => r.footsteps += 1,
-                Event::Pickup | Event::LevelComplete => {}
+                Event::Pickup
+                | Event::LevelComplete
+                | Event::Edited { .. }
+                | Event::EditRefused => {}
             }
         }
         r.max_speed_m_s = r.max_speed_m_s.max(world.player().velocity.length());
@@ -158,6 +218,13 @@ pub fn simulate_recorded(
     r.max_penetration_m = world.max_penetration();
     r.pickups_collected = world.pickups_collected();
     r.final_position = world.position().to_array();
+    r.carves = world.carves();
+    r.rides = world.rides();
+    r.pushes = world.pushes();
+    let mut times: Vec<f64> = world.edit_seconds().iter().map(|s| s * 1e3).collect();
+    times.sort_by(f64::total_cmp);
+    r.carve_median_ms = times.get(times.len() / 2).copied().unwrap_or(0.0);
+    r.carve_max_ms = times.last().copied().unwrap_or(0.0);
     Ok((r, recorder.map(Recorder::into_recording)))
 }
 
@@ -179,7 +246,7 @@ pub fn run(cfg: &HeadlessConfig) -> Result<(), String> {
     std::fs::write(&cfg.report, json + "\n")
         .map_err(|e| format!("{}: cannot write report: {e}", cfg.report.display()))?;
     println!(
-        "{}: {} ticks ({:.1} s), max penetration {:.4} m, fell out: {}, pickups {}/{}, final position ({:.2}, {:.2}, {:.2})",
+        "{}: {} ticks ({:.1} s), max penetration {:.4} m, fell out: {}, pickups {}/{}, carves {} (median {:.3} ms), rides {}, final position ({:.2}, {:.2}, {:.2})",
         r.level,
         r.ticks,
         r.sim_seconds,
@@ -187,6 +254,9 @@ pub fn run(cfg: &HeadlessConfig) -> Result<(), String> {
         r.fell_out,
         r.pickups_collected,
         r.pickups_total,
+        r.carves,
+        r.carve_median_ms,
+        r.rides,
         r.final_position[0],
         r.final_position[1],
         r.final_position[2]

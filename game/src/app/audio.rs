@@ -22,6 +22,8 @@ const LAND: &[u8] = include_bytes!("../../../assets/land.wav");
 const PICKUP: &[u8] = include_bytes!("../../../assets/pickup.wav");
 const COMPLETE: &[u8] = include_bytes!("../../../assets/complete.wav");
 const AMBIENT: &[u8] = include_bytes!("../../../assets/ambient.wav");
+const CARVE: &[u8] = include_bytes!("../../../assets/carve.wav");
+const ADD: &[u8] = include_bytes!("../../../assets/add.wav");
 
 /// Relative loudness of the ambient loop under the master volume.
 const AMBIENT_GAIN: f32 = 0.35;
@@ -34,6 +36,8 @@ pub enum Sound {
     Land,
     Pickup,
     Complete,
+    Carve,
+    Add,
 }
 
 impl Sound {
@@ -44,6 +48,8 @@ impl Sound {
             Sound::Land => LAND,
             Sound::Pickup => PICKUP,
             Sound::Complete => COMPLETE,
+            Sound::Carve => CARVE,
+            Sound::Add => ADD,
         }
     }
 }
@@ -73,6 +79,16 @@ pub fn sound_for(event: &Event, step: u32) -> Option<(Sound, f32, f32)> {
         Event::Pickup => Some((Sound::Pickup, 0.9, 1.0)),
         Event::LevelComplete => Some((Sound::Complete, 1.0, 1.0)),
         Event::Respawn => Some((Sound::Land, 0.6, 0.8)),
+        Event::Edited {
+            mode: crate::sim::tool::Mode::Carve,
+            ..
+        } => Some((Sound::Carve, 0.8, 1.0)),
+        Event::Edited {
+            mode: crate::sim::tool::Mode::Add,
+            ..
+        } => Some((Sound::Add, 0.8, 1.0)),
+        // A dull low knock: the tool did nothing.
+        Event::EditRefused => Some((Sound::Land, 0.5, 1.6)),
     }
 }
 
@@ -267,6 +283,15 @@ mod tests {
             Event::Pickup,
             Event::LevelComplete,
             Event::Respawn,
+            Event::Edited {
+                at: glam::Vec3::ZERO,
+                mode: crate::sim::tool::Mode::Carve,
+            },
+            Event::Edited {
+                at: glam::Vec3::ZERO,
+                mode: crate::sim::tool::Mode::Add,
+            },
+            Event::EditRefused,
         ];
         for e in &events {
             assert!(sound_for(e, 0).is_some(), "{e:?}");

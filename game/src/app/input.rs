@@ -18,6 +18,8 @@ pub struct Keys {
     pub sprint: bool,
     pub jump: bool,
     pub crouch: bool,
+    /// The carving tool's trigger (mouse buttons), in its mode.
+    pub tool: Option<sim::tool::Mode>,
 }
 
 /// Gamepad state this frame. Sticks are raw, in `[-1, 1]`, `y` up (forward / look up).
@@ -102,6 +104,7 @@ pub fn map(keys: &Keys, mouse_delta: Vec2, pad: &Pad, s: &LookSettings, dt: f32)
         jump: keys.jump || pad.jump,
         sprint: keys.sprint || pad.sprint,
         crouch: keys.crouch || pad.crouch,
+        tool: keys.tool,
     }
 }
 

@@ -10,12 +10,13 @@
 //! records the camera of every played frame with its time ([`crate::recording`]), for
 //! `capture --path-file` to replay.
 //!
-//! Submodules: [`settings`] (persistent JSON), [`input`] (pure device → input mapping),
+//! Submodules: [`carving`] (the carving tool's buttons, burst and saved snippet), [`settings`] (persistent JSON), [`input`] (pure device → input mapping),
 //! [`gamepad`] (gilrs), [`audio`] and [`synth`] (rodio, generated sounds), [`render_thread`],
 //! [`args`] (the `play` command line, the level source), [`reload`] (notify), [`hud`], [`menu`] and [`stats_overlay`] (egui).
 
 mod args;
 mod audio;
+mod carving;
 mod gamepad;
 mod hud;
 mod input;
@@ -150,6 +151,7 @@ struct GameApp {
     reload: Option<reload::Reloader>,
     reload_error: Option<String>,
     notices: hud::Notices,
+    carving: carving::Carving,
     mode: Mode,
     show_stats: bool,
     grabbed: bool,
@@ -214,6 +216,7 @@ impl GameApp {
             reload,
             reload_error: None,
             notices: hud::Notices::default(),
+            carving: carving::Carving::default(),
             mode: if args.show_menu {
                 Mode::Menu
             } else {
@@ -290,6 +293,7 @@ impl GameApp {
                 sprint: i.modifiers.shift,
                 jump: down(&[Key::Space]),
                 crouch: i.modifiers.ctrl || down(&[Key::C]),
+                tool: carving::trigger(i),
             };
             // Raw device motion when the platform gives it (unaffected by the confined cursor),
             // otherwise the pointer's movement.
@@ -544,6 +548,11 @@ impl eframe::App for GameApp {
         if f3 {
             self.show_stats = !self.show_stats;
         }
+        if ctx.input(|i| i.key_pressed(Key::F8)) {
+            let name = self.source.name();
+            let msg = carving::save(&self.world, name.trim_end_matches(".rhai"));
+            self.notices.push(now, msg);
+        }
         if f6 {
             if self.recorder.is_some() {
                 self.stop_recording();
@@ -572,8 +581,12 @@ impl eframe::App for GameApp {
             } else {
                 glam::Vec2::ZERO
             };
-            let inp = input::map(&keys, mouse, &pad, &look, dt as f32);
+            let mut inp = input::map(&keys, mouse, &pad, &look, dt as f32);
+            inp.tool = inp.tool.filter(|_| self.grabbed);
             let events = self.world.update(&inp, dt);
+            if let Some(m) = self.carving.events(now, &events, &self.world) {
+                self.notices.push(now, m);
+            }
             if let Some((rec, _)) = &mut self.recorder {
                 rec.advance(dt, self.world.camera(self.settings.fov_deg));
             }
@@ -603,6 +616,7 @@ impl eframe::App for GameApp {
                     recording: self.recorder.as_ref().map(|(r, _)| r.seconds()),
                 },
             );
+            self.carving.draw(&ctx, now);
         }
         if self.show_stats {
             let method = self.settings.effective_method().name();

@@ -1,5 +1,5 @@
-//! The game's sound effects, synthesized: footstep, jump, land, pickup, level complete and a quiet
-//! ambient loop, written as small 16-bit mono WAV files in `assets/` and embedded with `include_bytes!`.
+//! The game's sound effects, synthesized: footstep, jump, land, pickup, level complete, the carving
+//! tool's carve and add, and a quiet ambient loop, written as small 16-bit mono WAV files in `assets/` and embedded with `include_bytes!`.
 //!
 //! The synthesis is deterministic (a fixed-seed xorshift for noise), so the committed files can be
 //! checked against it: `cargo test --release -p game synth` fails if `assets/` is out of date, and
@@ -43,6 +43,14 @@ pub fn all() -> Vec<Synth> {
         Synth {
             file: "ambient.wav",
             samples: ambient(),
+        },
+        Synth {
+            file: "carve.wav",
+            samples: carve(),
+        },
+        Synth {
+            file: "add.wav",
+            samples: add(),
         },
     ]
 }
@@ -197,6 +205,42 @@ fn ambient() -> Vec<f32> {
 }
 
 /// Encode samples as a 16-bit mono PCM WAV file.
+/// Stone giving way: a burst of band-passed noise over a falling growl, with a gritty tail.
+fn carve() -> Vec<f32> {
+    let mut n = Noise(0x5eed_c0de);
+    let (mut lp, mut lp2) = (0.0, 0.0);
+    let mut phase = 0.0;
+    (0..len(0.3))
+        .map(|i| {
+            let x = n.next();
+            lp += 0.35 * (x - lp);
+            lp2 += 0.06 * (lp - lp2);
+            let band = lp - lp2;
+            let f = 160.0 - 100.0 * (t(i) / 0.3);
+            phase += TAU * f / RATE as f32;
+            let grit = if n.next() > 0.97 { n.next() * 0.6 } else { 0.0 };
+            (band * 1.8 + phase.sin() * 0.35 + grit * envelope(i, 0.0, 0.15))
+                * envelope(i, 0.002, 0.08)
+                * 0.6
+        })
+        .collect()
+}
+
+/// Clay pressed on: a soft low "plop", a sine bending up, and a little wet noise.
+fn add() -> Vec<f32> {
+    let mut n = Noise(0x0c1a_0c1a);
+    let mut lp = 0.0;
+    let mut phase = 0.0;
+    (0..len(0.22))
+        .map(|i| {
+            let f = 120.0 + 260.0 * (t(i) / 0.22).sqrt();
+            phase += TAU * f / RATE as f32;
+            lp += 0.2 * (n.next() - lp);
+            (phase.sin() * 0.7 + lp * 0.6) * envelope(i, 0.006, 0.05) * 0.55
+        })
+        .collect()
+}
+
 pub fn wav_bytes(samples: &[f32]) -> Vec<u8> {
     let data_len = (samples.len() * 2) as u32;
     let mut out = Vec::with_capacity(44 + data_len as usize);

@@ -38,13 +38,13 @@ fn material(c: [f32; 3], emissive: f32) -> Material {
 }
 
 /// Box between two corners.
-fn slab(lo: DVec3, hi: DVec3) -> R<Shape> {
+pub(super) fn slab(lo: DVec3, hi: DVec3) -> R<Shape> {
     let half = ((hi - lo) * 0.5).abs().as_vec3();
     Shape::cuboid(half)?.translate((lo + hi) * 0.5)
 }
 
 /// Box from `(u, v, z)` ranges along X or Y (`along_x` false swaps u and v onto y and x).
-fn uv_slab(along_x: bool, u: (f64, f64), v: (f64, f64), z: (f64, f64)) -> R<Shape> {
+pub(super) fn uv_slab(along_x: bool, u: (f64, f64), v: (f64, f64), z: (f64, f64)) -> R<Shape> {
     if along_x {
         slab(DVec3::new(u.0, v.0, z.0), DVec3::new(u.1, v.1, z.1))
     } else {

@@ -1,6 +1,7 @@
 //! The procedural level: a seed becomes a grid of rooms joined by corridors (always connected), with
 //! stairs and ramps between floor heights, pillars, arches, platforms, planters, lamps and glowing
-//! pickups, a spawn point, lighting, fog, a default camera and a "flythrough" camera path.
+//! pickups, moving lifts, doors and a shuttle ([`movers`]), a spawn point, lighting, fog, a default camera
+//! and a "flythrough" camera path.
 //!
 //! Deterministic on every machine: all choices come from a SplitMix64 generator ([`rng`]) and use basic
 //! arithmetic only. [`layout`] plans the rooms and corridors, [`build`] turns the plan into shapes,
@@ -8,6 +9,7 @@
 
 pub mod build;
 pub mod layout;
+pub mod movers;
 pub mod path;
 pub mod rng;
 pub mod validate;
@@ -65,5 +67,11 @@ pub fn generate(seed: u64) -> Result<Scene, String> {
     };
     env.paths
         .insert("flythrough".into(), path::flythrough(&layout));
-    Scene::new(b.shapes, env).map_err(|e| format!("proc:{seed}: {e}"))
+    let mut scene = Scene::new(b.shapes, env).map_err(|e| format!("proc:{seed}: {e}"))?;
+    for m in movers::movers(&layout).map_err(|e| format!("proc:{seed}: {e}"))? {
+        scene
+            .add_mover(&m.shape, Some(m.material), m.motion)
+            .map_err(|e| format!("proc:{seed}: {e}"))?;
+    }
+    Ok(scene)
 }

@@ -5,11 +5,18 @@
 //! ([`clock`]); the window calls [`World::update`] once per frame with that frame's [`Input`] and
 //! duration and gets back the [`Event`]s to play sounds for, then renders [`World::render_scene`] from
 //! [`World::camera`]. Finding a free spot to stand lives in [`spawn`].
+//!
+//! The level's movers follow the simulation clock (tick `n` is at `n / 120` s): each tick first
+//! moves them and the collider with them, carries a player standing on one along with it, and
+//! pushes the player out of any mover that moved into the capsule; then the player moves against
+//! the world as it now is, so the capsule never ends a tick inside a mover. The carving tool
+//! ([`tool`]) edits the level through the engine, which rebuilds only what an edit reaches.
 
 pub mod clock;
 pub mod pickups;
 pub mod player;
 pub mod spawn;
+pub mod tool;
 
 use clock::{Clock, TICK_DT};
 use engine::query::Collider;
@@ -29,6 +36,8 @@ pub struct Input {
     pub jump: bool,
     pub sprint: bool,
     pub crouch: bool,
+    /// The carving tool's trigger is held, in this mode.
+    pub tool: Option<tool::Mode>,
 }
 
 /// Something that happened, for sounds and the HUD.
@@ -44,6 +53,10 @@ pub enum Event {
     LevelComplete,
     /// Fell out of the level and was put back at the spawn.
     Respawn,
+    /// The carving tool carved or added material at `at`.
+    Edited { at: Vec3, mode: tool::Mode },
+    /// The carving tool could not edit (the message is in [`World::tool_message`]).
+    EditRefused,
 }
 
 /// How far below the level's lowest finite object the player may fall before respawning (m).
@@ -66,6 +79,17 @@ pub struct World {
     ticks: u64,
     stride_left: f32,
     max_penetration: f32,
+    /// The render scene needs rebuilding (movers moved, the level was edited).
+    render_stale: bool,
+    /// Simulation time until the tool may fire again (s).
+    tool_cooldown: f64,
+    tool_message: Option<String>,
+    /// Ticks spent standing on a moving object, carves made, edit updates' durations (s).
+    rides: u64,
+    carves: u64,
+    edit_seconds: Vec<f64>,
+    /// Ticks on which a mover pushed the player out.
+    pushes: u64,
 }
 
 impl World {
@@ -92,6 +116,13 @@ impl World {
             ticks: 0,
             stride_left: 0.0,
             max_penetration: 0.0,
+            render_stale: false,
+            tool_cooldown: 0.0,
+            tool_message: None,
+            rides: 0,
+            carves: 0,
+            edit_seconds: Vec::new(),
+            pushes: 0,
         }
     }
 
@@ -108,8 +139,9 @@ impl World {
 
     /// One fixed tick.
     fn tick(&mut self, input: &Input, events: &mut Vec<Event>) {
-        let t = &self.tuning;
         self.previous = self.player.position;
+        self.move_world();
+        let t = &self.tuning;
         let out = self.player.tick(&self.collider, input, TICK_DT as f32, t);
         self.ticks += 1;
         self.max_penetration = self.max_penetration.max(out.penetration);
@@ -139,6 +171,105 @@ impl World {
         if self.player.position.z < self.kill_z || !self.player.position.is_finite() {
             self.respawn();
             events.push(Event::Respawn);
+        }
+        self.tool_cooldown = (self.tool_cooldown - TICK_DT).max(0.0);
+        if let Some(mode) = input.tool {
+            if self.tool_cooldown <= 0.0 {
+                self.tool_cooldown = tool::REPEAT;
+                match self.use_tool(mode) {
+                    tool::Shot::Done { at, mode } => events.push(Event::Edited { at, mode }),
+                    tool::Shot::Refused(m) => {
+                        self.tool_message = Some(m);
+                        events.push(Event::EditRefused);
+                    }
+                    tool::Shot::Miss => {}
+                }
+            }
+        }
+    }
+
+    /// Move the movers to this tick's time, the collider with them; carry a player standing on
+    /// one, and push the player out of any that moved into the capsule.
+    fn move_world(&mut self) {
+        if self.scene.movers().is_empty() {
+            return;
+        }
+        let t0 = self.scene.time();
+        let t1 = (self.ticks + 1) as f64 * TICK_DT;
+        let riding = self.standing_on_mover();
+        let moved = Arc::make_mut(&mut self.scene).set_time(t1);
+        if moved.is_empty() {
+            return;
+        }
+        self.collider.update(&self.scene, &moved);
+        self.render_stale = true;
+        if let Some(id) = riding {
+            if let Some(m) = self.scene.mover(id) {
+                let feet = self.player.position.as_dvec3();
+                let to = m.motion.carry(feet, t0, t1);
+                self.player.position += (to - feet).as_vec3();
+                self.previous += (to - feet).as_vec3();
+                self.rides += 1;
+            }
+        }
+        let (gap, _) = self.player.clearance(&self.collider, &self.tuning);
+        if gap < 0.0 {
+            self.pushes += 1;
+            if !self.player.depenetrate(&self.collider, &self.tuning) {
+                // Caught between a mover and the world: out to the nearest free floor.
+                let near = self.player.position + Vec3::Z * self.tuning.height;
+                let feet = spawn::free_floor_near(&self.collider, near, &self.tuning)
+                    .unwrap_or(self.spawn.0);
+                self.player.position = feet;
+                self.player.velocity = Vec3::ZERO;
+                self.previous = feet;
+            }
+        }
+    }
+
+    /// The mover under the player's feet, if the player stands on one.
+    fn standing_on_mover(&self) -> Option<u32> {
+        if !self.player.on_ground {
+            return None;
+        }
+        let t = &self.tuning;
+        let from = self.player.position + Vec3::Z * t.radius;
+        let hit = self.collider.raycast(from, -Vec3::Z, t.radius + 0.2)?;
+        self.scene.mover(hit.object).map(|m| m.object)
+    }
+
+    /// What the crosshair is on, within the tool's range.
+    pub fn aim(&self) -> Option<engine::query::RayHit> {
+        let eye = self.player.position + Vec3::Z * self.player.eye;
+        let cam = Camera::from_yaw_pitch(eye.as_dvec3(), self.player.yaw, self.player.pitch, 90.0);
+        self.collider.raycast(eye, cam.forward, tool::RANGE)
+    }
+
+    /// Fire the carving tool along the view.
+    fn use_tool(&mut self, mode: tool::Mode) -> tool::Shot {
+        let Some(hit) = self.aim() else {
+            return tool::Shot::Miss;
+        };
+        let edit = tool::aim(mode, hit.point, hit.normal);
+        let (a, b) = Player::capsule(self.player.position, self.player.height, &self.tuning);
+        if tool::buries(&edit, a, b, self.tuning.radius) {
+            return tool::Shot::Refused("too close: the material would bury you".into());
+        }
+        let start = std::time::Instant::now();
+        let result = Arc::make_mut(&mut self.scene).apply_edit(edit);
+        match result {
+            Ok(report) => {
+                self.collider.update(&self.scene, &report.objects);
+                self.edit_seconds.push(start.elapsed().as_secs_f64());
+                self.render_stale = true;
+                self.carves += 1;
+                self.tool_message = None;
+                tool::Shot::Done {
+                    at: hit.point,
+                    mode,
+                }
+            }
+            Err(e) => tool::Shot::Refused(tool::refusal(&e)),
         }
     }
 
@@ -177,12 +308,48 @@ impl World {
             self.pickups = Pickups::new(&scene.env.pickups);
         }
         self.render = Arc::new(self.pickups.render_scene(&scene));
+        self.render_stale = false;
         self.scene = scene;
     }
 
-    /// The level plus a glowing sphere per remaining pickup (rebuilt only when that changes).
-    pub fn render_scene(&self) -> Arc<Scene> {
+    /// The level plus a glowing sphere per remaining pickup (rebuilt only when that changes, or
+    /// the level's movers moved or it was edited since the last call).
+    pub fn render_scene(&mut self) -> Arc<Scene> {
+        if self.render_stale {
+            self.render = Arc::new(self.pickups.render_scene(&self.scene));
+            self.render_stale = false;
+        }
         self.render.clone()
+    }
+
+    /// Ticks spent standing on a moving object.
+    pub fn rides(&self) -> u64 {
+        self.rides
+    }
+
+    /// Edits the carving tool made.
+    pub fn carves(&self) -> u64 {
+        self.carves
+    }
+
+    /// Ticks on which a mover pushed the player out of its way.
+    pub fn pushes(&self) -> u64 {
+        self.pushes
+    }
+
+    /// How long each of the tool's edits took to update the level and the collider (s).
+    pub fn edit_seconds(&self) -> &[f64] {
+        &self.edit_seconds
+    }
+
+    /// Why the tool's last shot was refused, until one succeeds.
+    pub fn tool_message(&self) -> Option<&str> {
+        self.tool_message.as_deref()
+    }
+
+    /// The level's edits as script lines to paste into it.
+    pub fn edit_snippet(&self) -> String {
+        engine::edit::snippet(self.scene.edits())
     }
 
     /// The level as loaded (no pickups), for collision.

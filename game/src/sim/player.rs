@@ -398,19 +398,25 @@ impl Player {
         let (gap, _) = self.clearance(col, t);
         out.penetration = -gap;
         if gap < 0.0 {
-            for _ in 0..8 {
-                let (gap, n) = self.clearance(col, t);
-                if gap >= 0.0 {
-                    break;
-                }
-                self.position += n * (-gap + 1e-3);
-            }
+            self.depenetrate(col, t);
         }
         if self.on_ground {
             let d = self.position - start;
             out.walked = Vec2::new(d.x, d.y).length();
         }
         out
+    }
+
+    /// Step out of geometry along the field's gradient (a few steps); is the capsule clear?
+    pub fn depenetrate(&mut self, col: &Collider, t: &Tuning) -> bool {
+        for _ in 0..8 {
+            let (gap, n) = self.clearance(col, t);
+            if gap >= 0.0 {
+                return true;
+            }
+            self.position += n * (-gap + 1e-3);
+        }
+        self.clearance(col, t).0 >= 0.0
     }
 
     fn land(&mut self, n: Vec3, vz: f32, out: &mut TickOutcome) {

@@ -1,7 +1,9 @@
 //! The command-line tools: each submodule is an argument struct (clap) and a `run` function, plus the
-//! parts they share (`frametime` capture core, `metrics`, `plot`, and the progress bar below).
+//! parts they share (`frametime` capture core, `metrics`, `plot`, `carves` for seeded edits, and the
+//! progress bar below).
 
 pub mod capture;
+pub mod carves;
 pub mod check;
 pub mod frametime;
 pub mod metrics;

@@ -1,4 +1,8 @@
 //! `render LEVEL`: render frames headlessly from the level's camera, write a PNG and a stats JSON.
+//!
+//! Frame `i` shows the level's movers at time `i / 60` s (`--freeze` holds them at 0), each frame's
+//! mover update timed apart from its render. `--carves N` first applies `N` seeded carves aimed
+//! at what the camera sees ([`super::carves`]) and reports their update times.
 
 use super::metrics::median;
 use clap::Args;
@@ -34,6 +38,14 @@ pub struct RenderArgs {
     /// the same, the speed is not.
     #[arg(long, default_value = "on", value_parser = parse_switch, action = clap::ArgAction::Set)]
     pub prune: bool,
+    /// Hold every mover at time 0 (else frame `i` is at `i / 60` s).
+    #[arg(long)]
+    pub freeze: bool,
+    /// Seeded carves aimed at what the level camera sees, applied before timing.
+    #[arg(long, default_value_t = 0)]
+    pub carves: usize,
+    #[arg(long, default_value_t = 1)]
+    pub carve_seed: u64,
 }
 
 /// `on` or `off`.
@@ -107,8 +119,22 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if args.frames == 0 {
         return Err("--frames must be at least 1".into());
     }
-    let scene = crate::level::load(&args.level)?.with_pruning(args.prune);
+    let mut scene = crate::level::load(&args.level)?.with_pruning(args.prune);
     let pool = pool(args.threads)?;
+    let camera = scene.env.camera;
+    let carve_ms = if args.carves > 0 {
+        let t = super::carves::carve_visible(&mut scene, &camera, args.carves, args.carve_seed)?;
+        let (med, p99) = (median(&t), super::metrics::percentile(&t, 99.0));
+        let max = t.iter().copied().fold(0.0, f64::max);
+        println!(
+            "{} carves: update median {med:.3} ms, p99 {p99:.3} ms, max {max:.3} ms; {} objects now",
+            t.len(),
+            scene.objects().len()
+        );
+        t
+    } else {
+        Vec::new()
+    };
     let settings = RenderSettings {
         method: args.method,
         quality: scene.env.quality,
@@ -117,9 +143,15 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     // The image is all this tool writes out.
     let mut frame = Frame::image_only(args.size.0, args.size.1);
     let mut all: Vec<Stats> = Vec::with_capacity(args.frames);
-    for _ in 0..args.frames {
+    let mut move_ms = Vec::with_capacity(args.frames);
+    for i in 0..args.frames {
+        if !args.freeze {
+            let start = std::time::Instant::now();
+            scene.set_time(i as f64 / 60.0);
+            move_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        }
         let s = pool
-            .install(|| render(&scene, &scene.env.camera, &settings, &mut frame))
+            .install(|| render(&scene, &camera, &settings, &mut frame))
             .map_err(|e| format!("{}: {e}", args.level))?;
         all.push(s);
     }
@@ -179,6 +211,12 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             "traced_fraction": last.traced_pixels as f64 / last.pixels as f64,
             "visible_objects": last.visible_objects,
             "scene_objects": last.scene_objects,
+            "movers": scene.movers().len(),
+            "frozen": args.freeze,
+            "move_ms": move_ms,
+            "carves": carve_ms.len(),
+            "carve_update_ms": carve_ms,
+            "carve_update_ms_median": if carve_ms.is_empty() { 0.0 } else { median(&carve_ms) },
         });
         std::fs::write(path, serde_json::to_string_pretty(&json).unwrap())
             .map_err(|e| format!("{}: cannot write stats: {e}", path.display()))?;
@@ -211,6 +249,9 @@ mod tests {
             stats: Some(stats.clone()),
             debug: None,
             prune: true,
+            freeze: false,
+            carves: 0,
+            carve_seed: 1,
         };
         run(&args).unwrap();
         let s: serde_json::Value =
