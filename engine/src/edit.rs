@@ -8,14 +8,17 @@
 //! the object keeps its anchor, and a scene built from scratch out of the edited shapes anchors
 //! and compiles them identically: the same field, bit for bit.
 //!
-//! Large objects are cut into pieces before their first edit, on a world grid of [`PIECE`]
-//! metres (each piece the object intersected with its cell's box; the pieces' union is the
-//! object's field exactly where it is positive). That keeps an edit's cost local, as Dreams does
-//! with its bricks and Claybook with the bricks of its edited volume: without it a wall carved
-//! 50 times runs 50 balls everywhere along it, and a cone march's reaches (which take an
-//! object's whole tape) pay for every one of them. With pieces, a wall's carves are spread over
-//! the pieces they fall on, and an edit recompiles a few small tapes.
-//!
+//! Large objects are cut into pieces where an edit reaches them, first: the object is halved
+//! (on the world grid of [`PIECE`] metres where it can be), and the halves the edit reaches are
+//! halved again until they are at most a piece and a half across; each piece is the object
+//! intersected with its box, and the pieces' union is the object again. Only the small pieces
+//! near the edit take its ball. That keeps an edit's cost local, as Dreams does with the bricks
+//! of its edit lists and Claybook with those of its edited volume: without it a wall carved 50
+//! times runs 50 balls everywhere along it, and a cone march's reaches (which take an object's
+//! whole tape) pay for every one of them. Halving rather than cutting the whole object into a
+//! grid keeps a first edit's cost to a dozen small objects even for the 110 m ground under a
+//! procedural level (a grid made 3,000 pieces of it and took 100 ms).
+
 //! **Cells.** An edited piece keeps its grid of pruned cells ([`crate::cells`]) except for the
 //! cells the edit can change. A carve `max(f, −b)` leaves `f` exactly where `−b < f`: outside
 //! the solid wherever the point is outside the ball, and inside it where the point is farther
@@ -212,34 +215,35 @@ impl Scene {
                 _ => return Err(EditError::NothingThere),
             }
         }
-        // Cut large objects into pieces first; the edit then goes to the pieces it reaches.
+        // Cut large objects toward the edit first; it then goes to the small pieces it reaches.
         let mut targets = Vec::new();
+        let mut new_objects = Vec::new();
         for id in ids {
             let o = &self.objects()[id as usize];
-            let size = o.bounds.hi - o.bounds.lo;
-            if size.max_element() <= PIECE * 1.5 {
+            if !is_large(o) {
                 targets.push(id);
                 continue;
             }
-            let pieces = pieces_of(o).map_err(invalid)?;
+            let (near, far) = cut(o, &reach).map_err(invalid)?;
             report.split += 1;
-            report.pieces += pieces.len();
-            let mut pieces = pieces.into_iter();
-            let Some(first) = pieces.next() else { continue };
-            self.replace_object(id, first);
-            let rest = self.push_objects(pieces.collect()).map_err(invalid)?;
-            for pid in std::iter::once(id).chain(rest) {
-                if let EditKind::Add { .. } = edit.kind {
-                    // The one piece nearest the centre takes the material.
-                    targets.push(pid);
-                } else if !self.objects()[pid as usize]
-                    .bounds
-                    .intersect(&reach)
-                    .is_empty()
-                {
-                    targets.push(pid);
-                }
+            report.pieces += near.len() + far.len();
+            let mut near = near.into_iter();
+            let mut far = far.into_iter();
+            // The object's own slot takes a near piece (or a far one); the rest are appended.
+            if let Some(first) = near.next() {
+                self.replace_object(id, first);
+                targets.push(id);
+            } else if let Some(first) = far.next() {
+                self.replace_object(id, first);
             }
+            for n in near {
+                targets.push((self.objects().len() + new_objects.len()) as u32);
+                new_objects.push(n);
+            }
+            new_objects.extend(far);
+        }
+        if !new_objects.is_empty() {
+            self.push_objects(new_objects).map_err(invalid)?;
         }
         if let EditKind::Add { .. } = edit.kind {
             let best = targets
@@ -340,35 +344,88 @@ fn edited(o: &Object, edit: &Edit) -> Result<(Object, usize, usize), ShapeError>
     Ok((object, cleared, kept))
 }
 
-/// `o` cut into pieces on the world grid of [`PIECE`] metres: each the object intersected with
-/// the part of its box in one grid cell, for the cells where the object has any solid.
-fn pieces_of(o: &Object) -> Result<Vec<Object>, ShapeError> {
-    let b = o.bounds;
-    let lo = (b.lo / PIECE).floor();
-    let hi = (b.hi / PIECE).ceil();
-    let n = (hi - lo).max(DVec3::ONE).as_uvec3();
-    let mut out = Vec::new();
-    for k in 0..n.z {
-        for j in 0..n.y {
-            for i in 0..n.x {
-                let cell_lo = (lo + DVec3::new(i as f64, j as f64, k as f64)) * PIECE;
-                let cell = Aabb {
-                    lo: cell_lo.max(b.lo),
-                    hi: (cell_lo + DVec3::splat(PIECE)).min(b.hi),
-                };
-                if cell.is_empty() || o.outline.solid_in(&cell) == Solid::Absent {
-                    continue;
-                }
-                let centre = (cell.lo + cell.hi) * 0.5;
-                let half = ((cell.hi - cell.lo) * 0.5).as_vec3();
-                let piece = o
-                    .shape
-                    .translate(-centre)?
-                    .intersect(&Shape::cuboid(half.max(Vec3::splat(1e-4)))?)
-                    .translate(centre)?;
-                out.extend(crate::scene::build_object(piece, o.material)?);
+/// Is `o` cut before it is edited (bigger than a piece and a half along some axis)?
+fn is_large(o: &Object) -> bool {
+    (o.bounds.hi - o.bounds.lo).max_element() > PIECE * 1.5
+}
+
+/// `o` cut in two, and the halves the edit's `reach` meets cut again, until those are small:
+/// the small pieces `reach` meets, and the other pieces (each large part left whole). A handful
+/// of pieces per cut, however large the object: the 110 m ground of a procedural level becomes
+/// about a dozen. Cuts fall on the world grid of [`PIECE`] metres where one is inside the box,
+/// so pieces of neighbouring edits line up; halves with no solid are dropped.
+fn cut(o: &Object, reach: &Aabb) -> Result<(Vec<Object>, Vec<Object>), ShapeError> {
+    let source = uncut(&o.shape);
+    let (mut near, mut far) = (Vec::new(), Vec::new());
+    let mut work = vec![o.bounds];
+    while let Some(b) = work.pop() {
+        let size = b.hi - b.lo;
+        let axis = if size.x >= size.y && size.x >= size.z {
+            0
+        } else if size.y >= size.z {
+            1
+        } else {
+            2
+        };
+        let mid = 0.5 * (b.lo[axis] + b.hi[axis]);
+        let grid = (mid / PIECE).round() * PIECE;
+        let at = if grid > b.lo[axis] + 0.25 * PIECE && grid < b.hi[axis] - 0.25 * PIECE {
+            grid
+        } else {
+            mid
+        };
+        let (mut lo_half, mut hi_half) = (b, b);
+        lo_half.hi[axis] = at;
+        hi_half.lo[axis] = at;
+        for h in [lo_half, hi_half] {
+            if o.outline.solid_in(&h) == Solid::Absent {
+                continue;
+            }
+            let meets = !h.intersect(reach).is_empty();
+            let large = (h.hi - h.lo).max_element() > PIECE * 1.5;
+            if meets && large {
+                work.push(h);
+                continue;
+            }
+            let Some(piece) = piece(&source, &h, o.material)? else {
+                continue;
+            };
+            if meets {
+                near.push(piece);
+            } else {
+                far.push(piece);
             }
         }
     }
-    Ok(out)
+    Ok((near, far))
+}
+
+/// The shape a piece was cut from (a piece is `Translate(c, Intersect(s, Box))`, whose box is
+/// its own region, so cutting `s` by a smaller box gives the same solid there), or `shape`.
+fn uncut(shape: &Shape) -> Shape {
+    if let Node::Translate(c, inner) = shape.node() {
+        if let Node::Intersect(s, b) = inner.node() {
+            if matches!(b.node(), Node::Box { .. }) {
+                if let Ok(s) = s.translate(*c) {
+                    return s;
+                }
+            }
+        }
+    }
+    shape.clone()
+}
+
+/// `source` intersected with the box `region`, anchored at the region's centre.
+fn piece(
+    source: &Shape,
+    region: &Aabb,
+    material: crate::shape::Material,
+) -> Result<Option<Object>, ShapeError> {
+    let centre = (region.lo + region.hi) * 0.5;
+    let half = ((region.hi - region.lo) * 0.5).as_vec3();
+    let shape = source
+        .translate(-centre)?
+        .intersect(&Shape::cuboid(half.max(Vec3::splat(1e-4)))?)
+        .translate(centre)?;
+    crate::scene::build_object(shape, material)
 }
