@@ -78,7 +78,11 @@ impl Driver {
             self.seek = r.chance(0.25);
             // Fire the tool now and then: mostly carving, sometimes adding.
             self.input.tool = if r.chance(0.35) {
-                Some(if r.chance(0.8) { Mode::Carve } else { Mode::Add })
+                Some(if r.chance(0.8) {
+                    Mode::Carve
+                } else {
+                    Mode::Add
+                })
             } else {
                 None
             };

@@ -40,7 +40,11 @@ fn run_clear(w: &mut World, input: &Input, frames: usize) -> Vec<Event> {
     for i in 0..frames {
         events.extend(w.update(input, 1.0 / 60.0));
         let gap = w.player().clearance(w.collider(), w.tuning()).0;
-        assert!(gap > -0.02, "frame {i}: {gap} m inside at {}", w.player().position);
+        assert!(
+            gap > -0.02,
+            "frame {i}: {gap} m inside at {}",
+            w.player().position
+        );
     }
     events
 }
@@ -55,13 +59,15 @@ fn a_lift_carries_the_player_up() {
     };
     let pad = boxed([0.0, 3.0, 0.1], [1.0, 1.0, 0.1]);
     let mut w = World::new(level(vec![], vec![(pad, lift)]));
+    // Standing on the pad at time 0, which then rises for 2 s and holds 1 s at the top.
     w.teleport(Vec3::new(0.0, 3.0, 0.23), 0.0);
-    run_clear(&mut w, &Input::default(), 10);
     let start = w.player().position.z;
-    // Up for 2 s, held 1 s at the top: the player rides all the way.
-    run_clear(&mut w, &Input::default(), 150);
+    run_clear(&mut w, &Input::default(), 160);
     let top = w.player().position.z;
-    assert!((top - start - 2.0).abs() < 0.1, "rose from {start} to {top}");
+    assert!(
+        (top - start - 2.0).abs() < 0.1,
+        "rose from {start} to {top}"
+    );
     assert!(w.player().on_ground);
     assert!(w.rides() > 200, "ticks riding: {}", w.rides());
 }
@@ -97,7 +103,10 @@ fn a_sliding_door_pushes_the_player_out_of_its_way() {
     run_clear(&mut w, &Input::default(), 150);
     assert!(w.pushes() > 10, "pushed on {} ticks", w.pushes());
     let p = w.player().position;
-    assert!(p.x > 3.2 || (p.y - 2.0).abs() > 1.2, "out of the panel's way: {p}");
+    assert!(
+        p.x > 3.2 || (p.y - 2.0).abs() > 1.2,
+        "out of the panel's way: {p}"
+    );
     assert!(w.max_penetration() < 0.02, "{}", w.max_penetration());
 }
 
@@ -113,9 +122,11 @@ fn the_player_digs_through_a_wall_and_walks_through() {
     };
     run_clear(&mut w, &walk, 120);
     assert!(w.player().position.y < 3.0, "the wall stops the player");
-    // Carve at chest height and near the floor, looking a little up and then down.
+    // Two steps back, 2 m from the wall.
+    w.teleport(Vec3::new(0.0, 1.0, 0.03), 0.0);
+    // Carve at head height, then lower down.
     let mut edits = 0;
-    for pitch in [10.0, -25.0] {
+    for pitch in [5.0, -25.0] {
         let look = Input {
             look_delta: Vec2::new(0.0, pitch - w.player().pitch),
             ..Input::default()
@@ -125,16 +136,22 @@ fn the_player_digs_through_a_wall_and_walks_through() {
             tool: Some(Mode::Carve),
             ..Input::default()
         };
-        let events = run_clear(&mut w, &fire, 12);
+        let events = run_clear(&mut w, &fire, 1);
+        // Let the tool's repeat time pass before the next shot.
+        run_clear(&mut w, &Input::default(), 10);
         edits += events
             .iter()
             .filter(|e| matches!(e, Event::Edited { .. }))
             .count();
     }
-    assert!(edits >= 2 && w.carves() as usize == edits, "{edits} edits");
+    assert!(edits == 2 && w.carves() as usize == edits, "{edits} edits");
     assert!(w.scene().edits().len() == edits);
     run_clear(&mut w, &walk, 120);
-    assert!(w.player().position.y > 3.6, "through the hole: {}", w.player().position);
+    assert!(
+        w.player().position.y > 3.6,
+        "through the hole: {}",
+        w.player().position
+    );
     // The edits come back as script lines.
     assert_eq!(w.edit_snippet().matches("carve(").count(), edits);
 }

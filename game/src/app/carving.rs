@@ -68,7 +68,11 @@ impl Carving {
             Mode::Carve => Color32::from_rgba_unmultiplied(255, 150, 60, alpha),
             Mode::Add => Color32::from_rgba_unmultiplied(120, 255, 170, alpha),
         };
-        painter.circle_stroke(c, 12.0 + 40.0 * f, Stroke::new(3.0 * (1.0 - f) + 1.0, colour));
+        painter.circle_stroke(
+            c,
+            12.0 + 40.0 * f,
+            Stroke::new(3.0 * (1.0 - f) + 1.0, colour),
+        );
         painter.circle_filled(c, 6.0 * (1.0 - f), colour);
     }
 }

@@ -38,7 +38,12 @@ fn metal(c: [f32; 3]) -> Material {
 /// The level's movers.
 pub fn movers(layout: &Layout) -> Result<Vec<Placed>, ShapeError> {
     let mut out = vec![shuttle(&layout.rooms[0])?];
-    for r in layout.rooms.iter().filter(|r| r.kind == Kind::Platform).take(MAX_LIFTS) {
+    for r in layout
+        .rooms
+        .iter()
+        .filter(|r| r.kind == Kind::Platform)
+        .take(MAX_LIFTS)
+    {
         out.push(lift(r)?);
     }
     let doors = layout
@@ -120,7 +125,10 @@ fn door(r: &Room, side: usize) -> Result<Placed, ShapeError> {
 fn shuttle(r: &Room) -> Result<Placed, ShapeError> {
     let f = r.floor;
     let c = DVec3::new(r.cx, r.cy + 3.0, f);
-    let pad = slab(c + DVec3::new(-1.0, -1.0, 0.0), c + DVec3::new(1.0, 1.0, PAD))?;
+    let pad = slab(
+        c + DVec3::new(-1.0, -1.0, 0.0),
+        c + DVec3::new(1.0, 1.0, PAD),
+    )?;
     let reach = (r.hx - 4.0).clamp(1.0, 6.0);
     Ok(Placed {
         shape: pad,

@@ -54,7 +54,10 @@ pub enum Event {
     /// Fell out of the level and was put back at the spawn.
     Respawn,
     /// The carving tool carved or added material at `at`.
-    Edited { at: Vec3, mode: tool::Mode },
+    Edited {
+        at: Vec3,
+        mode: tool::Mode,
+    },
     /// The carving tool could not edit (the message is in [`World::tool_message`]).
     EditRefused,
 }

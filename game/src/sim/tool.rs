@@ -4,16 +4,19 @@
 //!
 //! The edit goes to the engine ([`engine::Scene::apply_edit`]), which rebuilds only the pieces
 //! of the world the ball reaches; the collider follows the same objects. A carve is big enough
-//! for the player to dig through a wall: two carves a little apart at chest height open a
-//! passage the capsule fits through. Added material is never placed where it would bury the
+//! for the player to dig through a wall: a carve at head height and one at the wall's foot open
+//! a passage the capsule walks through. Added material is never placed where it would bury the
 //! player: a ball that would reach the capsule is refused.
 
 use engine::edit::{Edit, EditError, EditKind};
 use glam::{DVec3, Vec3};
 
-/// Radius of a carved ball (m): a wall 0.3 m thick is dug through by one, and two side by side
-/// make a passage for the 0.6 m wide, 1.75 m tall capsule.
-pub const CARVE_RADIUS: f32 = 0.75;
+/// Radius of a carved ball (m). Two, at head height and at the foot of a wall, open a passage
+/// the 0.6 m wide, 1.75 m tall capsule walks through. It has to be this large because inside a
+/// hole the field is a bound, `max(wall, −ball)`: near the hole's mouth the wall's own distance
+/// is small, so the capsule only passes where it is within `radius − 0.3` of a carve's centre
+/// (at 0.75 or 0.9 m the player stuck at the mouth).
+pub const CARVE_RADIUS: f32 = 1.1;
 /// Radius and blend radius of an added ball (m).
 pub const ADD_RADIUS: f32 = 0.45;
 pub const ADD_SMOOTH: f32 = 0.25;
@@ -40,19 +43,21 @@ pub enum Shot {
     Refused(String),
 }
 
-/// The edit a shot along `dir` from `eye` makes, given where it hits: a carve centred on the
-/// hit point, an addition pushed out of the surface by half its radius.
+/// How far into the surface a carve's centre goes (m): half a wall's thickness, so a carve
+/// opens a wall equally wide on both faces.
+pub const BITE: f32 = 0.15;
+
+/// The edit a shot makes where it hits a surface with this normal: a carve centred [`BITE`]
+/// into the surface, an addition pushed out of it by half its radius.
 pub fn aim(mode: Mode, hit: Vec3, normal: Vec3) -> Edit {
     match mode {
         Mode::Carve => Edit {
             kind: EditKind::Carve,
-            centre: hit.as_dvec3(),
+            centre: (hit - normal * BITE).as_dvec3(),
             radius: CARVE_RADIUS,
         },
         Mode::Add => Edit {
-            kind: EditKind::Add {
-                smooth: ADD_SMOOTH,
-            },
+            kind: EditKind::Add { smooth: ADD_SMOOTH },
             centre: (hit + normal * (ADD_RADIUS * 0.5)).as_dvec3(),
             radius: ADD_RADIUS,
         },
