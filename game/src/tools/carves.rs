@@ -1,11 +1,12 @@
 //! A seeded set of carves aimed at what a camera sees, for `render --carves N`: each picks a
 //! random pixel, casts its ray with the collision queries, and carves where it meets a wall
 //! (a near-vertical surface within the tool's range of the camera's view, so the carves spread
-//! over the visible walls as a player's would), with the game's carving radius. Each carve's
-//! update (the scene's edit and the collider's) is timed.
+//! over the visible walls as a player's would), with the game's carving radius or another. Each
+//! carve's update (the scene's edit and the collider's) is timed.
 
 use crate::procgen::rng::Rng;
 use crate::sim::tool::{aim, Mode};
+use engine::edit::Edit;
 use engine::query::Collider;
 use engine::{Camera, Scene};
 use std::time::Instant;
@@ -13,12 +14,14 @@ use std::time::Instant;
 /// Farthest from the camera a carve lands (m).
 pub const MAX_RANGE: f32 = 60.0;
 
-/// Apply `n` seeded carves to `scene` aimed from `camera`; returns each update's time (ms).
+/// Apply `n` seeded carves of `radius` to `scene` aimed from `camera`; returns each update's
+/// time (ms).
 pub fn carve_visible(
     scene: &mut Scene,
     camera: &Camera,
     n: usize,
     seed: u64,
+    radius: f32,
 ) -> Result<Vec<f64>, String> {
     let view = camera.view(1280, 720);
     let [a, b, c, d] = view.corner_dirs();
@@ -43,7 +46,10 @@ pub fn carve_visible(
         if hit.normal.z.abs() > 0.3 {
             continue;
         }
-        let edit = aim(Mode::Carve, hit.point, hit.normal);
+        let edit = Edit {
+            radius,
+            ..aim(Mode::Carve, hit.point, hit.normal)
+        };
         let start = Instant::now();
         let report = scene
             .apply_edit(edit)

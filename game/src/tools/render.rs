@@ -46,6 +46,9 @@ pub struct RenderArgs {
     pub carves: usize,
     #[arg(long, default_value_t = 1)]
     pub carve_seed: u64,
+    /// Radius of those carves (m); the game's carving tool's by default.
+    #[arg(long, default_value_t = crate::sim::tool::CARVE_RADIUS)]
+    pub carve_radius: f32,
 }
 
 /// `on` or `off`.
@@ -123,7 +126,13 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let pool = pool(args.threads)?;
     let camera = scene.env.camera;
     let carve_ms = if args.carves > 0 {
-        let t = super::carves::carve_visible(&mut scene, &camera, args.carves, args.carve_seed)?;
+        let t = super::carves::carve_visible(
+            &mut scene,
+            &camera,
+            args.carves,
+            args.carve_seed,
+            args.carve_radius,
+        )?;
         let (med, p99) = (median(&t), super::metrics::percentile(&t, 99.0));
         let max = t.iter().copied().fold(0.0, f64::max);
         println!(
@@ -252,6 +261,7 @@ mod tests {
             freeze: false,
             carves: 0,
             carve_seed: 1,
+            carve_radius: 1.0,
         };
         run(&args).unwrap();
         let s: serde_json::Value =
