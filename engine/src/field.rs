@@ -129,6 +129,22 @@ impl Field {
         self.culling[i] = c;
     }
 
+    /// Append the objects `ids` of `scene` (objects the scene gained since this field was built).
+    pub fn extend(&mut self, scene: &Scene, ids: &[u32]) {
+        let unbounded = ids
+            .iter()
+            .any(|&id| scene.objects()[id as usize].tape.is_none())
+            .then(|| scene.unbounded_tapes(self.origin));
+        for &id in ids {
+            let o = field_object(scene, self.origin, id, unbounded.as_ref());
+            let (b, c) = packed(&o);
+            self.boxes.push(b);
+            self.tight.push(o.tight);
+            self.culling.push(c);
+            self.objects.push(o);
+        }
+    }
+
     /// The packed per-object arrays the scans read.
     fn pack(&mut self) {
         let (boxes, culling) = self.objects.iter().map(packed).unzip();

@@ -76,20 +76,28 @@ impl Collider {
     }
 
     /// Follow `scene` after it changed: the objects `changed` (by id) moved or were edited, and
-    /// objects may have been added. Only those are taken again; when the scene grew (an edit cut
-    /// an object into pieces), the whole field is rebuilt, which copies boxes and shares tapes.
+    /// objects may have been appended (an edit cut one into pieces). Only those are taken again
+    /// or added; the rest keep their entries.
     pub fn update(&mut self, scene: &Scene, changed: &[u32]) {
-        if scene.objects().len() != self.local.len() {
+        let n = scene.objects().len();
+        if n < self.local.len() || n > crate::field::MAX_FIELD_OBJECTS {
             *self = Collider::new(scene);
             return;
         }
         for &id in changed {
-            let l = self.local[id as usize];
+            let l = self.local.get(id as usize).copied().unwrap_or(Local::MAX);
             if l != Local::MAX {
                 self.field.refresh(scene, l);
             }
         }
-        if !changed.is_empty() {
+        let added: Vec<u32> = (self.local.len() as u32..n as u32).collect();
+        if !added.is_empty() {
+            let first = self.field.objects.len();
+            self.field.extend(scene, &added);
+            self.local
+                .extend((first..first + added.len()).map(|l| l as Local));
+        }
+        if !changed.is_empty() || !added.is_empty() {
             self.bvh = scene.bvh().clone();
         }
     }

@@ -136,7 +136,7 @@ fn heading_to_mover(world: &World) -> Option<f32> {
         .map(|m| scene.objects()[m.object as usize].bounds.center())
         .map(|c| ((c - p).truncate().length(), c))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
-    if d > 40.0 || d < 0.3 {
+    if !(0.3..=40.0).contains(&d) {
         return None;
     }
     let v = (c - p).truncate();
