@@ -210,29 +210,43 @@ impl Cells {
     }
 
     /// This grid for the object edited into `shape` (compiled as `full`, relative to the same
-    /// anchor and over the same box): cells for which `touched(centre, radius)` holds for their
-    /// ball start empty (they prune again on their next sample), every other cell keeps its
-    /// tape. The caller vouches that the edit leaves the field unchanged, bit for bit, in the
-    /// balls it calls untouched. Returns the grid and how many cells were cleared.
+    /// anchor and over the same box): the cells whose balls come within `reach` of `centre`
+    /// (world) start empty (they prune again on their next sample), every other cell keeps its
+    /// tape. The caller vouches that the edit leaves the field unchanged, bit for bit, farther
+    /// than `reach` from `centre`. Cleared are the cells in the box around that ball grown by a
+    /// cell's ball (a few more than the ball itself reaches), found by index, so an edit costs a
+    /// copy of the slots (shared tapes) and not a test per cell. Returns the grid and how many
+    /// cells were cleared.
     pub fn edited(
         &self,
         shape: &Shape,
         full: Arc<Tape>,
-        touched: impl Fn(DVec3, f64) -> bool,
+        centre: DVec3,
+        reach: f64,
     ) -> (Cells, usize) {
+        let mut slots = self.slots.clone();
+        let grow = reach + self.side * 3f64.sqrt() * 0.5;
+        let lo = self.anchor + self.lo.as_dvec3();
+        let range = |axis: usize| {
+            let a = ((centre[axis] - grow - lo[axis]) / self.side).floor();
+            let b = ((centre[axis] + grow - lo[axis]) / self.side).floor();
+            let d = self.dims[axis] as f64;
+            (a.clamp(0.0, d) as usize, (b + 1.0).clamp(0.0, d) as usize)
+        };
+        let ([x0, y0, z0], [x1, y1, z1]) = {
+            let (r0, r1, r2) = (range(0), range(1), range(2));
+            ([r0.0, r1.0, r2.0], [r0.1, r1.1, r2.1])
+        };
+        let [dx, dy, _] = self.dims.map(|d| d as usize);
         let mut cleared = 0;
-        let slots = (0..self.slots.len())
-            .map(|i| {
-                let slot = OnceLock::new();
-                let (centre, r) = self.ball(i);
-                if touched(centre, r) {
+        for z in z0..z1 {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    slots[x + dx * (y + dy * z)] = OnceLock::new();
                     cleared += 1;
-                } else if let Some(t) = self.slots[i].get() {
-                    let _ = slot.set(t.clone());
                 }
-                slot
-            })
-            .collect();
+            }
+        }
         let cells = Cells {
             lo: self.lo,
             side: self.side,

@@ -332,9 +332,7 @@ fn edited(o: &Object, edit: &Edit) -> Result<(Object, usize, usize), ShapeError>
             let size = bounds.hi - bounds.lo;
             let depth = 0.5 * size.min_element() + 1e-3 + 1e-5 * size.max_element();
             let r = edit.radius as f64 + depth;
-            let (grid, n) = cells.edited(&object.shape, tape, |c, rc| {
-                c.distance(edit.centre) <= r + rc
-            });
+            let (grid, n) = cells.edited(&object.shape, tape, edit.centre, r);
             cleared = n;
             kept = grid.len() - n;
             Some(Arc::new(grid))
