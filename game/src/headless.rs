@@ -116,9 +116,15 @@ impl Driver {
                 input.crouch = false;
             }
         }
-        // The tool only fires at walls (near-vertical surfaces), so the bot never digs itself
-        // out of the level through a floor.
-        if input.tool.is_some() && world.aim().is_none_or(|h| h.normal.z.abs() > 0.3) {
+        // The tool only fires at walls (near-vertical surfaces) above knee height, so the bot
+        // never digs itself out of the level through a floor (a carve at a wall's foot reaches
+        // the carving radius below it, through the ground of the lowest rooms).
+        let feet = world.player().position.z;
+        if input.tool.is_some()
+            && world
+                .aim()
+                .is_none_or(|h| h.normal.z.abs() > 0.3 || h.point.z < feet + 0.6)
+        {
             input.tool = None;
         }
         input
