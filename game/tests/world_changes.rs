@@ -18,9 +18,10 @@ fn boxed(c: [f64; 3], h: [f32; 3]) -> Shape {
         .unwrap()
 }
 
-/// A 100 m floor with top at z = 0 plus `extra`, and `movers`; spawn at the origin looking +Y.
+/// A 100 m floor 2 m thick with top at z = 0 (the carving tool keeps the level's bottom) plus
+/// `extra`, and `movers`; spawn at the origin looking +Y.
 fn level(extra: Vec<Shape>, movers: Vec<(Shape, Motion)>) -> Arc<Scene> {
-    let mut shapes = vec![boxed([0.0, 0.0, -0.25], [50.0, 50.0, 0.25])];
+    let mut shapes = vec![boxed([0.0, 0.0, -1.0], [50.0, 50.0, 1.0])];
     shapes.extend(extra);
     let env = Environment {
         spawn: Some((DVec3::ZERO, 0.0)),
@@ -154,6 +155,27 @@ fn the_player_digs_through_a_wall_and_walks_through() {
     );
     // The edits come back as script lines.
     assert_eq!(w.edit_snippet().matches("carve(").count(), edits);
+}
+
+#[test]
+fn carving_never_opens_the_bottom_of_the_level() {
+    let mut w = World::new(level(vec![], vec![]));
+    run_clear(&mut w, &Input::default(), 10);
+    // Looking straight down and digging: each carve goes deeper until the bottom is near.
+    let down = Input {
+        look_delta: Vec2::new(0.0, -89.0),
+        ..Input::default()
+    };
+    w.update(&down, 1.0 / 60.0);
+    let dig = Input {
+        tool: Some(Mode::Carve),
+        ..Input::default()
+    };
+    let events = run_clear(&mut w, &dig, 600);
+    assert!(events.contains(&Event::EditRefused), "{events:?}");
+    assert!(w.tool_message().unwrap().contains("bottom"));
+    assert!(w.player().position.z > -2.0, "{}", w.player().position);
+    assert!(w.carves() >= 1);
 }
 
 #[test]

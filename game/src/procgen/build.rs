@@ -20,6 +20,8 @@ pub const CORRIDOR_H: f64 = 3.6;
 pub const STAIR_RISE: f64 = 0.25;
 /// Platform height above its room's floor (m).
 pub const PLATFORM_H: f64 = 1.5;
+/// How far the ground reaches beyond the outermost walls (m).
+pub const GROUND_MARGIN: f64 = 40.0;
 /// Pickups float this high above the floor they belong to (m).
 pub const PICKUP_LIFT: f64 = 1.0;
 
@@ -65,10 +67,12 @@ impl Builder {
 
     /// The whole level.
     pub fn level(&mut self, layout: &Layout, rng: &mut Rng) -> R<()> {
-        // Ground under everything, seen between rooms from above.
+        // Ground under everything, seen between rooms from above, reaching well beyond the outer
+        // walls: a player who digs out through one does not walk off the world at once (with a
+        // 6 m margin the headless bot did, 15 s after carving its way out).
         let ext = layout.rooms.iter().fold(0.0f64, |m, r| {
             m.max(r.cx.abs() + r.hx).max(r.cy.abs() + r.hy)
-        }) + 6.0;
+        }) + GROUND_MARGIN;
         self.add(
             slab(DVec3::new(-ext, -ext, -1.2), DVec3::new(ext, ext, -0.45))?,
             [0.24, 0.3, 0.2],

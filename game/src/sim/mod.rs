@@ -258,6 +258,11 @@ impl World {
         if tool::buries(&edit, a, b, self.tuning.radius) {
             return tool::Shot::Refused("too close: the material would bury you".into());
         }
+        // The level's lowest surface (see `kill_z`) keeps a floor under everything.
+        let bottom = (self.kill_z + FALL_LIMIT) as f64 + tool::KEEP_BOTTOM;
+        if edit.centre.z - (edit.radius as f64) < bottom {
+            return tool::Shot::Refused("too deep: the bottom of the level stays".into());
+        }
         let start = std::time::Instant::now();
         let result = Arc::make_mut(&mut self.scene).apply_edit(edit);
         match result {

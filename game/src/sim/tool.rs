@@ -6,7 +6,8 @@
 //! of the world the ball reaches; the collider follows the same objects. A carve is big enough
 //! for the player to dig through a wall: a carve at head height and one at the wall's foot open
 //! a passage the capsule walks through. Added material is never placed where it would bury the
-//! player: a ball that would reach the capsule is refused.
+//! player: a ball that would reach the capsule is refused; nor does a carve reach the level's
+//! bottom ([`KEEP_BOTTOM`]), so no one digs out of the world.
 
 use engine::edit::{Edit, EditError, EditKind};
 use glam::{DVec3, Vec3};
@@ -22,6 +23,10 @@ pub const ADD_RADIUS: f32 = 0.45;
 pub const ADD_SMOOTH: f32 = 0.25;
 /// Farthest the tool reaches along the view (m).
 pub const RANGE: f32 = 12.0;
+/// Least thickness the tool leaves at the bottom of the level (m): no carve reaches lower
+/// than this above the lowest surface, so digging down never opens a way out of the world.
+pub const KEEP_BOTTOM: f64 = 0.25;
+
 /// Seconds between shots while the button is held.
 pub const REPEAT: f64 = 0.15;
 
