@@ -10,12 +10,13 @@
 //! records the camera of every played frame with its time ([`crate::recording`]), for
 //! `capture --path-file` to replay.
 //!
-//! Submodules: [`settings`] (persistent JSON), [`input`] (pure device → input mapping),
+//! Submodules: [`carving`] (the carving tool's buttons, burst and saved snippet), [`settings`] (persistent JSON), [`input`] (pure device → input mapping),
 //! [`gamepad`] (gilrs), [`audio`] and [`synth`] (rodio, generated sounds), [`render_thread`],
 //! [`args`] (the `play` command line, the level source), [`reload`] (notify), [`hud`], [`menu`] and [`stats_overlay`] (egui).
 
 mod args;
 mod audio;
+mod carving;
 mod freefly;
 mod gamepad;
 mod hud;
@@ -154,6 +155,7 @@ struct GameApp {
     reload: Option<reload::Reloader>,
     reload_error: Option<String>,
     notices: hud::Notices,
+    carving: carving::Carving,
     mode: Mode,
     show_stats: bool,
     grabbed: bool,
@@ -239,6 +241,7 @@ impl GameApp {
             reload,
             reload_error: None,
             notices: hud::Notices::default(),
+            carving: carving::Carving::default(),
             mode: if args.show_menu {
                 Mode::Menu
             } else {
@@ -326,6 +329,7 @@ impl GameApp {
                 sprint: i.modifiers.shift,
                 jump: down(&[Key::Space]),
                 crouch: i.modifiers.ctrl || down(&[Key::C]),
+                tool: carving::trigger(i),
             };
             // Raw device motion when the platform gives it (unaffected by the confined cursor),
             // otherwise the pointer's movement.
@@ -605,6 +609,12 @@ impl eframe::App for GameApp {
             let camera = self.camera();
             self.inspector.toggle(self.world.scene(), &camera);
         }
+
+        if ctx.input(|i| i.key_pressed(Key::F8)) {
+            let name = self.source.name();
+            let msg = carving::save(&self.world, name.trim_end_matches(".rhai"));
+            self.notices.push(now, msg);
+        }
         if pressed.f6 {
             if self.recorder.is_some() {
                 self.stop_recording();
@@ -633,7 +643,8 @@ impl eframe::App for GameApp {
             } else {
                 glam::Vec2::ZERO
             };
-            let inp = input::map(&keys, mouse, &pad, &look, dt as f32);
+            let mut inp = input::map(&keys, mouse, &pad, &look, dt as f32);
+            inp.tool = inp.tool.filter(|_| self.grabbed && self.freefly.is_none());
             // While flying the simulation waits (the player stays put, the timer stops).
             let events = match &mut self.freefly {
                 Some(f) => {
@@ -642,6 +653,9 @@ impl eframe::App for GameApp {
                 }
                 None => self.world.update(&inp, dt),
             };
+            if let Some(m) = self.carving.events(now, &events, &self.world) {
+                self.notices.push(now, m);
+            }
             let camera = self.camera();
             if let Some((rec, _)) = &mut self.recorder {
                 rec.advance(dt, camera);
@@ -673,6 +687,7 @@ impl eframe::App for GameApp {
                     flying: self.freefly.is_some(),
                 },
             );
+            self.carving.draw(&ctx, now);
         }
         if self.show_stats {
             let method = self.settings.effective_method().name();

@@ -20,6 +20,8 @@ pub const CORRIDOR_H: f64 = 3.6;
 pub const STAIR_RISE: f64 = 0.25;
 /// Platform height above its room's floor (m).
 pub const PLATFORM_H: f64 = 1.5;
+/// How far the ground reaches beyond the outermost walls (m).
+pub const GROUND_MARGIN: f64 = 40.0;
 /// Pickups float this high above the floor they belong to (m).
 pub const PICKUP_LIFT: f64 = 1.0;
 
@@ -45,13 +47,13 @@ pub fn linear(c: f32) -> f32 {
 }
 
 /// Box between two corners.
-fn slab(lo: DVec3, hi: DVec3) -> R<Shape> {
+pub(super) fn slab(lo: DVec3, hi: DVec3) -> R<Shape> {
     let half = ((hi - lo) * 0.5).abs().as_vec3();
     Shape::cuboid(half)?.translate((lo + hi) * 0.5)
 }
 
 /// Box from `(u, v, z)` ranges along X or Y (`along_x` false swaps u and v onto y and x).
-fn uv_slab(along_x: bool, u: (f64, f64), v: (f64, f64), z: (f64, f64)) -> R<Shape> {
+pub(super) fn uv_slab(along_x: bool, u: (f64, f64), v: (f64, f64), z: (f64, f64)) -> R<Shape> {
     if along_x {
         slab(DVec3::new(u.0, v.0, z.0), DVec3::new(u.1, v.1, z.1))
     } else {
@@ -72,10 +74,12 @@ impl Builder {
 
     /// The whole level.
     pub fn level(&mut self, layout: &Layout, rng: &mut Rng) -> R<()> {
-        // Ground under everything, seen between rooms from above.
+        // Ground under everything, seen between rooms from above, reaching well beyond the outer
+        // walls: a player who digs out through one does not walk off the world at once (with a
+        // 6 m margin the headless bot did, 15 s after carving its way out).
         let ext = layout.rooms.iter().fold(0.0f64, |m, r| {
             m.max(r.cx.abs() + r.hx).max(r.cy.abs() + r.hy)
-        }) + 6.0;
+        }) + GROUND_MARGIN;
         self.add(
             slab(DVec3::new(-ext, -ext, -1.2), DVec3::new(ext, ext, -0.45))?,
             [0.24, 0.3, 0.2],
