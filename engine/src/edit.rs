@@ -314,17 +314,26 @@ fn edited(o: &Object, edit: &Edit) -> Result<(Object, usize, usize), ShapeError>
     })?;
     let full = shape_bounds(&shape);
     let anchor = placement(&shape).unwrap_or((full.lo + full.hi) * 0.5);
-    // The object answers for its own box only (a mirrored copy's, see `scene::build_object`):
-    // a carve keeps it, an addition grows it by the ball.
-    let r = edit.radius as f64;
-    let reach = match edit.kind {
-        EditKind::Carve => o.bounds,
-        EditKind::Add { .. } => o.bounds.union(&Aabb {
-            lo: edit.centre - DVec3::splat(r),
-            hi: edit.centre + DVec3::splat(r),
-        }),
+    // A mirrored copy (see `scene::build_object`) answers for its own box only, smaller than its
+    // shape's: a carve keeps that box, an addition grows it by the ball and its blend. Any other
+    // object takes its new shape's box, as a build from scratch would.
+    let bounds = if o.bounds == shape_bounds(&o.shape) {
+        full
+    } else {
+        let r = edit.radius as f64
+            + match edit.kind {
+                EditKind::Carve => 0.0,
+                EditKind::Add { smooth } => smooth as f64,
+            };
+        let reach = match edit.kind {
+            EditKind::Carve => o.bounds,
+            EditKind::Add { .. } => o.bounds.union(&Aabb {
+                lo: edit.centre - DVec3::splat(r),
+                hi: edit.centre + DVec3::splat(r),
+            }),
+        };
+        full.intersect(&reach)
     };
-    let bounds = full.intersect(&reach);
     let tape = Arc::new(tape::compile(&shape, anchor)?);
     let mut object = Object {
         outline: Arc::new(Outline::new(&shape)),

@@ -391,3 +391,29 @@ fn a_carve_makes_a_hole_a_ray_passes_through() {
         .unwrap();
     assert!(ray(&scene).is_none(), "the ray goes through the hole");
 }
+
+#[test]
+fn a_carve_in_one_copy_of_a_mirrored_wall_leaves_the_other_whole() {
+    // Two walls 0.4 m thick at y = ±4, as one mirrored wall: two objects (see `build_object`).
+    let wall = Shape::cuboid(Vec3::new(3.0, 0.2, 1.5))
+        .unwrap()
+        .translate(DVec3::new(0.0, 4.0, 1.5))
+        .unwrap()
+        .mirror([false, true, false]);
+    let mut scene = Scene::new(vec![wall], Environment::default()).unwrap();
+    assert_eq!(scene.objects().len(), 2);
+    scene
+        .apply_edit(carve(DVec3::new(0.5, 4.0, 1.5), 0.5))
+        .unwrap();
+    let c = Collider::new(&scene);
+    // The hole through the +y wall is open at its centre; the -y wall is solid at the mirrored
+    // point, and the +y wall is solid beside the hole.
+    assert!(c.distance(Vec3::new(0.5, 4.0, 1.5)) > 0.25);
+    assert!(c.distance(Vec3::new(0.5, -4.0, 1.5)) < -0.15);
+    assert!(c.distance(Vec3::new(-2.0, 4.0, 1.5)) < -0.15);
+    // A ray along the y axis through the hole passes the +y wall and stops at the -y one.
+    let hit = c
+        .raycast(Vec3::new(0.5, 6.0, 1.5), Vec3::NEG_Y, 20.0)
+        .expect("the far wall stops the ray");
+    assert!((hit.point.y + 3.8).abs() < 1e-3, "{hit:?}");
+}
