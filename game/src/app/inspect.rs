@@ -6,7 +6,8 @@
 //! collision field (the same objects the renderer draws, pickups aside). The cost is
 //! [`engine::cost`]'s estimate for the view at the moment the overlay was opened, one ray per
 //! pixel at 160x90, measured on a thread of its own so the game never waits for it (tens of
-//! milliseconds on the procedural level); pressing I twice measures the new view.
+//! milliseconds on the procedural level); pressing I twice measures the new view. Movers and
+//! edits make a new scene every tick; the estimate is kept while the objects are the same.
 
 use eframe::egui;
 use egui::{Color32, FontId, Pos2, Stroke};
@@ -31,8 +32,8 @@ enum Cost {
 /// The overlay's state.
 #[derive(Default)]
 pub struct Inspector {
-    /// Open, with the scene its cost was measured on (compared by pointer: a reload is another).
-    open: Option<(Arc<Scene>, Cost)>,
+    /// Open, with the cost of the view it opened on.
+    open: Option<Cost>,
 }
 
 impl Inspector {
@@ -55,7 +56,7 @@ impl Inspector {
             };
             let _ = tx.send(engine::cost::run(&s, &cam, &config));
         });
-        self.open = Some((scene.clone(), Cost::Measuring(rx)));
+        self.open = Some(Cost::Measuring(rx));
     }
 
     /// Draw the overlay for `camera` in the level `scene` whose collision field is `collider`.
@@ -66,7 +67,7 @@ impl Inspector {
         collider: &engine::query::Collider,
         camera: &Camera,
     ) {
-        let Some((measured, cost)) = &mut self.open else {
+        let Some(cost) = &mut self.open else {
             return;
         };
         if let Cost::Measuring(rx) = cost {
@@ -74,9 +75,12 @@ impl Inspector {
                 *cost = Cost::Ready(c);
             }
         }
+        // (The scene is a new one whenever a mover moves or an edit lands; the estimate stays
+        // that of the view when the overlay opened, while the objects are the same ones.)
         let cost = match cost {
-            Cost::Ready(c) if Arc::ptr_eq(measured, scene) => Some(&*c),
-            _ => None,
+            Cost::Ready(c) if c.objects.len() == scene.objects().len() => Ok(&*c),
+            Cost::Ready(_) => Err("the level changed since: I twice measures again"),
+            Cost::Measuring(_) => Err("measuring…"),
         };
         let eye = camera.position.as_vec3();
         let hit = collider.raycast(eye, camera.forward, REACH);
@@ -110,7 +114,13 @@ impl Inspector {
 }
 
 /// The lines of facts about object `i`, hit at `point`, `t` metres away.
-fn facts(scene: &Scene, i: usize, point: Vec3, t: f32, cost: Option<&ViewCost>) -> Vec<String> {
+fn facts(
+    scene: &Scene,
+    i: usize,
+    point: Vec3,
+    t: f32,
+    cost: Result<&ViewCost, &str>,
+) -> Vec<String> {
     let o = &scene.objects()[i];
     let b = o.bounds;
     let mut out = vec![
@@ -157,7 +167,7 @@ fn facts(scene: &Scene, i: usize, point: Vec3, t: f32, cost: Option<&ViewCost>) 
         point.x, point.y, point.z, t
     ));
     out.push(match cost {
-        Some(v) => {
+        Ok(v) => {
             let oc = v.objects[i];
             format!(
                 "cost      {:.2} tape runs per pixel, {:.1} % of the nodes evaluated\n          \
@@ -167,7 +177,7 @@ fn facts(scene: &Scene, i: usize, point: Vec3, t: f32, cost: Option<&ViewCost>) 
                 v.visible
             )
         }
-        None => "cost      measuring…".to_string(),
+        Err(why) => format!("cost      {why}"),
     });
     out
 }
