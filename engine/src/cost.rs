@@ -93,11 +93,11 @@ pub fn run(scene: &Scene, camera: &Camera, config: &CostConfig) -> ViewCost {
         .unwrap_or(scene.env.quality.sanitized().max_distance);
     let frustum = Frustum::new(&view, far);
     let origin = camera.position;
-    let mut visible = Vec::new();
-    scene
-        .bvh()
-        .query(|b| frustum.touches(&b.relative_to(origin)), &mut visible);
-    let field = Field::compile(scene, origin, &visible);
+    let field = Field::compile(
+        scene,
+        origin,
+        &crate::render::visible(scene, origin, &frustum),
+    );
     let n = field.objects.len();
     let footprint = 2.0 * (camera.hfov_deg.to_radians() * 0.5).tan() / w as f32;
     let (runs, steps) = (0..h)

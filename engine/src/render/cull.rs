@@ -3,7 +3,18 @@
 
 use crate::bounds::Aabb32;
 use crate::camera::View;
-use glam::Vec3;
+use crate::scene::Scene;
+use glam::{DVec3, Vec3};
+
+/// The ids of the objects of `scene` whose boxes, relative to `origin`, `frustum` touches (the
+/// frame's cull, and the objects [`crate::cost`] estimates over).
+pub fn visible(scene: &Scene, origin: DVec3, frustum: &Frustum) -> Vec<u32> {
+    let mut ids = Vec::new();
+    scene
+        .bvh()
+        .query(|b| frustum.touches(&b.relative_to(origin)), &mut ids);
+    ids
+}
 
 /// The view frustum in camera-relative coordinates.
 #[derive(Clone, Copy, Debug)]

@@ -31,7 +31,7 @@ use lanes::MAX_LANES;
 use rayon::prelude::*;
 use std::time::Instant;
 
-pub use cull::Frustum;
+pub use cull::{visible, Frustum};
 pub use preset::Preset;
 
 /// How rays are marched.
@@ -613,10 +613,7 @@ pub fn render(
     // Cull: view frustum against the BVH, then compile the survivors relative to the camera.
     let frustum = Frustum::new(&view, q.max_distance);
     let origin = camera.position;
-    let mut visible = Vec::new();
-    scene
-        .bvh()
-        .query(|b| frustum.touches(&b.relative_to(origin)), &mut visible);
+    let visible = cull::visible(scene, origin, &frustum);
     let field = Field::compile(scene, origin, &visible);
 
     // Occluders: what can shadow or occlude a visible point, visible or not.
