@@ -191,6 +191,23 @@ pub(super) struct Lists {
 }
 
 impl Lists {
+    /// A group's objects (`candidates`, its region's narrowed list) appended to the arena, as the
+    /// span a tile or quad narrows from.
+    pub(super) fn start(&mut self, candidates: &super::Candidates) -> Span {
+        let first = self.arena.len();
+        self.arena.extend_from_slice(&candidates.list);
+        self.exits.extend_from_slice(&candidates.exits);
+        Span {
+            t: candidates.t,
+            list: first..self.arena.len(),
+            t_far: candidates.t_far,
+            steps: 0,
+            ball: (Vec3::ZERO, 0.0),
+            graze: false,
+            beside: false,
+        }
+    }
+
     /// Drop from the front of `list` the objects whose exit distance is before `t`.
     #[inline]
     pub(super) fn drop_passed(&self, list: &mut std::ops::Range<usize>, t: f32) {

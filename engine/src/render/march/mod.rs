@@ -344,17 +344,7 @@ impl FrameCtx<'_> {
             stats: TileStats::default(),
         };
         let tile = Quad::new(&self.view, x0, y0, w, h, self.apron());
-        m.lists.arena.extend_from_slice(&candidates.list);
-        m.lists.exits.extend_from_slice(&candidates.exits);
-        let group = Span {
-            t: candidates.t,
-            list: 0..m.lists.arena.len(),
-            t_far: candidates.t_far,
-            steps: 0,
-            ball: (Vec3::ZERO, 0.0),
-            graze: false,
-            beside: false,
-        };
+        let group = m.lists.start(candidates);
         let span = m.lists.narrow(self, &group, &tile, true);
         if !self.counters && (span.list.is_empty() || span.t > span.t_far) {
             // Every ray misses (no debug view counts them): the tile is all sky.

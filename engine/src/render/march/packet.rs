@@ -276,35 +276,7 @@ impl Marcher<'_, '_> {
         }
         rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
-        // Normals of the rays that hit, of the object each hit alone (its gradient tree instead of
-        // a scan of the list), per object in as few lanes as hold its rays; and each ray's material.
-        // (One lane compare per object picks its rays; a lane that hit nothing keeps `NO_HIT`
-        // and no material, and its colour is not used.)
-        let objects = &self.ctx.field.objects;
-        let mut normal = [[0.0; MAX_LANES]; 3];
-        let zero = L::splat(0.0);
-        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
-        let rwho = L::load(&rays.rwho);
-        let mut left = rays.found;
-        while left != 0 {
-            let who = rays.rwho[left.trailing_zeros() as usize];
-            let same = rwho.cmp_eq(L::splat(who));
-            let set = same.bitmask() & left;
-            left &= !set;
-            let who = who as Local;
-            let m = objects[who as usize].material;
-            color = V3::new(
-                L::select(same, L::splat(m.color.x), color.x),
-                L::select(same, L::splat(m.color.y), color.y),
-                L::select(same, L::splat(m.color.z), color.z),
-            );
-            emissive = L::select(same, L::splat(m.emissive), emissive);
-            match set.count_ones() {
-                9.. => self.normals_lanes::<f32x16>(&rays, set, who, &mut normal),
-                5..=8 => self.normals_lanes::<f32x8>(&rays, set, who, &mut normal),
-                _ => self.normals_lanes::<f32x4>(&rays, set, who, &mut normal),
-            }
-        }
+        let (normal, color, emissive) = self.surfaces::<L>(&rays);
         // Light every lane (misses are ignored), with each lane's material.
         let lanes =
             |a: &[[f32; MAX_LANES]; 3]| V3::new(L::load(&a[0]), L::load(&a[1]), L::load(&a[2]));
@@ -423,27 +395,8 @@ impl Marcher<'_, '_> {
         self.trace_lanes::<L>(&mut rays, span);
         let steps = L::load(&rays.steps).trunc_lanes();
         self.stats.steps += steps.as_ref().iter().map(|&s| s as u64).sum::<u64>();
-        let objects = &self.ctx.field.objects;
-        let mut normal = [[0.0; MAX_LANES]; 3];
-        let zero = L::splat(0.0);
-        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
+        let (normal, color, emissive) = self.surfaces::<L>(&rays);
         let rwho = L::load(&rays.rwho);
-        let mut left = rays.found;
-        while left != 0 {
-            let who = rays.rwho[left.trailing_zeros() as usize];
-            let same = rwho.cmp_eq(L::splat(who));
-            let set = same.bitmask() & left;
-            left &= !set;
-            let who = who as Local;
-            let m = objects[who as usize].material;
-            color = V3::new(
-                L::select(same, L::splat(m.color.x), color.x),
-                L::select(same, L::splat(m.color.y), color.y),
-                L::select(same, L::splat(m.color.z), color.z),
-            );
-            emissive = L::select(same, L::splat(m.emissive), emissive);
-            self.normals_lanes::<L>(&rays, set, who, &mut normal);
-        }
         let nrm = V3::new(
             L::load(&normal[0]),
             L::load(&normal[1]),
@@ -640,6 +593,39 @@ impl Marcher<'_, '_> {
         ] {
             a[..L::N].copy_from_slice(v.lanes().as_ref());
         }
+    }
+
+    /// Normals of the rays that hit, of the object each hit alone (its gradient tree instead of
+    /// a scan of the list), per object in as few lanes as hold its rays; and each ray's material.
+    /// (One lane compare per object picks its rays; a lane that hit nothing keeps `NO_HIT` and no
+    /// material, and its colour is not used.)
+    fn surfaces<L: Packet>(&mut self, rays: &Rays) -> ([[f32; MAX_LANES]; 3], V3<L>, L) {
+        let objects = &self.ctx.field.objects;
+        let mut normal = [[0.0; MAX_LANES]; 3];
+        let zero = L::splat(0.0);
+        let (mut color, mut emissive) = (V3::new(zero, zero, zero), zero);
+        let rwho = L::load(&rays.rwho);
+        let mut left = rays.found;
+        while left != 0 {
+            let who = rays.rwho[left.trailing_zeros() as usize];
+            let same = rwho.cmp_eq(L::splat(who));
+            let set = same.bitmask() & left;
+            left &= !set;
+            let who = who as Local;
+            let m = objects[who as usize].material;
+            color = V3::new(
+                L::select(same, L::splat(m.color.x), color.x),
+                L::select(same, L::splat(m.color.y), color.y),
+                L::select(same, L::splat(m.color.z), color.z),
+            );
+            emissive = L::select(same, L::splat(m.emissive), emissive);
+            match set.count_ones() {
+                9.. => self.normals_lanes::<f32x16>(rays, set, who, &mut normal),
+                5..=8 => self.normals_lanes::<f32x8>(rays, set, who, &mut normal),
+                _ => self.normals_lanes::<f32x4>(rays, set, who, &mut normal),
+            }
+        }
+        (normal, color, emissive)
     }
 
     /// Normals (as [`Marcher::normal`], bit for bit) of the rays `set` (at most `L::N`, all hits

@@ -12,7 +12,7 @@
 //! other pixel keeps its one sample, so the image gets closer to a supersampled one without
 //! blurring what has no edge.
 
-use super::cone::{Quad, Span};
+use super::cone::Quad;
 
 use super::{Candidates, FrameCtx, GBuffer, Marcher};
 use crate::primitive::V3;
@@ -98,17 +98,7 @@ impl FrameCtx<'_> {
             stats: TileStats::default(),
         };
         let quad = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
-        m.lists.arena.extend_from_slice(&candidates.list);
-        m.lists.exits.extend_from_slice(&candidates.exits);
-        let group = Span {
-            t: candidates.t,
-            list: 0..m.lists.arena.len(),
-            t_far: candidates.t_far,
-            steps: 0,
-            ball: (Vec3::ZERO, 0.0),
-            graze: false,
-            beside: false,
-        };
+        let group = m.lists.start(&candidates);
         let span = m.lists.narrow(ctx, &group, &quad, true);
         m.prepare_light(&quad, &span);
         for y in y0..y0 + h {
