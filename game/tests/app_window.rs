@@ -2,9 +2,9 @@
 //! X server can be started (`Xvfb` installed; under CI it must be), the real window opens, renders frames through the
 //! render thread, and closes itself with `--exit-after`, printing its frame-time measurements.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[path = "../../tests/src/prerequisite.rs"]
 mod prerequisite;
@@ -45,38 +45,91 @@ fn bad_play_arguments_are_reported_without_a_panic() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown preset"));
 }
 
-/// Start `Xvfb` on a free display number; `None` if it is not installed, exits, or has not made its
-/// socket within 30 s (it takes well under a second; the wait only keeps a stuck server from
-/// hanging the test).
-fn start_xvfb() -> Option<(std::process::Child, String)> {
-    let n = (140..160).find(|n| !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists())?;
-    let display = format!(":{n}");
-    let mut child = Command::new("Xvfb")
-        .args([display.as_str(), "-screen", "0", "1280x720x24"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(30) {
-        if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-            return Some((child, display));
-        }
-        if !matches!(child.try_wait(), Ok(None)) {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(100));
+/// A running `Xvfb` and the display it serves; dropping it stops the server.
+struct Xvfb {
+    child: std::process::Child,
+    display: String,
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
-    let _ = child.kill();
-    let _ = child.wait();
-    None
+}
+
+/// Start `Xvfb`, letting it choose a free display itself (`-displayfd`: it writes the number it
+/// took once it accepts connections), so a display held by another server or a stale lock file
+/// never stops it. Tried up to three times, as a server can lose a race for a display number
+/// with another starting at the same moment. On failure, says why: not installed, or the
+/// server's own last words. The 30 s wait per try only keeps a stuck server from hanging the
+/// test; it starts in well under a second.
+fn start_xvfb() -> Result<Xvfb, String> {
+    let mut why = String::new();
+    for _ in 0..3 {
+        let log = std::env::temp_dir().join(format!("sdf-xvfb-{}.log", std::process::id()));
+        let stderr = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+        let mut child = match Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x720x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(stderr)
+            .spawn()
+        {
+            Ok(child) => child,
+            Err(e) => return Err(format!("Xvfb could not be run ({e})")),
+        };
+        let stdout = child.stdout.take().expect("piped");
+        let (send, receive) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            let mut line = String::new();
+            let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+            let _ = send.send(line);
+        });
+        let number = receive
+            .recv_timeout(Duration::from_secs(30))
+            .ok()
+            .and_then(|line| line.trim().parse::<u32>().ok());
+        match number {
+            Some(n) => {
+                let _ = std::fs::remove_file(&log);
+                return Ok(Xvfb {
+                    child,
+                    display: format!(":{n}"),
+                });
+            }
+            None => {
+                let _ = child.kill();
+                let status = child.wait();
+                let said = std::fs::read_to_string(&log).unwrap_or_default();
+                let _ = std::fs::remove_file(&log);
+                let tail: Vec<&str> = said.lines().rev().take(6).collect();
+                why = format!(
+                    "Xvfb gave no display ({status:?}); it said: {}",
+                    tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+                );
+            }
+        }
+    }
+    Err(why)
 }
 
 #[test]
 fn the_window_opens_renders_and_closes_under_xvfb() {
-    let Some((mut xvfb, display)) = start_xvfb() else {
-        prerequisite::missing("no X server: Xvfb is not installed or did not start");
-        return;
+    let xvfb = match start_xvfb() {
+        Ok(xvfb) => xvfb,
+        Err(why) => {
+            prerequisite::missing(&format!("no X server: {why}"));
+            return;
+        }
     };
     let settings = std::env::temp_dir().join(format!("sdf-app-window-{}.json", std::process::id()));
     let recording = std::env::temp_dir().join(format!("sdf-app-rec-{}.json", std::process::id()));
@@ -96,12 +149,11 @@ fn the_window_opens_renders_and_closes_under_xvfb() {
         .arg(&settings)
         .arg("--record-path")
         .arg(&recording)
-        .env("DISPLAY", &display)
+        .env("DISPLAY", &xvfb.display)
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .unwrap();
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     let _ = std::fs::remove_file(&settings);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
