@@ -372,3 +372,41 @@ fn anti_aliasing_covers_a_tilted_edge_monotonically_and_leaves_interiors_alone()
         }
     }
 }
+
+/// A small ball high over a wide floor, seen from above: its shadow is a disc of about twenty
+/// pixels, far smaller than the flat quads the marcher proves and interpolates whole, whose four
+/// corners all see the sun. The disc must still be drawn: a proved quad is only filled where the
+/// light of points across its face agrees with its corners'.
+#[test]
+fn a_small_shadow_inside_a_wide_flat_face_is_not_interpolated_away() {
+    let s = scene(
+        r#"
+add(plane(0, 0, 1, 0).color(1, 1, 1));
+add(sphere(0.2).at(0, 0, 4).color(1, 1, 1));
+sun(0.3, 0.2, 1);
+ambient(0.0);
+diffuse(1.0);
+background(0, 0, 0);
+lighting(#{ softness: 0.002, srgb: false });
+camera(#{ pos: [3, -6, 8], look_at: [1.0, 0.5, 0], fov: 60 });
+"#,
+    );
+    let size = (640, 360);
+    let truth = draw(&s, Method::Sphere, SHADOWS, size, DebugView::Shaded);
+    let f = draw(&s, Method::ConeLerp, SHADOWS, size, DebugView::Shaded);
+    let floor = |fr: &Frame, i: usize| fr.depth[i].is_finite() && fr.depth[i] > 5.0;
+    let (mut dark, mut differ) = (0u32, 0u32);
+    for i in 0..truth.depth.len() {
+        if !floor(&truth, i) || !floor(&f, i) {
+            continue;
+        }
+        let want = red(&truth, i);
+        dark += (want < 0.3) as u32;
+        differ += ((red(&f, i) - want).abs() > 0.1) as u32;
+    }
+    assert!(dark > 100, "the ball casts a shadow of {dark} pixels");
+    assert!(
+        differ * 10 < dark,
+        "{differ} floor pixels differ from the traced image, against a shadow of {dark}"
+    );
+}

@@ -27,7 +27,14 @@
 //! point.
 //!
 //! Both factors are stored with each traced pixel, and patches interpolate them from their corners
-//! only where the corners agree (see [`super::patch`]).
+//! only where the corners agree (see [`super::patch`]). Two more places reuse light rather than
+//! trace it: a 4x4 quad whose patch test failed blends whichever factor its patch's five traced
+//! pixels agree on (on `proc:1` most such quads lie on a shadow's edge, where occlusion still
+//! agrees), and a proved flat face lights a grid of points on its plane `patch_max` pixels apart
+//! and is filled only where they agree with its corners. With both, `proc:1` with shadows and
+//! occlusion took 3.19 → 2.58 evaluations per pixel and the colonnade 11.90 → 10.38, at the same
+//! distance from a 2x2 supersampled per-pixel render (35.76 dB on `proc:1` before and after,
+//! colonnade 34.80 → 34.72 dB; 1280x720, the level's camera).
 
 use super::{Marcher, IOTA};
 use crate::field::{Field, Local};
@@ -71,6 +78,21 @@ pub struct Light<'a> {
     pub distance: f32,
     pub ao_distance: f32,
     pub ao_strength: f32,
+}
+
+/// Which of the frame's effects a call lights: a 4x4 quad whose shadows (or occlusion) can be
+/// blended from its patch's corners asks only for the other.
+#[derive(Clone, Copy)]
+pub(super) struct Want {
+    pub(super) shadows: bool,
+    pub(super) ao: bool,
+}
+
+impl Want {
+    pub(super) const BOTH: Want = Want {
+        shadows: true,
+        ao: true,
+    };
 }
 
 /// A tile's occluders: those shadow rays can meet (with the box around them, where the rays
@@ -148,6 +170,18 @@ impl Marcher<'_, '_> {
     /// a few of its lanes; on `proc:1` they mostly fill them: 1.668 → 1.664 evaluations per pixel
     /// with occlusion alone).
     pub(super) fn light_lanes<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
+        self.light_some(p, n, t, lit, Want::BOTH)
+    }
+
+    /// [`Marcher::light_lanes`] of the effects in `want` only ([`CLEAR`] and 1 for the others).
+    pub(super) fn light_some<L: Packet>(
+        &mut self,
+        p: V3<L>,
+        n: V3<L>,
+        t: L,
+        lit: L,
+        want: Want,
+    ) -> (L, L) {
         let one = L::splat(1.0);
         if self.ctx.light.is_none() {
             return (L::splat(CLEAR), one);
@@ -158,7 +192,7 @@ impl Marcher<'_, '_> {
             return (L::splat(CLEAR), one);
         }
         if count == L::N {
-            return self.light_dense(p, n, t, lit);
+            return self.light_dense(p, n, t, lit, want);
         }
         // Gather the lit lanes, light them densely, scatter back.
         let arr = |v: L| -> [f32; MAX_LANES] {
@@ -194,9 +228,9 @@ impl Marcher<'_, '_> {
             col[count..].fill(first);
         }
         let (sh, ao) = match count {
-            ..=4 => self.light_gathered::<f32x4>(&g, count),
-            5..=8 => self.light_gathered::<f32x8>(&g, count),
-            _ => self.light_gathered::<f32x16>(&g, count),
+            ..=4 => self.light_gathered::<f32x4>(&g, count, want),
+            5..=8 => self.light_gathered::<f32x8>(&g, count, want),
+            _ => self.light_gathered::<f32x16>(&g, count, want),
         };
         let (mut so, mut ao_out) = ([CLEAR; MAX_LANES], [1.0f32; MAX_LANES]);
         for (j, &i) in idx[..count].iter().enumerate() {
@@ -212,11 +246,12 @@ impl Marcher<'_, '_> {
         &mut self,
         g: &[[f32; MAX_LANES]; 7],
         count: usize,
+        want: Want,
     ) -> ([f32; MAX_LANES], [f32; MAX_LANES]) {
         let v =
             |a: usize, b: usize, c: usize| V3::new(M::load(&g[a]), M::load(&g[b]), M::load(&g[c]));
         let lit = M::load(&IOTA).cmp_lt(M::splat(count as f32));
-        let (s, a) = self.light_dense(v(0, 1, 2), v(3, 4, 5), M::load(&g[6]), lit);
+        let (s, a) = self.light_dense(v(0, 1, 2), v(3, 4, 5), M::load(&g[6]), lit, want);
         let out = |x: M| {
             let mut o = [1.0; MAX_LANES];
             o[..M::N].copy_from_slice(x.lanes().as_ref());
@@ -226,7 +261,7 @@ impl Marcher<'_, '_> {
     }
 
     /// [`Marcher::light_lanes`] without gathering.
-    fn light_dense<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
+    fn light_dense<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L, want: Want) -> (L, L) {
         let k = L::splat;
         let one = k(1.0);
         let Some(light) = &self.ctx.light else {
@@ -260,12 +295,12 @@ impl Marcher<'_, '_> {
             let seen = crate::render::shade::exp(-k(f.density) * t);
             lit = lit & seen.cmp_gt(k(0.5 / 255.0));
         }
-        let shadow = if light.shadows {
+        let shadow = if light.shadows && want.shadows {
             self.shadow_lanes(light, &occ, p + n * (eps * k(4.0)), n, eps, lit)
         } else {
             k(CLEAR)
         };
-        let ao = if light.ao {
+        let ao = if light.ao && want.ao {
             self.ao_lanes(light, &occ.near, p, n, lit)
         } else {
             one

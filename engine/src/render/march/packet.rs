@@ -5,6 +5,7 @@
 
 use super::cone::{Quad, Span};
 use super::gbuffer::Recorder;
+use super::light::Want;
 use super::{
     Marcher, GRADIENT_EVALS, IOTA, MAX_LANES, NO_HIT, REACH_MARGIN, REFINE_TOLERANCE, RELAX,
 };
@@ -293,7 +294,22 @@ impl Marcher<'_, '_> {
                 (rays.found >> k & 1 != 0 && todo.idle >> k & 1 == 0) as u8 as f32
             });
             let hit = L::load(&busy).cmp_gt(L::splat(0.5)) & emissive.cmp_le(L::splat(0.0));
-            self.light_lanes(dir * rt, nrm, rt, hit)
+            match todo.rows {
+                Some(stride) if n == MAX_LANES => {
+                    let (shadow, ao) = self.quad_light::<L>(todo.at[0], stride, &rays);
+                    let want = Want {
+                        shadows: shadow.is_none(),
+                        ao: ao.is_none(),
+                    };
+                    let (s, a) = if want.shadows || want.ao {
+                        self.light_some(dir * rt, nrm, rt, hit, want)
+                    } else {
+                        (L::splat(0.0), L::splat(0.0))
+                    };
+                    (shadow.unwrap_or(s), ao.unwrap_or(a))
+                }
+                _ => self.light_lanes(dir * rt, nrm, rt, hit),
+            }
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
         };
@@ -374,6 +390,61 @@ impl Marcher<'_, '_> {
             };
             rec.record(g, i, hit(k), rgba[k], ray_steps[k] as u32, surface);
         }
+    }
+
+    /// What of the light of a whole 4x4 quad's packet (lane `4·r + c` its pixel of row `r`, column
+    /// `c`; the quad's top-left pixel at tile index `i0`, rows `stride` apart) can be blended from
+    /// the traced corners and centre of the patch it failed to be, without shadow rays or occlusion
+    /// samples of its own: `(shadow estimates, ambient visibilities)`, each where all five hit the
+    /// object every ray of the quad hit and agree in it as a patch's pixels must
+    /// ([`super::patch::shadows_agree`], [`super::patch::occlusion_agrees`]), else `None` (its
+    /// lanes are lit one by one). The patch failed for its geometry (a column's curve, a
+    /// cornice's edge) or for the other effect (a shadow's edge crossing smooth occlusion): the
+    /// agreeing one varies no faster there than patches already assume. On `proc:1` most such
+    /// quads lie on a shadow's edge, where their occlusion still agrees.
+    fn quad_light<L: Packet>(
+        &self,
+        i0: usize,
+        stride: usize,
+        rays: &Rays,
+    ) -> (Option<L>, Option<L>) {
+        // (Idle lanes, resolved before, are the patch's top-left corner and centre.)
+        if self.ctx.method != crate::render::Method::ConeLerp || rays.found | rays.idle != 0xffff {
+            return (None, None);
+        }
+        let g = &*self.gb;
+        let who = rays.rwho[rays.found.trailing_zeros() as usize];
+        let same = (0..MAX_LANES).all(|k| rays.found >> k & 1 == 0 || rays.rwho[k] == who);
+        if !same || i0 % stride + 4 >= stride {
+            return (None, None);
+        }
+        let at = [
+            i0,
+            i0 + 4,
+            i0 + 4 * stride,
+            i0 + 4 * stride + 4,
+            i0 + 2 * stride + 2,
+        ];
+        let mut five = [(0.0, 0.0); 5];
+        for (l, &i) in five.iter_mut().zip(&at) {
+            if i >= g.who.len() || !g.done.get(i) || g.who[i] as f32 != who {
+                return (None, None);
+            }
+            *l = g.light[i];
+        }
+        // Bilinear over the corners: `u = c / 4`, `v = r / 4`.
+        let blend = |f: &dyn Fn(usize) -> f32| -> L {
+            L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| {
+                let (u, v) = ((k % 4) as f32 / 4.0, (k / 4) as f32 / 4.0);
+                let top = f(0) * (1.0 - u) + f(1) * u;
+                let bottom = f(2) * (1.0 - u) + f(3) * u;
+                top * (1.0 - v) + bottom * v
+            }))
+        };
+        (
+            super::patch::shadows_agree(&five).then(|| blend(&|i| five[i].0)),
+            super::patch::occlusion_agrees(&five).then(|| blend(&|i| five[i].1)),
+        )
     }
 
     /// The linear colours the rays through the image points `pts` (four of them) see, traced

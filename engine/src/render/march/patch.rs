@@ -11,7 +11,7 @@ use super::{Marcher, IOTA, IOTA8, MAX_LANES, NO_HIT};
 use crate::bounds::{Aabb, Aabb32};
 use crate::field::Local;
 use crate::outline::Solid;
-use crate::primitive::{f32x8, V3};
+use crate::primitive::{f32x16, f32x8, Lane, V3};
 use crate::render::lanes::Packet;
 use crate::render::shade::{pack_lanes, Shader};
 use glam::Vec3;
@@ -150,25 +150,34 @@ const LIGHT_AGREE: f32 = 0.1;
 const CLEAR_MARGIN: f32 = 1.5;
 
 /// May a patch interpolate between traced pixels of these `(shadow estimate, ambient visibility)`?
-/// Their occlusion must agree to [`LIGHT_AGREE`], and either every shadow ray kept clear of the
-/// occluders, or none did and their sun visibilities agree to [`LIGHT_AGREE`]: a clear corner
-/// beside one that passed near an occluder, even a lit one, says a shadow's edge may pass between
-/// them (a thin shadow can cross a patch between four lit corners: the one that grazed it tells).
-fn lights_agree(l: &[(f32, f32)]) -> bool {
-    let spread = |f: &dyn Fn(&(f32, f32)) -> f32| {
-        let (lo, hi) = l
-            .iter()
-            .map(f)
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-        hi - lo
-    };
-    if spread(&|l| l.1) > LIGHT_AGREE {
-        return false;
-    }
+/// Both their shadows ([`shadows_agree`]) and their occlusion ([`occlusion_agrees`]) must.
+pub(super) fn lights_agree(l: &[(f32, f32)]) -> bool {
+    occlusion_agrees(l) && shadows_agree(l)
+}
+
+/// The spread (largest minus least) of `f` over `l`.
+fn spread(l: &[(f32, f32)], f: impl Fn(&(f32, f32)) -> f32) -> f32 {
+    let (lo, hi) = l
+        .iter()
+        .map(f)
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    hi - lo
+}
+
+/// Do these pixels' ambient visibilities agree to [`LIGHT_AGREE`]?
+pub(super) fn occlusion_agrees(l: &[(f32, f32)]) -> bool {
+    spread(l, |l| l.1) <= LIGHT_AGREE
+}
+
+/// Do these pixels' shadows agree: either every shadow ray kept clear of the occluders, or none did
+/// and their sun visibilities agree to [`LIGHT_AGREE`]? A clear pixel beside one that passed near
+/// an occluder, even a lit one, says a shadow's edge may pass between them (a thin shadow can
+/// cross a patch between four lit corners: the one that grazed it tells).
+pub(super) fn shadows_agree(l: &[(f32, f32)]) -> bool {
     let clear = l.iter().filter(|l| l.0 >= CLEAR_MARGIN).count();
-    clear == l.len() || (clear == 0 && spread(&|l| light::visibility(l.0)) <= LIGHT_AGREE)
+    clear == l.len() || (clear == 0 && spread(l, |l| light::visibility(l.0)) <= LIGHT_AGREE)
 }
 const PROVED_SLACK: f32 = 1e-3;
 
@@ -307,12 +316,6 @@ impl Marcher<'_, '_> {
     /// hits the face there: at the plane's depth, with the face's colour (the corners', which
     /// differ at most by their normals' rounding, interpolated).
     pub(super) fn proved_patch(&mut self, quad: &Quad, span: &Span) -> bool {
-        if self.ctx.light.as_ref().is_some_and(|l| l.shadows) {
-            // The proof is of what the quad sees, not of what shadows it: a column's shadow can
-            // cross the face between four lit corners. Such quads split into patches, whose
-            // corners are nearer together.
-            return false;
-        }
         let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
             return false;
         };
@@ -348,8 +351,89 @@ impl Marcher<'_, '_> {
         {
             return false;
         }
+        // The proof is of what the quad sees, not of what shadows it: a column's shadow can cross
+        // the face between four lit corners.
+        if !self.face_light_agrees(quad, &c) {
+            return false;
+        }
         self.fill_patch(quad, span, &c, None, Some(near));
         true
+    }
+
+    /// Does the light over a proved patch's face agree with its corners'? Lit at the points where
+    /// the pixels of a grid as fine as the patches it would split into (`patch_max` apart) meet
+    /// the face's plane, with its normal; they must agree with the corners as a patch's pixels
+    /// do ([`lights_agree`]). The face is flat and its pixels' hits are known without tracing,
+    /// so this costs the light of those points alone: `proc:1` with shadows and occlusion takes
+    /// 2.83 → 2.5 evaluations per pixel with proved patches under light (they were refused
+    /// there before).
+    fn face_light_agrees(&mut self, quad: &Quad, c: &Corners) -> bool {
+        if self.ctx.light.is_none()
+            || self.ctx.field.objects[c.who as usize].material.emissive > 0.0
+        {
+            return true;
+        }
+        let step = self.ctx.quality.patch_max.max(2) as usize;
+        let (fw, fh) = quad.patch_extent();
+        let (w, h) = (fw as u32, fh as u32);
+        let mut lights: Vec<(f32, f32)> = c.at.iter().map(|&i| self.gb.light[i]).collect();
+        // The plane of the corners: `p · n = d`.
+        let (n, d) = (c.n, c.p0.dot(c.n));
+        let view = self.ctx.view;
+        let mut batch = [[0.0f32; MAX_LANES]; 4];
+        let mut count = 0;
+        let grid = (0..=h)
+            .step_by(step)
+            .flat_map(|y| (0..=w).step_by(step).map(move |x| (x, y)));
+        let inner = grid.filter(|&(x, y)| !((x == 0 || x == w) && (y == 0 || y == h)));
+        for (k, (x, y)) in inner.enumerate() {
+            let dir = view.pixel_dir(quad.x0 + x, quad.y0 + y);
+            let t = d / dir.dot(n);
+            if !(t > 0.0 && t.is_finite()) {
+                return false;
+            }
+            let j = k % MAX_LANES;
+            (batch[0][j], batch[1][j], batch[2][j], batch[3][j]) =
+                (dir.x * t, dir.y * t, dir.z * t, t);
+            count = j + 1;
+            if count == MAX_LANES {
+                self.light_batch(&batch, count, n, &mut lights);
+                count = 0;
+                if !lights_agree(&lights) {
+                    return false;
+                }
+            }
+        }
+        if count > 0 {
+            self.light_batch(&batch, count, n, &mut lights);
+        }
+        lights_agree(&lights)
+    }
+
+    /// Light the first `count` points of `batch` (x, y, z, t columns), all of normal `n`, on
+    /// sixteen lanes, appending their `(shadow, ao)` to `out`.
+    fn light_batch(
+        &mut self,
+        batch: &[[f32; MAX_LANES]; 4],
+        count: usize,
+        n: Vec3,
+        out: &mut Vec<(f32, f32)>,
+    ) {
+        let k = f32x16::splat;
+        let p = V3::new(
+            f32x16::load(&batch[0]),
+            f32x16::load(&batch[1]),
+            f32x16::load(&batch[2]),
+        );
+        let lit = f32x16::load(&IOTA).cmp_lt(k(count as f32));
+        let (s, a) = self.light_lanes(
+            p,
+            V3::new(k(n.x), k(n.y), k(n.z)),
+            f32x16::load(&batch[3]),
+            lit,
+        );
+        let (s, a) = (s.lanes(), a.lanes());
+        out.extend((0..count).map(|j| (s.as_ref()[j], a.as_ref()[j])));
     }
 
     /// Interpolate `quad` from its tested corners `c` (and its traced `centre`, which keeps its
