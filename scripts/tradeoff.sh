@@ -28,8 +28,8 @@ levels=(levels/seed_demo.rhai levels/colonnade.rhai levels/city_block.rhai level
   echo "averaged in linear light, with the level's lighting: accuracy is closeness to the true image."
   echo "PSNR is over RGB of all frames; silhouette % is the share of pixels whose hit/miss differs from"
   echo "the reference; times are wall-clock medians on a shared 2-core machine (differences under ~30 %"
-  echo "are noise; PSNR and evaluations are deterministic). Presets: \`low\` (0.5x resolution) and"
-  echo "\`medium\` (0.75x) draw no shadows, \`high\` (native) draws shadows and occlusion, \`ultra\` adds"
+  echo "are noise; PSNR and evaluations are deterministic). Presets: \`low\` (0.5x resolution),"
+  echo "\`medium\` (0.75x) and \`high\` (native) draw shadows and occlusion, \`ultra\` adds"
   echo "anti-aliasing. What these tables say about the presets is discussed in the performance journal"
   echo "(\`docs/performance.md\`, the entry of the commit above)."
   echo

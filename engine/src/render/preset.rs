@@ -76,26 +76,18 @@ impl Preset {
     }
 
     /// The lighting effects this preset draws (a level's own choice wins over them): shadows and
-    /// occlusion from `high`, anti-aliasing in `ultra` only. Measured at 1280x720, 2 threads,
-    /// alternating runs: shadows and occlusion cost `proc:1` 4.5x the frame time without them
-    /// (0.73 → 3.19 evaluations per pixel) and the colonnade 2.2x; anti-aliasing costs the turned
-    /// seed solid 3.5-4x (for 36.3 → 45.1 dB against a 4x4-supersampled image). Against a
-    /// supersampled reference with the level's lighting, `proc:1` at 320x180 is 22.6 dB from the
-    /// true image without shadows and 30.3 dB with both (`docs/tradeoff.md`): the largest gain of
-    /// accuracy of any knob, at a cost neither `low` nor `medium` can afford.
+    /// occlusion in every preset, anti-aliasing in `ultra` only. Against a 2x2-supersampled
+    /// reference with the level's lighting (`docs/tradeoff.md`, 1280x720), light is the largest
+    /// gain of accuracy of any knob, larger than resolution: on `proc:1` the unlit `low` (0.5x)
+    /// took 10.7 ms for 22.5 dB and the unlit `medium` (0.75x) 19.1 ms for 23.3 dB, while the lit
+    /// 0.25x and 0.5x took 6.1 ms for 29.2 dB and 14.1 ms for 32.4 dB, so both unlit presets
+    /// were dominated; lit, each is on the front. Anti-aliasing costs the turned seed solid
+    /// 3.5-4x (for 36.3 → 45.1 dB against a 4x4-supersampled image): only `ultra` pays it.
     pub fn effects(self) -> Effects {
-        match self {
-            Preset::Low | Preset::Medium => Effects::default(),
-            Preset::High => Effects {
-                shadows: true,
-                ao: true,
-                aa: false,
-            },
-            Preset::Ultra => Effects {
-                shadows: true,
-                ao: true,
-                aa: true,
-            },
+        Effects {
+            shadows: true,
+            ao: true,
+            aa: self == Preset::Ultra,
         }
     }
 
