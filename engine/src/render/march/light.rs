@@ -27,14 +27,20 @@
 //! point.
 //!
 //! Both factors are stored with each traced pixel, and patches interpolate them from their corners
-//! only where the corners agree (see [`super::patch`]). Two more places reuse light rather than
-//! trace it: a 4x4 quad whose patch test failed blends whichever factor its patch's five traced
-//! pixels agree on (on `proc:1` most such quads lie on a shadow's edge, where occlusion still
-//! agrees), and a proved flat face lights a grid of points on its plane `patch_max` pixels apart
-//! and is filled only where they agree with its corners. With both, `proc:1` with shadows and
-//! occlusion took 3.19 → 2.58 evaluations per pixel and the colonnade 11.90 → 10.38, at the same
-//! distance from a 2x2 supersampled per-pixel render (35.76 dB on `proc:1` before and after,
-//! colonnade 34.80 → 34.72 dB; 1280x720, the level's camera).
+//! only where the corners agree (see [`super::patch`]). Three more places reuse light rather than
+//! trace it, or trace it without the rest of a pixel's work:
+//! - a 4x4 quad whose patch test failed blends whichever factor its patch's five traced pixels
+//!   agree on (on `proc:1` most such quads lie on a shadow's edge, where occlusion still agrees);
+//! - a proved flat face lights a grid of points on its plane `patch_max` pixels apart and is
+//!   filled only where they agree with its corners;
+//! - a patch of at most 4x4 pixels whose geometry passes but whose light does not (a shadow's
+//!   edge crossing a flat face) keeps its interpolated geometry and lights each pixel where its
+//!   ray meets the corners' plane, instead of splitting and tracing every ray.
+//!
+//! With the three, `proc:1` with shadows and occlusion takes 3.19 → 2.42 evaluations per pixel and
+//! 0.48 → 0.28 steps per pixel (0.25 without light), the colonnade 11.90 → 9.71, at the same
+//! distance from a 2x2-supersampled per-pixel render with the same light (35.76 dB on `proc:1`
+//! before and after, colonnade 34.80 → 34.68 dB; 1280x720, the level's camera).
 
 use super::{Marcher, IOTA};
 use crate::field::{Field, Local};

@@ -114,6 +114,8 @@ struct Corners {
     ts: [f32; 4],
     t_max: f32,
     tol: f32,
+    /// Do the corners' lights agree ([`lights_agree`])?
+    lit_alike: bool,
 }
 
 /// The box around the cone of unit axis `dir` and radius `a·s + pad` at `a` along it, for `a` in
@@ -180,6 +182,10 @@ pub(super) fn shadows_agree(l: &[(f32, f32)]) -> bool {
     clear == l.len() || (clear == 0 && spread(l, |l| light::visibility(l.0)) <= LIGHT_AGREE)
 }
 const PROVED_SLACK: f32 = 1e-3;
+
+/// Largest side of a patch whose pixels are lit one by one when its corners' lights disagree;
+/// larger ones split (their children, nearer the shadow's edge, mostly agree).
+const RELIGHT_MAX: u32 = 4;
 
 impl Marcher<'_, '_> {
     /// When the children of a quad will try to be patches, trace all their corners and centres now,
@@ -254,9 +260,7 @@ impl Marcher<'_, '_> {
         if normals.iter().any(|m| m.dot(n0) < normal_dot) {
             return None;
         }
-        if !lights_agree(&at.map(|i| g.light[i])) {
-            return None;
-        }
+        let lit_alike = lights_agree(&at.map(|i| g.light[i]));
         let pts = at.map(|i| g.point[i]);
         let ts = at.map(|i| g.t[i]);
         let n = (normals[0] + normals[1] + normals[2] + normals[3]).normalize_or_zero();
@@ -275,6 +279,7 @@ impl Marcher<'_, '_> {
             ts,
             t_max,
             tol,
+            lit_alike,
         })
     }
 
@@ -284,6 +289,7 @@ impl Marcher<'_, '_> {
         let Some(c) = self.patch_corners(quad, span, q.patch_normal_dot, 0.02) else {
             return false;
         };
+        let mut lit_alike = c.lit_alike;
         // Patches with interior pixels also trace their centre pixel: it must hit the same object on
         // the same plane (this catches a thin object or a hole in the middle).
         let centre = quad.centre();
@@ -294,16 +300,121 @@ impl Marcher<'_, '_> {
                     let five = [l[c.at[0]], l[c.at[1]], l[c.at[2]], l[c.at[3]], h.light];
                     if (h.point - c.p0).dot(c.n).abs() > c.tol
                         || h.normal.dot(c.n0) < q.patch_normal_dot
-                        || !lights_agree(&five)
                     {
                         return false;
                     }
+                    lit_alike &= lights_agree(&five);
                 }
                 _ => return false,
             }
         }
+        // Where the light is what differs (a shadow's edge crosses a flat face), the geometry is
+        // still interpolated and each pixel lit (and fogged) on its own.
+        if !lit_alike && (!self.ctx.shader.shaded() || quad.w > RELIGHT_MAX || quad.h > RELIGHT_MAX)
+        {
+            return false;
+        }
         self.fill_patch(quad, span, &c, centre, None);
+        if !lit_alike {
+            let l = &self.gb.light;
+            let mut five = c.at.map(|i| l[i]).to_vec();
+            if let Some((x, y)) = centre {
+                five.push(l[self.gb.index(x - self.x0, y - self.y0)]);
+            }
+            self.relight_patch(quad, &c, centre, occlusion_agrees(&five));
+        }
         true
+    }
+
+    /// Light each pixel of a patch just filled whose corners' lights disagree (a shadow's edge
+    /// crossing it) at the point where its ray meets the plane of the corners, with the normal
+    /// interpolated between theirs, and shade it there: the patch keeps its interpolated geometry
+    /// and saves the primary rays, the normals' gradients and the split that the disagreement
+    /// used to cost, and its light is traced per pixel as a traced pixel's is. Where the traced
+    /// pixels' occlusion agrees (`blend_ao`; on a shadow's edge it mostly does), it is blended
+    /// from the corners and only the shadow rays are traced. The traced corners and centre keep
+    /// their own colours.
+    fn relight_patch(
+        &mut self,
+        quad: &Quad,
+        c: &Corners,
+        centre: Option<(u32, u32)>,
+        blend_ao: bool,
+    ) {
+        let view = self.ctx.view;
+        let (fw, fh) = quad.patch_extent();
+        let (n, d) = (c.n, c.p0.dot(c.n));
+        let normals = c.at.map(|i| self.gb.normal[i]);
+        let aos = c.at.map(|i| self.gb.light[i].1);
+        let m = self.ctx.field.objects[c.who as usize].material;
+        let traced = |x: u32, y: u32| c.corners.contains(&(x, y)) || centre == Some((x, y));
+        let mut batch = [[0.0f32; MAX_LANES]; 8];
+        let mut at = [0usize; MAX_LANES];
+        let mut count = 0;
+        for y in quad.y0..quad.y0 + quad.h {
+            for x in quad.x0..quad.x0 + quad.w {
+                if traced(x, y) {
+                    continue;
+                }
+                let dir = view.pixel_dir(x, y);
+                let t = (d / dir.dot(n)).max(0.0);
+                let (u, v) = ((x - quad.x0) as f32 / fw, (y - quad.y0) as f32 / fh);
+                let nrm = ((normals[0] * (1.0 - u) + normals[1] * u) * (1.0 - v)
+                    + (normals[2] * (1.0 - u) + normals[3] * u) * v)
+                    .normalize_or(n);
+                let p = dir * t;
+                let ao = bilerp(&aos, u, v);
+                let values = [p.x, p.y, p.z, nrm.x, nrm.y, nrm.z, t, ao];
+                for (col, value) in values.into_iter().enumerate() {
+                    batch[col][count] = value;
+                }
+                at[count] = self.gb.index(x - self.x0, y - self.y0);
+                count += 1;
+                if count == MAX_LANES {
+                    self.relight_batch(&batch, &at, count, m, blend_ao);
+                    count = 0;
+                }
+            }
+        }
+        if count > 0 {
+            self.relight_batch(&batch, &at, count, m, blend_ao);
+        }
+    }
+
+    /// Light and shade the first `count` points of `batch` (point, normal, distance and blended
+    /// occlusion columns) of material `m` on sixteen lanes, writing their colours to the tile
+    /// pixels `at`; with `blend_ao`, the blended occlusion is used rather than sampled.
+    fn relight_batch(
+        &mut self,
+        batch: &[[f32; MAX_LANES]; 8],
+        at: &[usize; MAX_LANES],
+        count: usize,
+        m: crate::shape::Material,
+        blend_ao: bool,
+    ) {
+        let k = f32x16::splat;
+        let col = |i: usize| f32x16::load(&batch[i]);
+        let (p, nrm, t) = (
+            V3::new(col(0), col(1), col(2)),
+            V3::new(col(3), col(4), col(5)),
+            col(6),
+        );
+        let lit = f32x16::load(&IOTA).cmp_lt(k(count as f32)) & k(m.emissive).cmp_le(k(0.0));
+        let want = light::Want {
+            shadows: true,
+            ao: !blend_ao,
+        };
+        let (shadow, ao) = self.light_some(p, nrm, t, lit, want);
+        let light = (shadow, if blend_ao { col(7) } else { ao });
+        let color = V3::new(k(m.color.x), k(m.color.y), k(m.color.z));
+        let shaded = self
+            .ctx
+            .shader
+            .surface_lanes(color, k(m.emissive), nrm, t, light);
+        let rgba = pack_lanes(shaded);
+        for j in 0..count {
+            self.gb.rgba[at[j]] = rgba[j];
+        }
     }
 
     /// Try to shade a quad larger than a patch by interpolation, where that is provably exact: its
@@ -319,6 +430,9 @@ impl Marcher<'_, '_> {
         let Some(c) = self.patch_corners(quad, span, PROVED_NORMAL_DOT, PROVED_SLACK) else {
             return false;
         };
+        if !c.lit_alike {
+            return false;
+        }
         // (A camera inside a solid sees it at distance 0: no face in front of it.)
         if c.ts.iter().any(|&t| t <= 0.0) {
             return false;
@@ -364,8 +478,8 @@ impl Marcher<'_, '_> {
     /// the pixels of a grid as fine as the patches it would split into (`patch_max` apart) meet
     /// the face's plane, with its normal; they must agree with the corners as a patch's pixels
     /// do ([`lights_agree`]). The face is flat and its pixels' hits are known without tracing,
-    /// so this costs the light of those points alone: `proc:1` with shadows and occlusion takes
-    /// 2.83 → 2.5 evaluations per pixel with proved patches under light (they were refused
+    /// so this costs the light of those points alone: `proc:1` with shadows and occlusion took
+    /// 2.83 → 2.58 evaluations per pixel with proved patches under light (they were refused
     /// there before).
     fn face_light_agrees(&mut self, quad: &Quad, c: &Corners) -> bool {
         if self.ctx.light.is_none()
