@@ -29,8 +29,10 @@ pub struct GBuffer {
     pub(super) light: Vec<(f32, f32)>,
     /// The tile's occluders (objects of the occluders' field), when it draws shadows or occlusion.
     pub(super) occluders: super::light::Occluders,
-    /// A packet's occluders, narrowed from the tile's.
+    /// A packet's occluders, narrowed from the region's.
     pub(super) packet_occluders: super::light::Occluders,
+    /// The occluders of a region around a packet's hits, narrowed from the tile's.
+    pub(super) region_occluders: super::light::Occluders,
     pub steps: Vec<u16>,
     pub interpolated: Vec<bool>,
     /// Objects still considered when the pixel was resolved.
@@ -108,6 +110,7 @@ impl GBuffer {
             light: vec![(super::light::CLEAR, 1.0); n],
             occluders: Default::default(),
             packet_occluders: Default::default(),
+            region_occluders: Default::default(),
             steps: vec![0; n],
             interpolated: vec![false; n],
             objects: vec![0; n],

@@ -108,7 +108,19 @@ pub(super) struct Occluders {
     pub(super) shadow: Vec<Local>,
     pub(super) bounds: (Vec3, Vec3),
     pub(super) near: Vec<Local>,
+    /// The box of hits these were selected for (kept with a region's lists, from which the
+    /// packets whose hits lie inside select their own), `None` once the tile's lists change.
+    pub(super) query: Option<(Vec3, Vec3)>,
 }
+
+/// A region's lists are selected from the tile's for the box of a packet's hits grown on every side
+/// by its largest extent and at least this much (m); the packets after it whose hits fall inside
+/// select theirs from the region's, which hold every occluder they would select from the tile's
+/// (an occluder that meets a box's sweep meets the sweep of any box around it), so their lists are
+/// the same, found from far fewer candidates. Selecting from the tile's lists was a fifth of all
+/// instructions of `proc:1` with shadows and occlusion. (Using the region's lists themselves for the
+/// packets cost 15 % more instructions: every sample scans the longer lists.)
+const REGION_MIN: f32 = 0.25;
 
 impl Light<'_> {
     /// The objects of the occluders' field that can shadow or occlude a point of the box `hits`,
@@ -274,7 +286,7 @@ impl Marcher<'_, '_> {
             return (k(CLEAR), one);
         };
         let tile = std::mem::take(&mut self.gb.occluders);
-        // This packet's own occluders, narrowed from the tile's by the box of its points (a
+        // This packet's own occluders, narrowed (through its region's) by the box of its points (a
         // tile's box, swept toward the sun, meets many more; see the module's doc).
         let mut occ = std::mem::take(&mut self.gb.packet_occluders);
         let bits = lit.bitmask();
@@ -285,12 +297,24 @@ impl Marcher<'_, '_> {
             (lo, hi) = (lo.min(v), hi.max(v));
         }
         let pad = Vec3::splat(1e-3);
-        light.select(
-            (lo - pad, hi + pad),
-            tile.shadow.iter().copied(),
-            tile.near.iter().copied(),
-            &mut occ,
-        );
+        let (lo, hi) = (lo - pad, hi + pad);
+        // A superset of the lists a packet needs (occluders whose boxes meet a larger box's sweep)
+        // gives the field of more of the occluders' own objects: still the occluders' field, at
+        // least as near to it everywhere.
+        let mut region = std::mem::take(&mut self.gb.region_occluders);
+        let inside = region
+            .query
+            .is_some_and(|(a, b)| a.cmple(lo).all() && b.cmpge(hi).all());
+        if !inside && lo.cmple(hi).all() {
+            let grow = Vec3::splat((hi - lo).max_element().max(REGION_MIN));
+            let query = (lo - grow, hi + grow);
+            let (shadow, near) = (tile.shadow.iter().copied(), tile.near.iter().copied());
+            light.select(query, shadow, near, &mut region);
+            region.query = Some(query);
+        }
+        let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
+        light.select((lo, hi), shadow, near, &mut occ);
+        self.gb.region_occluders = region;
         self.gb.occluders = tile;
         let q = self.ctx.quality;
         // Off the surface by a few hit epsilons (a hit is within one of it, on either side).

@@ -248,6 +248,7 @@ impl Marcher<'_, '_> {
         }
         let hits = (lo.max(cone.lo), hi.min(cone.hi));
         light.occluders(hits, &mut self.gb.occluders);
+        self.gb.region_occluders.query = None;
     }
 }
 
