@@ -311,6 +311,76 @@ pub(crate) fn primitive_at(s: &Shape, q: Vec3) -> Option<f32> {
     }
 }
 
+/// Fewest cuts of one difference that are grouped (see [`group_cuts`]).
+pub const GROUP_CUTS_FROM: usize = 8;
+
+/// The cuts of a difference, `n` of them from [`GROUP_CUTS_FROM`] on, as about `√n` unions of
+/// about `√n` neighbours each (halving along the longest axis of their centres' box); fewer
+/// are left as they are. Each union is compound, so the difference's value and reach trees
+/// guard it with its box ([`crate::guard`]) and skip it where it cannot change the value or
+/// the reach: a sample of a carved piece runs only the groups of balls near it, not every
+/// ball carved into the piece (`proc:1 --carves 500` at 640x360, measured in
+/// `docs/performance.md`). The value is the same bit for bit (a minimum is exact in any
+/// grouping), and so is the reach (see `Op::build_reach`).
+fn group_cuts(cuts: Vec<Shape>) -> Vec<Shape> {
+    #[cfg(test)]
+    if tests::UNGROUPED.get() {
+        return cuts;
+    }
+    if cuts.len() < GROUP_CUTS_FROM {
+        return cuts;
+    }
+    let size = (cuts.len() as f64).sqrt().ceil() as usize;
+    let boxed: Vec<(DVec3, Shape)> = cuts
+        .into_iter()
+        .map(|c| {
+            let b = shape_bounds(&c);
+            let centre = if b.is_finite() {
+                (b.lo + b.hi) * 0.5
+            } else {
+                DVec3::ZERO
+            };
+            (centre, c)
+        })
+        .collect();
+    let mut groups = Vec::new();
+    split_cuts(boxed, size, &mut groups);
+    groups
+}
+
+/// Halve `cuts` along the longest axis of their centres' box until each part holds at most
+/// `size`, and push each part as one union (or the cut itself).
+fn split_cuts(mut cuts: Vec<(DVec3, Shape)>, size: usize, out: &mut Vec<Shape>) {
+    if cuts.len() <= size {
+        if cuts.len() == 1 {
+            out.extend(cuts.into_iter().map(|(_, c)| c));
+        } else if !cuts.is_empty() {
+            out.push(Shape(Arc::new(Node::Union(
+                cuts.into_iter().map(|(_, c)| c).collect(),
+            ))));
+        }
+        return;
+    }
+    let (lo, hi) = cuts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), (c, _)| (lo.min(*c), hi.max(*c)),
+    );
+    let size3 = hi - lo;
+    let axis = if size3.x >= size3.y && size3.x >= size3.z {
+        0
+    } else if size3.y >= size3.z {
+        1
+    } else {
+        2
+    };
+    // A stable sort keeps equal centres in their order, so the groups do not depend on more
+    // than the cuts and their order.
+    cuts.sort_by(|a, b| a.0[axis].total_cmp(&b.0[axis]));
+    let rest = cuts.split_off(cuts.len() / 2);
+    split_cuts(cuts, size, out);
+    split_cuts(rest, size, out);
+}
+
 /// Operands of a chain of the same binary operator, flattened (`(a - b) - c` → `a`, `[b, c]`).
 fn subtract_chain(s: &Shape) -> (Shape, Vec<Shape>) {
     let mut cut = Vec::new();
@@ -414,13 +484,16 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
             let (base, cut) = subtract_chain(s);
             // `a − (b ∪ c)` is `a − b − c`: a union's operands join the cut, so leaves among
             // them are evaluated inline by the difference.
-            let mut parts = vec![&base];
+            let mut cuts = Vec::new();
             for c in &cut {
                 match c.node() {
-                    Node::Union(us) => parts.extend(us),
-                    _ => parts.push(c),
+                    Node::Union(us) => cuts.extend(us.iter().cloned()),
+                    _ => cuts.push(c.clone()),
                 }
             }
+            // Many cuts (a carved piece's balls) go in groups of neighbours, each guarded.
+            let cuts = group_cuts(cuts);
+            let parts: Vec<&Shape> = std::iter::once(&base).chain(&cuts).collect();
             let gs = guards(&parts);
             let (p, shift) = shared(&parts);
             let cs = parts
@@ -610,4 +683,104 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
         }
         _ => unreachable!("primitives are compiled by `basic_formula` above"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{compile, group_cuts, Tape};
+    use crate::primitive::{f32x4, V3};
+    use crate::reach::Ray;
+    use crate::shape::{Node, Shape};
+    use glam::{DVec3, Vec3};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Compile differences with their cuts as they are (the reference for grouping).
+        pub(super) static UNGROUPED: Cell<bool> = const { Cell::new(false) };
+    }
+
+    fn ungrouped(s: &Shape, origin: DVec3) -> Tape {
+        UNGROUPED.set(true);
+        let t = compile(s, origin).unwrap();
+        UNGROUPED.set(false);
+        t
+    }
+
+    /// A wall piece carved by `n` balls of 0.6 along and through it.
+    fn carved(n: usize) -> (Shape, Vec<Shape>) {
+        let wall = Shape::cuboid(Vec3::new(1.5, 0.15, 1.5)).unwrap();
+        let piece = wall.intersect(&Shape::cuboid(Vec3::new(1.4, 1.0, 1.4)).unwrap());
+        let mut s = piece;
+        let mut balls = Vec::new();
+        for k in 0..n {
+            let f = |m: usize| ((k * m + 3) % 23) as f64 / 23.0;
+            let c = DVec3::new(3.0 * f(7) - 1.5, 0.3 * f(5) - 0.15, 3.0 * f(11) - 1.5);
+            let b = Shape::sphere(0.6).unwrap().translate(c).unwrap();
+            s = s.subtract(&b);
+            balls.push(b);
+        }
+        (s.translate(DVec3::new(40.0, 2.0, -7.0)).unwrap(), balls)
+    }
+
+    #[test]
+    fn many_cuts_go_in_groups_of_neighbours_and_few_stay_as_they_are() {
+        let (_, balls) = carved(40);
+        let groups = group_cuts(balls.clone());
+        assert_eq!(groups.len(), 8, "40 cuts in groups of at most 7");
+        let mut count = 0;
+        for g in &groups {
+            match g.node() {
+                Node::Union(us) => {
+                    assert!(us.len() <= 7);
+                    count += us.len();
+                }
+                _ => count += 1,
+            }
+        }
+        assert_eq!(count, 40);
+        assert_eq!(group_cuts(balls[..7].to_vec()).len(), 7);
+    }
+
+    #[test]
+    fn grouped_cuts_give_the_same_values_reaches_and_gradients_bit_for_bit() {
+        let (s, _) = carved(40);
+        let origin = DVec3::new(38.0, 1.0, -6.0);
+        let (g, u) = (compile(&s, origin).unwrap(), ungrouped(&s, origin));
+        for i in 0..4000u32 {
+            let f = |m: u32| ((i.wrapping_mul(m) + 5) % 101) as f32 / 101.0;
+            // Points in and around the piece (relative to the origin), rays every way.
+            let p = Vec3::new(
+                2.0 + 4.0 * f(7) - 2.0,
+                1.0 + 1.6 * f(13) - 0.8,
+                -1.0 + 4.0 * f(31) - 2.0,
+            );
+            let dir = Vec3::new(f(3) - 0.5, f(17) - 0.5, f(41) - 0.5).normalize_or(Vec3::X);
+            let ray = Ray::new(
+                V3::new(dir.x, dir.y, dir.z),
+                0.002 + 0.05 * f(19),
+                0.01 * f(23),
+            );
+            let (vg, rg) = g.reach(p, &ray);
+            let (vu, ru) = u.reach(p, &ray);
+            assert_eq!(g.eval(p).to_bits(), u.eval(p).to_bits(), "{p}");
+            assert_eq!(vg.to_bits(), vu.to_bits(), "{p}");
+            assert_eq!(rg, ru, "{p} {dir}");
+            let (dg, du) = (
+                g.gradient_lanes(V3::new(p.x, p.y, p.z)),
+                u.gradient_lanes(V3::new(p.x, p.y, p.z)),
+            );
+            assert_eq!(dg.v.to_bits(), du.v.to_bits());
+            assert_eq!([dg.g.x, dg.g.y, dg.g.z], [du.g.x, du.g.y, du.g.z]);
+            // Four lanes at once, spread over a few centimetres.
+            let x = f32x4::new([p.x, p.x + 0.01, p.x - 0.02, p.x + 0.03]);
+            let y = f32x4::new([p.y, p.y, p.y + 0.01, p.y - 0.01]);
+            let z = f32x4::new([p.z, p.z + 0.02, p.z, p.z - 0.01]);
+            assert_eq!(g.eval4(x, y, z).to_array(), u.eval4(x, y, z).to_array());
+            let ray4 = ray.map(f32x4::splat);
+            let (v4g, r4g) = g.reach_lanes(V3::new(x, y, z), &ray4);
+            let (v4u, r4u) = u.reach_lanes(V3::new(x, y, z), &ray4);
+            assert_eq!(v4g.to_array(), v4u.to_array());
+            assert_eq!(r4g.to_array(), r4u.to_array());
+        }
+    }
 }

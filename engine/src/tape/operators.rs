@@ -284,6 +284,7 @@ impl Op {
     fn build_reach<L: TapeLane>(
         &self,
         mut cs: Vec<Operand<Reach<L>>>,
+        guards: &[Option<Guard>],
         value: Sdf<L>,
         neg: bool,
         shift: Option<Vec3>,
@@ -291,6 +292,33 @@ impl Op {
         match *self {
             Op::Min => fold_reach(cs, false, neg, shift),
             Op::Max => fold_reach(cs, true, neg, shift),
+            Op::Subtract if !neg && guards.iter().skip(1).any(Option::is_some) => {
+                // A guarded cut is skipped where its box is at least `−a` away (it cannot raise
+                // the value, as in `build_guarded`) and at least `−c0` (so every point of it is
+                // at least `−c0`: the cut's negation is not above the threshold, its reach is
+                // 0, and `max` with the base's reach, never negative, leaves that). So the
+                // value and reach are the unguarded ones bit for bit: the cut's least value
+                // starts at infinity and its greatest reach at 0, which neither `min` nor
+                // `max` with a kept cut changes.
+                let cut = cs.split_off(1);
+                let a = cs.pop().expect("a base");
+                let guards = guards[1..].to_vec();
+                let sh = Shift::new(shift);
+                Arc::new(move |x, y, z, ray: &Ray<L>| {
+                    let (sx, sy, sz) = sh.apply(x, y, z);
+                    let (va, ra) = a.at(sx, sy, sz, ray);
+                    let floor = (-va).max(-ray.c0);
+                    let (mut vb, mut rb) = (L::splat(f32::INFINITY), L::splat(0.0));
+                    for (c, g) in cut.iter().zip(&guards) {
+                        if !g.is_some_and(|g| g.above(x, y, z, floor)) {
+                            let (v, r) = c.at(sx, sy, sz, ray);
+                            vb = vb.min(v);
+                            rb = rb.max(r);
+                        }
+                    }
+                    (va.max(-vb), ra.max(rb))
+                })
+            }
             Op::Subtract => {
                 // a − (b ∪ c …) = max(a, −(b ∪ c …)): the cut has the other polarity (its union
                 // takes its least reach where `neg` is, as `fold_reach` does).
@@ -341,10 +369,34 @@ impl Op {
         let f8 = self.build(operands(&cs, |c| c.f8.clone()), guards, shift);
         let f16 = self.build(operands(&cs, |c| c.f16.clone()), guards, shift);
         Tape {
-            r: self.build_reach(operands(&cs, |c| c.r.clone()), f.clone(), neg, shift),
-            r4: self.build_reach(operands(&cs, |c| c.r4.clone()), f4.clone(), neg, shift),
-            r8: self.build_reach(operands(&cs, |c| c.r8.clone()), f8.clone(), neg, shift),
-            r16: self.build_reach(operands(&cs, |c| c.r16.clone()), f16.clone(), neg, shift),
+            r: self.build_reach(
+                operands(&cs, |c| c.r.clone()),
+                guards,
+                f.clone(),
+                neg,
+                shift,
+            ),
+            r4: self.build_reach(
+                operands(&cs, |c| c.r4.clone()),
+                guards,
+                f4.clone(),
+                neg,
+                shift,
+            ),
+            r8: self.build_reach(
+                operands(&cs, |c| c.r8.clone()),
+                guards,
+                f8.clone(),
+                neg,
+                shift,
+            ),
+            r16: self.build_reach(
+                operands(&cs, |c| c.r16.clone()),
+                guards,
+                f16.clone(),
+                neg,
+                shift,
+            ),
             f,
             f4,
             f8,
