@@ -17,8 +17,15 @@
 //!
 //! Reach trees (how far along a ray the field stays positive) look beyond the cell, so they run
 //! the whole tape; in a cone march most samples are reaches, which is what limits the gain today
-//! (see `docs/performance.md`). Clamping a pruned reach to the cell's ball would be exact too,
-//! and is the next step.
+//! (see `docs/performance.md`). Clamping a pruned reach to the cell's ball would be exact too.
+//! So would a cell's reach where its pruning only dropped cuts and intersected operands (the
+//! pruned field is then nowhere above the full one, so its reach holds for it): that was tried
+//! on `proc:1 --carves 500` and dropped, since the reach samples that land in one cell are few:
+//! of 171,605 reach samples of objects with a grid in a 640x360 frame, 1,532 had all their
+//! lanes in one cell (with three coarser levels of cells as well, not many more), the others
+//! being outside the object's box (a scan runs every object whose box is within the best
+//! distance or reach) or spanning cells; images were identical and instructions per frame
+//! 545.34M → 549.01M (553.65M with the coarser levels).
 //!
 //! **Edits.** Since a cell's tape depends only on the object's shape and the cell's ball, an
 //! edit that changes an object (a moved part, a carved hole) invalidates exactly the cells whose

@@ -43,6 +43,17 @@
 //! values, on [`Dual`] lanes. Seed demo `cone-lerp` 33.45M → 32.07M instructions per frame.
 
 //!
+//! A difference of many cuts (a carved piece: its box minus every ball carved into it) groups
+//! them, from eight on, into about `√n` unions of neighbouring cuts, which the value and reach
+//! trees guard with their boxes: a sample skips a group whose box is beyond what it could
+//! change (see `group_cuts` and `Op::build_reach`). Values, reaches and gradients are the
+//! ungrouped ones bit for bit, so images are identical. Measured on `proc:1 --carves 500`
+//! (640x360, `--freeze`, 1 thread): 545.34M → 540.89M instructions per frame without shadows,
+//! 1183.69M → 1176.08M with them; little, because the tool's balls (1.1 m) are as large as the
+//! pieces (at most 3 m) and most pieces hold few of them: after 500 carves 1,590 of the 1,849
+//! objects have at most four cuts, 226 five to nine, 33 ten to nineteen. The cost of carving is
+//! in how many objects a ray's samples meet, not in the carves each one runs.
+//!
 //! Submodules: `leaves` holds the primitives' formulas and their wrapping, `operators` the
 //! operators over children, `repeat` finite repetition, `warps` the one-operand operators and
 //! swept profiles.
