@@ -447,25 +447,37 @@ impl Marcher<'_, '_> {
         )
     }
 
-    /// The linear colours the rays through the image points `pts` (four of them) see, traced
-    /// together from `span` as one four-lane packet and lit as traced pixels are: the extra samples
-    /// of silhouette anti-aliasing ([`super::resample`]).
-    pub(super) fn sample_points(&mut self, pts: &[(f32, f32); 4], span: &Span) -> [Vec3; 4] {
-        type L = f32x4;
+    /// The linear colours the rays through the image points `pts` (at most [`MAX_LANES`]) see,
+    /// traced together from `span` as one packet of the narrowest lanes that hold them and lit as
+    /// traced pixels are: the extra samples of anti-aliasing, four edge pixels' at a time (one
+    /// sixteen-lane packet rather than four of four lanes).
+    pub(super) fn sample_points(&mut self, pts: &[(f32, f32)], span: &Span) -> [Vec3; MAX_LANES] {
+        match pts.len() {
+            ..=4 => self.sample_lanes::<f32x4>(pts, span),
+            5..=8 => self.sample_lanes::<f32x8>(pts, span),
+            _ => self.sample_lanes::<f32x16>(pts, span),
+        }
+    }
+
+    /// [`Marcher::sample_points`] on lanes `L` (spare lanes repeat the last point).
+    fn sample_lanes<L: Packet>(&mut self, pts: &[(f32, f32)], span: &Span) -> [Vec3; MAX_LANES] {
+        let n = pts.len();
+        debug_assert!((1..=L::N).contains(&n));
         let mut rays = Rays {
-            count: 4,
+            count: n,
             ..Rays::default()
         };
-        let xs = L::from(pts.map(|p| p.0));
-        let ys = L::from(pts.map(|p| p.1));
+        let at = |k: usize| pts[k.min(n - 1)];
+        let xs = L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| at(k).0));
+        let ys = L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| at(k).1));
         let dir = self.ctx.view.dir_lanes(xs, ys);
         for (c, d) in [dir.x, dir.y, dir.z].into_iter().enumerate() {
-            rays.dir[c][..4].copy_from_slice(d.lanes().as_ref());
+            rays.dir[c][..L::N].copy_from_slice(d.lanes().as_ref());
         }
-        rays.t[..4].copy_from_slice(span.start(dir).lanes().as_ref());
+        rays.t[..L::N].copy_from_slice(span.start(dir).lanes().as_ref());
         self.trace_lanes::<L>(&mut rays, span);
         let steps = L::load(&rays.steps).trunc_lanes();
-        self.stats.steps += steps.as_ref().iter().map(|&s| s as u64).sum::<u64>();
+        self.stats.steps += steps.as_ref()[..n].iter().map(|&s| s as u64).sum::<u64>();
         let (normal, color, emissive) = self.surfaces::<L>(&rays);
         let rwho = L::load(&rays.rwho);
         let nrm = V3::new(
@@ -484,8 +496,9 @@ impl Marcher<'_, '_> {
         let shader = self.ctx.shader;
         let c = shader.fogged_lanes(shader.lit_lanes(color, emissive, nrm, light), rt);
         let (r, g, b) = (c.x.lanes(), c.y.lanes(), c.z.lanes());
+        let (r, g, b) = (r.as_ref(), g.as_ref(), b.as_ref());
         std::array::from_fn(|k| {
-            if rays.found >> k & 1 != 0 {
+            if k < L::N && rays.found >> k & 1 != 0 {
                 Vec3::new(r[k], g[k], b[k])
             } else {
                 shader.sky_linear

@@ -10,11 +10,15 @@
 //! that much too wide: mixing it in kept the turned seed solid at 37.4 dB from a 4x4-supersampled
 //! image). Every
 //! other pixel keeps its one sample, so the image gets closer to a supersampled one without
-//! blurring what has no edge.
+//! blurring what has no edge. Four edge pixels' rays go together as one sixteen-lane packet: on the
+//! turned seed solid (1280x720) that took anti-aliasing from 326.66M to 287.14M instructions per
+//! frame (70.02M without it; x86-64-v3, where sixteen lanes are two registers) and from 32.0 to
+//! 20–28 ms a frame (8.0 ms without; 2 threads, native build), at 45.04 dB from a 4x4-supersampled
+//! image (45.06 dB before).
 
 use super::cone::Quad;
 
-use super::{Candidates, FrameCtx, GBuffer, Marcher};
+use super::{Candidates, FrameCtx, GBuffer, Marcher, MAX_LANES};
 use crate::primitive::V3;
 use crate::render::shade::pack;
 use crate::render::TileStats;
@@ -101,20 +105,42 @@ impl FrameCtx<'_> {
         let group = m.lists.start(&candidates);
         let span = m.lists.narrow(ctx, &group, &quad, true);
         m.prepare_light(&quad, &span);
+        // Edge pixels four at a time: their sixteen rays as one packet.
+        const BATCH: usize = MAX_LANES / SUBSAMPLES;
+        let mut batch = [(0u32, 0u32); BATCH];
+        let mut n = 0;
+        let flush = |m: &mut Marcher, batch: &[(u32, u32)], rgba: &mut [u8]| {
+            let pts: Vec<(f32, f32)> = batch
+                .iter()
+                .flat_map(|&(x, y)| {
+                    OFFSETS.map(|(dx, dy)| (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy))
+                })
+                .collect();
+            let colours = m.sample_points(&pts, &span);
+            for (j, &(x, y)) in batch.iter().enumerate() {
+                let sum: Vec3 = colours[j * SUBSAMPLES..(j + 1) * SUBSAMPLES].iter().sum();
+                let c = sum / SUBSAMPLES as f32;
+                let c = self.shader.display_lanes(V3::new(c.x, c.y, c.z));
+                let o = 4 * ((y - y0) as usize * width as usize + x as usize);
+                rgba[o..o + 4].copy_from_slice(&pack(Vec3::new(c.x, c.y, c.z)).to_le_bytes());
+            }
+            m.stats.traced += (batch.len() * SUBSAMPLES) as u64;
+        };
         for y in y0..y0 + h {
             for x in x0..x0 + w {
                 if !edge(x, y) {
                     continue;
                 }
-                let o = 4 * ((y - y0) as usize * width as usize + x as usize);
-                let px = &mut rgba[o..o + 4];
-                let pts = OFFSETS.map(|(dx, dy)| (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy));
-                let sum = m.sample_points(&pts, &span).into_iter().sum::<Vec3>();
-                let c = sum / SUBSAMPLES as f32;
-                let c = self.shader.display_lanes(V3::new(c.x, c.y, c.z));
-                px.copy_from_slice(&pack(Vec3::new(c.x, c.y, c.z)).to_le_bytes());
-                m.stats.traced += SUBSAMPLES as u64;
+                batch[n] = (x, y);
+                n += 1;
+                if n == BATCH {
+                    flush(&mut m, &batch, rgba);
+                    n = 0;
+                }
             }
+        }
+        if n > 0 {
+            flush(&mut m, &batch[..n], rgba);
         }
         m.stats
     }
