@@ -349,18 +349,12 @@ impl Marcher<'_, '_> {
         }
     }
 
-    /// March a quad from its span, then split it (or interpolate it, for `cone-lerp`).
-    pub(super) fn quad(&mut self, quad: Quad, mut span: Span) {
-        if span.list.is_empty() || span.t > span.t_far {
-            self.fill_miss(&quad, span.steps, span.list.len());
-            return;
-        }
-        if quad.w <= 2 && quad.h <= 2 {
-            // Up to four pixels: a packet traces each ray with its own step for the price of one
-            // quad step, so it is never slower than marching the quad first.
-            self.quad_pixels(&quad, &span);
-            return;
-        }
+    /// March the cone of `quad` along from `span` until it can step no farther: `span` then starts
+    /// there (its distance, steps, empty ball and whether the axis grazes a surface updated), and
+    /// the field at the last sample is returned; `None` where the cone passed `t_far` first (its
+    /// rays all miss).
+    #[inline(always)]
+    pub(super) fn march(&mut self, quad: &Quad, span: &mut Span) -> Option<f32> {
         let q = self.ctx.quality;
         // Pixel rays hit where the field drops below eps(t) <= t·pixel·eps_scale + eps_min, so the
         // quad keeps that inflated surface out of its cone too: same hits as per-pixel tracing.
@@ -375,8 +369,8 @@ impl Marcher<'_, '_> {
         loop {
             if span.t > span.t_far {
                 self.stats.steps += steps as u64;
-                self.fill_miss(&quad, span.steps + steps, span.list.len());
-                return;
+                span.steps += steps;
+                return None;
             }
             self.lists.drop_passed(&mut span.list, span.t);
             // The cone's radius plus the hit epsilon, now and per unit along the axis: the quad's
@@ -403,6 +397,27 @@ impl Marcher<'_, '_> {
         // The ball around the last sample holds no point within the hit epsilon of a surface (the
         // field is Lipschitz-1, and no point in it is farther than `t + d`).
         span.ball = (quad.dir * span.t, d - self.eps(span.t + 2.0 * d));
+        Some(d)
+    }
+
+    /// March a quad from its span, then split it (or interpolate it, for `cone-lerp`).
+    pub(super) fn quad(&mut self, quad: Quad, mut span: Span) {
+        if span.list.is_empty() || span.t > span.t_far {
+            self.fill_miss(&quad, span.steps, span.list.len());
+            return;
+        }
+        if quad.w <= 2 && quad.h <= 2 {
+            // Up to four pixels: a packet traces each ray with its own step for the price of one
+            // quad step, so it is never slower than marching the quad first.
+            self.quad_pixels(&quad, &span);
+            return;
+        }
+        let q = self.ctx.quality;
+        let s_hit = hit_slope(quad.s, self.ctx.view.pixel_size, q.eps_scale);
+        let Some(d) = self.march(&quad, &mut span) else {
+            self.fill_miss(&quad, span.steps, span.list.len());
+            return;
+        };
         // A patch whose corners and centre were all traced (by the parent's packet) was already
         // tested before this march, by the parent: the result would be the same.
         // A patch of up to sixteen pixels beside a silhouette is not tested: its pixels are one

@@ -10,13 +10,15 @@
 //! that much too wide: mixing it in kept the turned seed solid at 37.4 dB from a 4x4-supersampled
 //! image). Every
 //! other pixel keeps its one sample, so the image gets closer to a supersampled one without
-//! blurring what has no edge. Four edge pixels' rays go together as one sixteen-lane packet: on the
-//! turned seed solid (1280x720) that took anti-aliasing from 326.66M to 287.14M instructions per
-//! frame (70.02M without it; x86-64-v3, where sixteen lanes are two registers) and from 32.0 to
-//! 20–28 ms a frame (8.0 ms without; 2 threads, native build), at 45.04 dB from a 4x4-supersampled
-//! image (45.06 dB before).
+//! blurring what has no edge. Four edge pixels' rays go together as one sixteen-lane packet, and
+//! each block of 8x8 pixels with edges first marches its own cone, from whose stop its rays start.
+//! On the turned seed solid (1280x720) the packets took anti-aliasing from 326.66M to 287.14M
+//! instructions per frame (70.02M without it; x86-64-v3, where sixteen lanes are two registers)
+//! and from 32.0 to 20–28 ms a frame (8.0 ms without; 2 threads, native build) at 45.04 dB from a
+//! 4x4-supersampled image (45.06 before); the blocks' cones then 1.385 → 1.175 evaluations and
+//! 0.818 → 0.602 steps per pixel, 287.14M → 281.24M instructions, 45.14 dB.
 
-use super::cone::Quad;
+use super::cone::{Quad, Span};
 
 use super::{Candidates, FrameCtx, GBuffer, Marcher, MAX_LANES};
 use crate::primitive::V3;
@@ -32,6 +34,10 @@ pub const SUBSAMPLES: usize = 4;
 
 /// The extra rays' hit epsilon, as a fraction of a pixel ray's.
 const SUBSAMPLE_EPS: f32 = 0.5;
+
+/// Edge pixels are resampled block by block, each block of at most this many pixels a side marching
+/// its own cone first.
+const BLOCK: u32 = 8;
 
 /// The rotated grid's offsets from the pixel centre.
 const OFFSETS: [(f32, f32); SUBSAMPLES] = [
@@ -105,18 +111,17 @@ impl FrameCtx<'_> {
         let group = m.lists.start(&candidates);
         let span = m.lists.narrow(ctx, &group, &quad, true);
         m.prepare_light(&quad, &span);
-        // Edge pixels four at a time: their sixteen rays as one packet.
+        // Edge pixels four at a time: their sixteen rays as one packet, from the span of the
+        // block of the tile they lie in.
         const BATCH: usize = MAX_LANES / SUBSAMPLES;
-        let mut batch = [(0u32, 0u32); BATCH];
-        let mut n = 0;
-        let flush = |m: &mut Marcher, batch: &[(u32, u32)], rgba: &mut [u8]| {
+        let flush = |m: &mut Marcher, batch: &[(u32, u32)], rgba: &mut [u8], span: &Span| {
             let pts: Vec<(f32, f32)> = batch
                 .iter()
                 .flat_map(|&(x, y)| {
                     OFFSETS.map(|(dx, dy)| (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy))
                 })
                 .collect();
-            let colours = m.sample_points(&pts, &span);
+            let colours = m.sample_points(&pts, span);
             for (j, &(x, y)) in batch.iter().enumerate() {
                 let sum: Vec3 = colours[j * SUBSAMPLES..(j + 1) * SUBSAMPLES].iter().sum();
                 let c = sum / SUBSAMPLES as f32;
@@ -126,21 +131,36 @@ impl FrameCtx<'_> {
             }
             m.stats.traced += (batch.len() * SUBSAMPLES) as u64;
         };
-        for y in y0..y0 + h {
-            for x in x0..x0 + w {
-                if !edge(x, y) {
+        let mut edges = Vec::with_capacity((BLOCK * BLOCK) as usize);
+        for by in (y0..y0 + h).step_by(BLOCK as usize) {
+            for bx in (x0..x0 + w).step_by(BLOCK as usize) {
+                let (bw, bh) = (BLOCK.min(x0 + w - bx), BLOCK.min(y0 + h - by));
+                edges.clear();
+                edges.extend(
+                    (by..by + bh)
+                        .flat_map(|y| (bx..bx + bw).map(move |x| (x, y)))
+                        .filter(|&(x, y)| edge(x, y)),
+                );
+                if edges.is_empty() {
                     continue;
                 }
-                batch[n] = (x, y);
-                n += 1;
-                if n == BATCH {
-                    flush(&mut m, &batch, rgba);
-                    n = 0;
+                // The block's cone, a pixel wider on every side (as the tile's), narrowed and
+                // marched: its rays start where it stops rather than where the tile's did (edge
+                // rays graze the silhouettes they sample, and from the tile's start spent most
+                // of their steps getting there).
+                let (qx, qy) = (bx.saturating_sub(1), by.saturating_sub(1));
+                let (qw, qh) = (bw + 2 + (bx - qx) - 1, bh + 2 + (by - qy) - 1);
+                let block = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
+                let start = m.lists.arena.len();
+                let mut bspan = m.lists.narrow(ctx, &span, &block, true);
+                let missed = m.march(&block, &mut bspan).is_none();
+                let from = if missed { &span } else { &bspan };
+                for batch in edges.chunks(BATCH) {
+                    flush(&mut m, batch, rgba, from);
                 }
+                m.lists.arena.truncate(start);
+                m.lists.exits.truncate(start);
             }
-        }
-        if n > 0 {
-            flush(&mut m, &batch[..n], rgba);
         }
         m.stats
     }
