@@ -317,10 +317,9 @@ impl Marcher<'_, '_> {
         self.fill_patch(quad, span, &c, centre, None);
         if !lit_alike {
             let l = &self.gb.light;
-            let mut five = c.at.map(|i| l[i]).to_vec();
-            if let Some((x, y)) = centre {
-                five.push(l[self.gb.index(x - self.x0, y - self.y0)]);
-            }
+            let centre_light = centre.map(|(x, y)| l[self.gb.index(x - self.x0, y - self.y0)]);
+            let [a, b, c2, d] = c.at.map(|i| l[i]);
+            let five = [a, b, c2, d, centre_light.unwrap_or(a)];
             self.relight_patch(quad, &c, centre, occlusion_agrees(&five));
         }
         true
@@ -347,6 +346,8 @@ impl Marcher<'_, '_> {
         let normals = c.at.map(|i| self.gb.normal[i]);
         let aos = c.at.map(|i| self.gb.light[i].1);
         let m = self.ctx.field.objects[c.who as usize].material;
+        // (A glowing face is never shadowed, so its corners' lights always agree.)
+        debug_assert!(m.emissive <= 0.0, "a glowing patch is not relit");
         let traced = |x: u32, y: u32| c.corners.contains(&(x, y)) || centre == Some((x, y));
         let mut batch = [[0.0f32; MAX_LANES]; 8];
         let mut at = [0usize; MAX_LANES];
@@ -394,18 +395,13 @@ impl Marcher<'_, '_> {
     ) {
         let k = f32x16::splat;
         let col = |i: usize| f32x16::load(&batch[i]);
-        let (p, nrm, t) = (
-            V3::new(col(0), col(1), col(2)),
-            V3::new(col(3), col(4), col(5)),
-            col(6),
-        );
-        let lit = f32x16::load(&IOTA).cmp_lt(k(count as f32)) & k(m.emissive).cmp_le(k(0.0));
         let want = light::Want {
             shadows: true,
             ao: !blend_ao,
         };
-        let (shadow, ao) = self.light_some(p, nrm, t, lit, want);
+        let (shadow, ao) = self.light_columns(batch, count, want);
         let light = (shadow, if blend_ao { col(7) } else { ao });
+        let (nrm, t) = (V3::new(col(3), col(4), col(5)), col(6));
         let color = V3::new(k(m.color.x), k(m.color.y), k(m.color.z));
         let shaded = self
             .ctx
@@ -494,7 +490,11 @@ impl Marcher<'_, '_> {
         // The plane of the corners: `p · n = d`.
         let (n, d) = (c.n, c.p0.dot(c.n));
         let view = self.ctx.view;
-        let mut batch = [[0.0f32; MAX_LANES]; 4];
+        // Point, normal and distance columns (the normal the face's in every lane).
+        let mut batch = [[0.0f32; MAX_LANES]; 8];
+        for (col, v) in [n.x, n.y, n.z].into_iter().enumerate() {
+            batch[3 + col] = [v; MAX_LANES];
+        }
         let mut count = 0;
         let grid = (0..=h)
             .step_by(step)
@@ -507,11 +507,11 @@ impl Marcher<'_, '_> {
                 return false;
             }
             let j = k % MAX_LANES;
-            (batch[0][j], batch[1][j], batch[2][j], batch[3][j]) =
+            (batch[0][j], batch[1][j], batch[2][j], batch[6][j]) =
                 (dir.x * t, dir.y * t, dir.z * t, t);
             count = j + 1;
             if count == MAX_LANES {
-                self.light_batch(&batch, count, n, &mut lights);
+                self.light_batch(&batch, count, &mut lights);
                 count = 0;
                 if !lights_agree(&lights) {
                     return false;
@@ -519,35 +519,40 @@ impl Marcher<'_, '_> {
             }
         }
         if count > 0 {
-            self.light_batch(&batch, count, n, &mut lights);
+            self.light_batch(&batch, count, &mut lights);
         }
         lights_agree(&lights)
     }
 
-    /// Light the first `count` points of `batch` (x, y, z, t columns), all of normal `n`, on
-    /// sixteen lanes, appending their `(shadow, ao)` to `out`.
+    /// Light the first `count` points of `batch` ([`Marcher::light_columns`]), appending their
+    /// `(shadow, ao)` to `out`.
     fn light_batch(
         &mut self,
-        batch: &[[f32; MAX_LANES]; 4],
+        batch: &[[f32; MAX_LANES]; 8],
         count: usize,
-        n: Vec3,
         out: &mut Vec<(f32, f32)>,
     ) {
-        let k = f32x16::splat;
-        let p = V3::new(
-            f32x16::load(&batch[0]),
-            f32x16::load(&batch[1]),
-            f32x16::load(&batch[2]),
-        );
-        let lit = f32x16::load(&IOTA).cmp_lt(k(count as f32));
-        let (s, a) = self.light_lanes(
-            p,
-            V3::new(k(n.x), k(n.y), k(n.z)),
-            f32x16::load(&batch[3]),
-            lit,
-        );
+        let (s, a) = self.light_columns(batch, count, light::Want::BOTH);
         let (s, a) = (s.lanes(), a.lanes());
         out.extend((0..count).map(|j| (s.as_ref()[j], a.as_ref()[j])));
+    }
+
+    /// The `(shadow, ao)` of the first `count` points of `batch` (columns: point x, y, z, normal
+    /// x, y, z, distance, and one more the caller's own) on sixteen lanes, lit as traced pixels
+    /// are (the effects of `want`); the other lanes are not lit.
+    fn light_columns(
+        &mut self,
+        batch: &[[f32; MAX_LANES]; 8],
+        count: usize,
+        want: light::Want,
+    ) -> (f32x16, f32x16) {
+        let col = |i: usize| f32x16::load(&batch[i]);
+        let (p, n) = (
+            V3::new(col(0), col(1), col(2)),
+            V3::new(col(3), col(4), col(5)),
+        );
+        let lit = f32x16::load(&IOTA).cmp_lt(f32x16::splat(count as f32));
+        self.light_some(p, n, col(6), lit, want)
     }
 
     /// Interpolate `quad` from its tested corners `c` (and its traced `centre`, which keeps its

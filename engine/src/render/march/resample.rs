@@ -47,6 +47,13 @@ const OFFSETS: [(f32, f32); SUBSAMPLES] = [
     (-0.375, -0.125),
 ];
 
+/// The pixels `x0..x0+w, y0..y0+h` grown by one on every side (within the image's top-left edge):
+/// the extra rays reach half a pixel beyond their pixels.
+fn widened(x0: u32, y0: u32, w: u32, h: u32) -> (u32, u32, u32, u32) {
+    let (qx, qy) = (x0.saturating_sub(1), y0.saturating_sub(1));
+    (qx, qy, w + 1 + (x0 - qx), h + 1 + (y0 - qy))
+}
+
 /// Mark the edge pixels of the rows `y0..y0 + rows` (of an image `w` pixels wide and `h` high,
 /// RGBA8 `rgba`) in `out` (one flag per pixel of those rows).
 pub fn edges(rgba: &[u8], (w, h): (u32, u32), y0: u32, out: &mut [bool]) {
@@ -95,8 +102,7 @@ impl FrameCtx<'_> {
         };
         let ctx = &sub;
         // The tile's cone, a pixel wider on every side (the extra rays reach half a pixel out).
-        let (qx, qy) = (x0.saturating_sub(1), y0.saturating_sub(1));
-        let (qw, qh) = (w + 2 + (x0 - qx) - 1, h + 2 + (y0 - qy) - 1);
+        let (qx, qy, qw, qh) = widened(x0, y0, w, h);
         let candidates = ctx.candidates((qx, qy, qw, qh), region);
         let mut m = Marcher {
             ctx,
@@ -115,13 +121,13 @@ impl FrameCtx<'_> {
         // block of the tile they lie in.
         const BATCH: usize = MAX_LANES / SUBSAMPLES;
         let flush = |m: &mut Marcher, batch: &[(u32, u32)], rgba: &mut [u8], span: &Span| {
-            let pts: Vec<(f32, f32)> = batch
-                .iter()
-                .flat_map(|&(x, y)| {
-                    OFFSETS.map(|(dx, dy)| (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy))
-                })
-                .collect();
-            let colours = m.sample_points(&pts, span);
+            let mut pts = [(0.0, 0.0); MAX_LANES];
+            for (j, &(x, y)) in batch.iter().enumerate() {
+                for (k, (dx, dy)) in OFFSETS.into_iter().enumerate() {
+                    pts[j * SUBSAMPLES + k] = (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy);
+                }
+            }
+            let colours = m.sample_points(&pts[..batch.len() * SUBSAMPLES], span);
             for (j, &(x, y)) in batch.iter().enumerate() {
                 let sum: Vec3 = colours[j * SUBSAMPLES..(j + 1) * SUBSAMPLES].iter().sum();
                 let c = sum / SUBSAMPLES as f32;
@@ -148,8 +154,7 @@ impl FrameCtx<'_> {
                 // marched: its rays start where it stops rather than where the tile's did (edge
                 // rays graze the silhouettes they sample, and from the tile's start spent most
                 // of their steps getting there).
-                let (qx, qy) = (bx.saturating_sub(1), by.saturating_sub(1));
-                let (qw, qh) = (bw + 2 + (bx - qx) - 1, bh + 2 + (by - qy) - 1);
+                let (qx, qy, qw, qh) = widened(bx, by, bw, bh);
                 let block = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
                 let start = m.lists.arena.len();
                 let mut bspan = m.lists.narrow(ctx, &span, &block, true);
