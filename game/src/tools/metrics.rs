@@ -205,11 +205,13 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
             .total_cmp(&points[j].0)
             .then(points[j].1.total_cmp(&points[i].1))
     });
-    let mut front = Vec::new();
+    let mut front: Vec<usize> = Vec::new();
     let mut best = f64::NEG_INFINITY;
     for i in order {
-        if points[i].1 > best {
-            best = points[i].1;
+        // (A point equal to the last one on the front is on it too: neither beats the other.)
+        let tie = front.last().is_some_and(|&j| points[j] == points[i]);
+        if points[i].1 > best || tie {
+            best = best.max(points[i].1);
             front.push(i);
         }
     }
@@ -316,9 +318,9 @@ mod tests {
             (20.0, 35.0), // 4: dominated by 3 (same cost, worse)
             (f64::NAN, 50.0),
             (30.0, f64::INFINITY), // 6: front (identical to the reference)
-            (10.0, 30.0),          // 7: duplicate of 0, not strictly better
+            (10.0, 30.0),          // 7: the same point as 0: on the front with it
         ];
-        assert_eq!(pareto_front(&pts), vec![1, 0, 3, 6]);
+        assert_eq!(pareto_front(&pts), vec![1, 0, 7, 3, 6]);
         assert!(pareto_front(&[]).is_empty());
     }
 
