@@ -371,6 +371,21 @@ fn over_deep_blends_name_the_limit_and_the_nary_form() {
     assert!(e.message.contains("at most 200"), "{e}");
     assert!(e.message.contains("smooth_union_all"), "{e}");
     assert_eq!(engine::tape::MAX_DEPTH, 200);
+    // Chains of differences and intersections are one level each but a node deeper per link:
+    // they stop at the tree's depth limit, whose error names it and the form to write.
+    for (src, limit, form) in [
+        ("let s = box(100, 1, 1);\nfor i in 0..600 {\n    s = s - sphere(0.3).at(i * 0.3 - 90.0, 0, 0);\n}\nadd(s);", "at most 500", "s - union_all(cuts)"),
+        ("let s = box(100, 1, 1);\nfor i in 0..600 {\n    s = s & sphere(200).at(i * 0.01, 0, 0);\n}\nadd(s);", "at most 500", "intersect_all"),
+        ("let s = sphere(1);\nfor i in 0..600 {\n    s = s.rotate_z(1);\n}\nadd(s);", "at most 500", "one transform"),
+    ] {
+        let e = load(src).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(e.message.contains(limit) && e.message.contains(form), "{e}");
+    }
+    assert_eq!(engine::script::MAX_SHAPE_DEPTH, 500);
+    // The forms the errors suggest load.
+    load("let cuts = [];\nfor i in 0..600 { cuts.push(sphere(0.3).at(i * 0.3 - 90.0, 0, 0)); }\nadd(box(100, 1, 1) - union_all(cuts));").unwrap();
+    load("let s = [box(100, 1, 1)];\nfor i in 0..600 { s.push(sphere(200).at(i * 0.01, 0, 0)); }\nadd(intersect_all(s));").unwrap();
 }
 
 /// The cave of 400 balls blended in a loop with `smooth_union_all` loads, is one object that
@@ -519,6 +534,14 @@ fn heightfield_images_come_from_the_level_folder_only() {
         (
             "add(heightfield(#{ half: [8, 6], hieght: 3, seed: 1 }));",
             "unknown key",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3, image: \"hills.png\", samples: 9 }));",
+            "samples is for noise",
+        ),
+        (
+            "add(heightfield(#{ half: [8, 6], height: 3, image: \"hills.png\", scale: 2 }));",
+            "scale is for noise",
         ),
     ] {
         let e = level(src).unwrap_err();

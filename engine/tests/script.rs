@@ -79,6 +79,86 @@ fn wrong_argument_count_shows_usage() {
     assert!(e.message.contains("use box(hx, hy, hz)"), "{e}");
 }
 
+/// The shape operators and profiles tell how they are called when called wrongly.
+#[test]
+fn wrong_argument_count_of_an_operator_shows_usage() {
+    for (src, call, usage) in [
+        (
+            "add(sphere(1).twist(1, 2));",
+            "twist(Shape, int, int)",
+            "use shape.twist(deg_per_unit)",
+        ),
+        (
+            "add(smooth_union_all([sphere(1)]));",
+            "smooth_union_all(array)",
+            "use smooth_union_all([shapes], k)",
+        ),
+        (
+            "add(circle(1).extrude());",
+            "extrude(Profile)",
+            "use profile.extrude(h)",
+        ),
+        (
+            "add(sphere(1).displace_noise(1, 2));",
+            "displace_noise(Shape, int, int)",
+            "use shape.displace_noise(amplitude, scale, seed)",
+        ),
+    ] {
+        let e = err(src);
+        assert!(e.message.contains(call), "{src}: {e}");
+        assert!(e.message.contains(usage), "{src}: {e}");
+    }
+}
+
+/// The limits table of `levels/README.md` states the values the code enforces: every default
+/// of [`Limits`] and both nesting limits, each row naming its constant.
+#[test]
+fn readme_limits_table_matches_the_code() {
+    let readme = std::fs::read_to_string(level("README.md")).unwrap();
+    let rows: Vec<(String, f64)> = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("| limit | default |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let name = cells[1]
+                .split('`')
+                .nth(1)
+                .unwrap_or_else(|| panic!("no name in {l}"));
+            let digits: String = cells[2].chars().filter(|c| c.is_ascii_digit()).collect();
+            (
+                name.to_string(),
+                digits.parse().unwrap_or_else(|_| panic!("no value in {l}")),
+            )
+        })
+        .collect();
+    let d = Limits::default();
+    let want: Vec<(&str, f64)> = vec![
+        ("max_operations", d.max_operations as f64),
+        ("max_seconds", d.max_seconds as f64),
+        ("max_call_depth", d.max_call_depth as f64),
+        ("max_string", d.max_string as f64),
+        ("max_array", d.max_array as f64),
+        ("max_nodes", d.max_nodes as f64),
+        ("max_objects", d.max_objects as f64),
+        ("engine::tape::MAX_DEPTH", tape::MAX_DEPTH as f64),
+        (
+            "engine::script::MAX_SHAPE_DEPTH",
+            engine::script::MAX_SHAPE_DEPTH as f64,
+        ),
+    ];
+    assert_eq!(rows.len(), want.len(), "{rows:?}");
+    for (name, value) in want {
+        let row = rows.iter().find(|r| r.0 == name);
+        assert_eq!(
+            row.map(|r| r.1),
+            Some(value),
+            "README limit {name}: {rows:?}"
+        );
+    }
+}
+
 #[test]
 fn wrong_argument_type_names_the_argument() {
     let e = err("let s = sphere(1);\nadd(box(\"a\", 1, 1));");

@@ -142,6 +142,8 @@ const USAGE: &[&str] = &[
     "smooth_intersect(a, b, k)",
     "smooth_subtract(a, b, k)",
     "union_all([shapes])",
+    "smooth_union_all([shapes], k)",
+    "intersect_all([shapes])",
     "shape.at(x, y, z)",
     "shape.translate(x, y, z)",
     "shape.rotate(ax, ay, az, degrees)",
@@ -152,6 +154,22 @@ const USAGE: &[&str] = &[
     "shape.scale_xyz(kx, ky, kz)",
     "shape.repeat(sx, sy, sz, nx, ny, nz)",
     "shape.mirror(x, y, z)",
+    "shape.offset(r)",
+    "shape.round(r)",
+    "shape.shell(thickness)",
+    "shape.elongate(hx, hy, hz)",
+    "shape.repeat_polar(n)",
+    "shape.twist(deg_per_unit)",
+    "shape.bend(deg_per_unit)",
+    "shape.displace_noise(amplitude, scale, seed)",
+    "circle(r)",
+    "rect(hx, hy)",
+    "round_rect(hx, hy, r)",
+    "polygon([[x, y], [x, y], ...])",
+    "arc(radius, thickness, aperture_deg)",
+    "profile.extrude(h)",
+    "profile.revolve(offset)",
+    "heightfield(#{ half: [hx, hy], height: h, seed: n })",
     "shape.color(r, g, b)",
     "shape.glow(r, g, b)",
     "shape.color_hex(\"#rrggbb\")",
@@ -170,7 +188,10 @@ const USAGE: &[&str] = &[
 /// The usage line of the level function `name`, if it is one.
 fn usage(name: &str) -> Option<&'static str> {
     USAGE.iter().copied().find(|u| {
-        let call = u.strip_prefix("shape.").unwrap_or(u);
+        let call = u
+            .strip_prefix("shape.")
+            .or_else(|| u.strip_prefix("profile."))
+            .unwrap_or(u);
         call.split('(').next() == Some(name)
     })
 }

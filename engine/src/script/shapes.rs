@@ -27,6 +27,30 @@ pub struct ScriptShape {
     pub levels: usize,
 }
 
+/// What to write instead of the chain that made `node` too deep: the n-ary form of its
+/// operator (one level and two nodes deep however many shapes it holds).
+fn too_deep_hint(node: &Node) -> &'static str {
+    match node {
+        Node::Subtract(..) | Node::SmoothSubtract(..) => {
+            "to cut many shapes away, subtract them all at once: s - union_all(cuts) (or smooth_subtract(s, union_all(cuts), k)), one level however many they are"
+        }
+        Node::Intersect(..) | Node::SmoothIntersect(..) => {
+            "to intersect many shapes use intersect_all, one level however many they are"
+        }
+        Node::Translate(..)
+        | Node::Rotate(..)
+        | Node::Scale(..)
+        | Node::ScaleXyz(..)
+        | Node::Mirror(..)
+        | Node::Material(..) => {
+            "each transform is a node: apply one transform in place of a chain of them"
+        }
+        _ => {
+            "to combine many shapes use union_all, smooth_union_all or intersect_all, one level however many they hold (and cut many away at once with s - union_all(cuts))"
+        }
+    }
+}
+
 /// Builds [`ScriptShape`]s, enforcing the size limits.
 #[derive(Clone, Copy, Debug)]
 pub struct Rules {
@@ -52,13 +76,15 @@ impl Rules {
         }
         if depth > MAX_SHAPE_DEPTH {
             return fail(format!(
-                "{func}: shape is nested too deeply ({depth} nodes from its root to a leaf; at most {MAX_SHAPE_DEPTH})"
+                "{func}: shape is nested too deeply ({depth} nodes from its root to a leaf; at most {MAX_SHAPE_DEPTH}); {}",
+                too_deep_hint(shape.node())
             ));
         }
         if levels > tape::MAX_DEPTH {
             return fail(format!(
-                "{func}: shape is nested too deeply ({levels} levels of operators; the evaluator takes at most {}); to combine many shapes use union_all, smooth_union_all or intersect_all, one level however many they hold",
-                tape::MAX_DEPTH
+                "{func}: shape is nested too deeply ({levels} levels of operators; the evaluator takes at most {}); {}",
+                tape::MAX_DEPTH,
+                too_deep_hint(shape.node())
             ));
         }
         Ok(ScriptShape {

@@ -62,6 +62,14 @@ fn build(m: &Dynamic, dir: &Path) -> RResult<Arc<Heightfield>> {
     let made = match (m.get("image"), m.get("seed")) {
         (Some(_), Some(_)) => return fail("heightfield: give either image or seed, not both"),
         (Some(file), None) => {
+            if let Some(key) = ["scale", "samples"]
+                .into_iter()
+                .find(|k| m.contains_key(*k))
+            {
+                return fail(format!(
+                    "heightfield: {key} is for noise (with seed); an image gives its own samples"
+                ));
+            }
             let name = args::string(file, "heightfield", "image")?;
             let (nx, ny, h) = image(&name, dir, height)?;
             Heightfield::new(nx, ny, h, half, depth)
