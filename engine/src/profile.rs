@@ -4,7 +4,10 @@
 //! Each profile's distance is exact in its plane (circle, rounded rectangle, polygon, arc), and
 //! both sweeps keep an exact profile exact: extrusion is the 2D distance and the height joined as
 //! a box joins its axes, revolution is the 2D distance at (distance from the axis − offset,
-//! height). Written once over a [`Lane`], like the 3D primitives in [`crate::primitive`], so
+//! height). A revolved profile that reaches across the axis (`x < −offset`) loses that part, whose
+//! distance still counts: a bound there (the 2D distance is to more than the solid holds, never
+//! farther), exact again when the profile is mirror-symmetric about the axis (the lost part is
+//! never the nearer). Written once over a [`Lane`], like the 3D primitives in [`crate::primitive`], so
 //! every SIMD lane equals the `f32` value bit for bit, and the same code on
 //! [`crate::dual::Dual`] lanes gives the gradient.
 

@@ -196,6 +196,14 @@ proptest! {
             for i in 0..4 {
                 prop_assert_eq!(got4[i].to_bits(), want[i], "{} lane {} of 4", name, i);
             }
+            let got8 = t.eval_lanes(V3::new(
+                f32x8::new(xs[..8].try_into().unwrap()),
+                f32x8::new(ys[..8].try_into().unwrap()),
+                f32x8::new(zs[..8].try_into().unwrap()),
+            )).to_array();
+            for i in 0..8 {
+                prop_assert_eq!(got8[i].to_bits(), want[i], "{} lane {} of 8", name, i);
+            }
             let p8 = V3::new(
                 f32x8::new(xs[..8].try_into().unwrap()),
                 f32x8::new(ys[..8].try_into().unwrap()),
@@ -295,6 +303,161 @@ proptest! {
         }
     }
 
+    /// Exact where the table says exact, the other profiles and sweeps: an extruded rounded
+    /// rectangle (against its `f64` formula), an extruded polygon and a revolved arc (against
+    /// brute force over their outlines), a polar repetition whose shape reaches out of its sector
+    /// (every copy, outside them), and flat ground.
+    #[test]
+    fn exact_profiles_polar_and_flat_ground_are_exact(p in prop::array::uniform3(-4.0f32..4.0)) {
+        let q = v(p).as_dvec3();
+        let close = |got: f32, want: f64, what: &str| -> Result<(), TestCaseError> {
+            prop_assert!((got as f64 - want).abs() < 2e-5 * (1.0 + want.abs()), "{what} at {q}: {got} vs {want}");
+            Ok(())
+        };
+        let extrude = |d2: f64, h: f64| {
+            let w = (d2, q.z.abs() - h);
+            w.0.max(w.1).min(0.0) + w.0.max(0.0).hypot(w.1.max(0.0))
+        };
+        // Rounded rectangle 1 x 0.6, corners 0.3, 0.4 either side of z = 0.
+        let (hx, hy, r) = (1.0f64, 0.6f64, 0.3f64);
+        let (dx, dy) = (q.x.abs() - (hx - r), q.y.abs() - (hy - r));
+        let rr = dx.max(0.0).hypot(dy.max(0.0)) + dx.max(dy).min(0.0) - r;
+        let t = tape(&Shape::sweep(Profile::Rect { half: Vec2::new(1.0, 0.6), r: 0.3 }, Sweep::Extrude(0.4)).unwrap());
+        close(t.eval(q.as_vec3()), extrude(rr, 0.4), "extruded round rect")?;
+        // An L-shaped polygon: the nearest edge by brute force, inside by crossings.
+        let pts = [(-1.0, -1.0), (1.5, -1.0), (1.5, 0.2), (0.0, 0.2), (0.0, 1.5), (-1.0, 1.5)];
+        let mut best = f64::INFINITY;
+        let mut inside = false;
+        for i in 0..pts.len() {
+            let (a, b) = (glam::DVec2::from(pts[i]), glam::DVec2::from(pts[(i + 1) % pts.len()]));
+            let e = b - a;
+            let u = ((q.truncate() - a).dot(e) / e.dot(e)).clamp(0.0, 1.0);
+            best = best.min((q.truncate() - (a + e * u)).length());
+            if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * e.x {
+                inside = !inside;
+            }
+        }
+        let poly = if inside { -best } else { best };
+        let t = tape(&Shape::sweep(Profile::Polygon(pts.iter().map(|&(x, y)| Vec2::new(x as f32, y as f32)).collect()), Sweep::Extrude(0.8)).unwrap());
+        close(t.eval(q.as_vec3()), extrude(poly, 0.8), "extruded polygon")?;
+        // An arc of radius 1, 0.3 thick, 115 degrees either side of +Y, revolved at offsets that
+        // keep it off the axis (2: exact) and that take part of it across (0.5: a bound, below
+        // the distance to the circles its centre line sweeps, those on the solid's side).
+        let arc = Profile::Arc { radius: 1.0, thickness: 0.15, aperture: 2.0 };
+        let rho = q.truncate().length();
+        for (o, exact) in [(2.0f64, true), (0.5, false)] {
+            let mut want = f64::INFINITY;
+            for i in 0..=4000 {
+                let a = 2.0 * (2.0 * i as f64 / 4000.0 - 1.0);
+                let (x, y) = (a.sin(), a.cos());
+                if x + o >= 0.0 {
+                    want = want.min((rho - (x + o)).hypot(q.z - y));
+                }
+            }
+            want -= 0.15;
+            let got = tape(&Shape::sweep(arc.clone(), Sweep::Revolve(o as f32)).unwrap()).eval(q.as_vec3()) as f64;
+            if exact {
+                // (The samples of the centre line are 1e-3 apart: within 1e-6 of it.)
+                prop_assert!((got - want).abs() < 1e-4, "revolved arc at {q}: {got} vs {want}");
+            } else {
+                prop_assert!(got <= want + 1e-4, "revolved arc across the axis at {q}: {got} above {want}");
+            }
+        }
+        // Five boxes that overlap near the axis (not within their 72-degree sectors): outside
+        // every copy, the least copy's exact distance.
+        let boxd = |q: DVec3, h: DVec3| {
+            let d = q.abs() - h;
+            d.max(DVec3::ZERO).length() + d.max_element().min(0.0)
+        };
+        let polar = tape(&cuboid(Vec3::new(1.0, 0.4, 0.5), Vec3::new(0.5, 0.0, 0.0)).repeat_polar(5).unwrap());
+        let brute = (0..5)
+            .map(|i| {
+                let a = -(i as f64) * std::f64::consts::TAU / 5.0;
+                let r = DVec3::new(a.cos() * q.x - a.sin() * q.y, a.sin() * q.x + a.cos() * q.y, q.z);
+                boxd(r - DVec3::new(0.5, 0.0, 0.0), DVec3::new(1.0, 0.4, 0.5))
+            })
+            .fold(f64::INFINITY, f64::min);
+        if brute > 0.0 {
+            close(polar.eval(q.as_vec3()), brute, "unfitted repeat_polar")?;
+        }
+        // Flat ground: 3 x 2 at height 0.5 on a base 1 below it, the exact distance to its box.
+        let flat = engine::heightfield::Heightfield::new(2, 2, vec![0.5; 4], Vec2::new(3.0, 2.0), 1.0).unwrap();
+        let t = tape(&Shape::heightfield(std::sync::Arc::new(flat)));
+        close(t.eval(q.as_vec3()), boxd(q - DVec3::new(0.0, 0.0, 0.0), DVec3::new(3.0, 2.0, 0.5)), "flat heightfield")?;
+    }
+
+    /// Every node's reach tree gives the value tree's value bit for bit (one lane and eight),
+    /// and what it certifies holds: along the ray, the field stays above the threshold for the
+    /// whole reach.
+    #[test]
+    fn reaches_hold_along_their_rays(
+        a in prop::array::uniform3(-4.0f32..4.0),
+        dir in prop::array::uniform3(-1.0f32..1.0),
+        c0 in 0.0f32..0.2,
+        c1 in 0.0f32..0.05,
+    ) {
+        let (p, u) = (v(a), v(dir));
+        prop_assume!(u.length() > 0.1);
+        let u = u.normalize();
+        let ray = engine::reach::Ray::new(V3::new(u.x, u.y, u.z), c0, c1);
+        let ray8 = ray.map(f32x8::splat);
+        for (name, s) in nodes() {
+            let t = tape(&s);
+            let (value, reach) = t.reach(p, &ray);
+            prop_assert_eq!(value.to_bits(), t.eval(p).to_bits(), "{} reach value", name);
+            let (v8, r8) = t.reach_lanes(V3::new(f32x8::splat(p.x), f32x8::splat(p.y), f32x8::splat(p.z)), &ray8);
+            prop_assert_eq!(v8.to_array()[3].to_bits(), value.to_bits(), "{} 8-lane reach value", name);
+            prop_assert_eq!(r8.to_array()[5].to_bits(), reach.to_bits(), "{} 8-lane reach", name);
+            if reach > 0.0 {
+                prop_assert!(value > c0, "{name}: reach {reach} from {value} below {c0}");
+                for i in 0..64 {
+                    let s = reach.min(20.0) * i as f32 / 64.0;
+                    let f = t.eval(p + u * s);
+                    prop_assert!(
+                        f > c0 + c1 * s - 1e-5 * (1.0 + f.abs()),
+                        "{name}: {f} at {s} of reach {reach} from {p} along {u}, below {}", c0 + c1 * s
+                    );
+                }
+            }
+        }
+    }
+
+    /// Pruning for a ball keeps the field there bit for bit, and the range it reports holds the
+    /// field's values in the ball, with each node among operands a ball may drop (in a union,
+    /// in an n-ary blend, and under the offset, shell and elongation the pruner looks into).
+    #[test]
+    fn pruning_keeps_every_node_exact_in_its_ball(
+        c in prop::array::uniform3(-3.5f32..3.5),
+        r in 0.05f64..1.5,
+        probes in prop::collection::vec(prop::array::uniform3(-1.0f32..1.0), 12),
+    ) {
+        let c = v(c).as_dvec3();
+        let near = sphere(0.4, Vec3::new(2.6, 0.3, 0.0));
+        let far = sphere(0.5, Vec3::new(-3.0, -2.5, 1.0));
+        for (name, n) in nodes() {
+            let group = Shape::union_all(vec![n.clone(), near.clone(), far.clone()]).unwrap();
+            let cases = [
+                ("union", group.clone()),
+                ("blend", Shape::smooth_union_all(vec![n.clone(), near.clone(), far.clone()], 0.4).unwrap()),
+                ("offset", group.offset(0.15).unwrap()),
+                ("shell", group.shell(0.2).unwrap()),
+                ("elongate", group.elongate(Vec3::new(0.3, 0.0, 0.2)).unwrap()),
+            ];
+            for (how, s) in cases {
+                let pruned = engine::prune::prune(&s, c, r);
+                let (full, part) = (tape(&s), tape(&pruned.shape));
+                for d in &probes {
+                    let d = v(*d).as_dvec3();
+                    let q = (c + d.clamp_length_max(1.0) * r).as_vec3();
+                    let (f, g) = (full.eval(q), part.eval(q));
+                    prop_assert_eq!(f.to_bits(), g.to_bits(), "{} in a {}: {} pruned to {} at {}", name, how, f, g, q);
+                    let (lo, hi) = pruned.range;
+                    prop_assert!(lo <= f as f64 + 1e-4 && f as f64 <= hi + 1e-4, "{} in a {}: {} outside {:?} at {}", name, how, f, pruned.range, q);
+                }
+            }
+        }
+    }
+
     /// The n-ary blend of two shapes is the binary smooth union, bit for bit.
     #[test]
     fn two_operand_blend_is_the_smooth_union(p in prop::array::uniform3(-3.0f32..3.0), k in 0.05f32..2.0) {
@@ -353,6 +516,92 @@ fn a_wrong_twist_constant_breaks_the_bound() {
     assert!(good <= 1.0 + 1e-3, "stated constant: slope {good}");
     assert!(compiled <= 1.0 + 1e-3, "compiled twist: slope {compiled}");
     assert!(bad > 1.2, "no correction: slope only {bad}");
+}
+
+/// The twist's constant is its largest stretch, not less: a child whose gradient is the most
+/// stretched direction at the rim of the twist's cylinder (a plane tilted out of the tangent
+/// towards the axis by `½·atan(2/kR)`, the top singular vector of the twist's shear) has, twisted,
+/// a slope of 1 there with the stated constant, and more than 1 with a constant a little too
+/// small: `√(1 + (kR)²)`, the stretch of the rim's helix, which a slab's face cannot tell apart
+/// from the right one.
+#[test]
+fn the_twist_constant_is_reached_at_the_rim() {
+    use engine::warp::{twist_lipschitz, Twist};
+    let (radius, rate) = (1.5f32, 60f32.to_radians());
+    let kr = (rate * radius) as f64;
+    let phi = 0.5 * (2.0 / kr).atan();
+    let n = Vec3::new(0.0, phi.cos() as f32, phi.sin() as f32);
+    let child = move |q: V3<f32>| n.dot(Vec3::new(q.x, q.y, q.z)) - 0.1;
+    let twist = |lipschitz: f64| Twist {
+        rate,
+        radius,
+        z: (-3.0, 3.0),
+        inv_lipschitz: (1.0 / lipschitz) as f32,
+        scale: 1.0,
+    };
+    // The steepest slope over points just inside the rim, all around it and at a few heights,
+    // from central differences in f64 of the f32 field.
+    let steepest = |t: &Twist| {
+        let f = |p: DVec3| t.eval(V3::new(p.x as f32, p.y as f32, p.z as f32), child) as f64;
+        let h = 1e-3;
+        let mut worst = 0f64;
+        for i in 0..720 {
+            let a = i as f64 * std::f64::consts::TAU / 720.0;
+            for z in [-2.0, -0.5, 0.0, 1.3] {
+                let p = DVec3::new(a.cos(), a.sin(), 0.0) * (radius as f64 - 0.01) + DVec3::Z * z;
+                let g = [DVec3::X, DVec3::Y, DVec3::Z]
+                    .map(|e| (f(p + e * h) - f(p - e * h)) / (2.0 * h));
+                worst = worst.max(DVec3::from_array(g).length());
+            }
+        }
+        worst
+    };
+    let stated = steepest(&twist(twist_lipschitz(rate, radius as f64)));
+    assert!(stated <= 1.0 + 2e-3, "stated constant: slope {stated}");
+    assert!(
+        stated > 0.98,
+        "stated constant: slope only {stated}, not its largest stretch"
+    );
+    let helix = steepest(&twist((1.0 + kr * kr).sqrt()));
+    assert!(helix > 1.05, "√(1 + (kR)²): slope only {helix}");
+}
+
+/// Near one of two balls far apart, the other is dropped from a union under an offset, a shell
+/// and an elongation (the pruner looks into them) and from an n-ary blend; under the warps it
+/// keeps whole (twist, polar repetition) nothing is dropped.
+#[test]
+fn the_pruner_drops_inside_offsets_shells_elongations_and_blends() {
+    let (a, b) = (
+        sphere(1.0, Vec3::ZERO),
+        sphere(1.0, Vec3::new(8.0, 0.0, 0.0)),
+    );
+    let pair = Shape::union_all(vec![a.clone(), b.clone()]).unwrap();
+    let c = DVec3::new(0.5, 0.3, 0.0);
+    for (name, s, dropped) in [
+        ("offset", pair.offset(0.2).unwrap(), 1),
+        ("shell", pair.shell(0.1).unwrap(), 1),
+        (
+            "elongate",
+            pair.elongate(Vec3::new(0.5, 0.2, 0.0)).unwrap(),
+            1,
+        ),
+        (
+            "smooth_union_all",
+            Shape::smooth_union_all(vec![a, b], 0.5).unwrap(),
+            1,
+        ),
+        ("twist", pair.twist(10.0).unwrap(), 0),
+        (
+            "repeat_polar",
+            pair.translate(DVec3::new(20.0, 0.0, 0.0))
+                .unwrap()
+                .repeat_polar(3)
+                .unwrap(),
+            0,
+        ),
+    ] {
+        assert_eq!(engine::prune::prune(&s, c, 0.5).dropped, dropped, "{name}");
+    }
 }
 
 fn load(src: &str) -> Result<engine::Scene, engine::script::ScriptError> {

@@ -766,6 +766,35 @@ fn operators() -> Vec<(&'static str, Shape)> {
                 .displace_noise(0.08, 0.4, 5)
                 .unwrap(),
         ),
+        (
+            "bend",
+            Shape::cuboid(Vec3::new(0.9, 0.2, 0.15))
+                .unwrap()
+                .bend(50.0)
+                .unwrap(),
+        ),
+        (
+            "extrude polygon",
+            Shape::sweep(
+                Profile::Polygon(vec![
+                    Vec2::new(-0.8, -0.6),
+                    Vec2::new(0.8, -0.6),
+                    Vec2::new(0.8, 0.0),
+                    Vec2::new(0.0, 0.0),
+                    Vec2::new(0.0, 0.6),
+                    Vec2::new(-0.8, 0.6),
+                ]),
+                Sweep::Extrude(0.3),
+            )
+            .unwrap(),
+        ),
+        (
+            "heightfield",
+            Shape::heightfield(std::sync::Arc::new(
+                engine::heightfield::Heightfield::noise(33, Vec2::new(1.0, 0.8), 0.4, 0.6, 3, 0.3)
+                    .unwrap(),
+            )),
+        ),
     ]
 }
 
@@ -832,5 +861,54 @@ fn operators_under_grazing_rays() {
     for (m, f) in &frames {
         assert_eq!(mismatch_off_edge(f, &r, 1), 0, "{m}");
         assert_not_behind(f, &r, slack(*m), &format!("grazing operators {m}"));
+    }
+}
+
+/// Rays grazing rough ground: a heightfield of seeded noise and a slab pushed in and out by
+/// noise displacement, the camera a few centimetres above their highest points looking along
+/// them. No holes (a ray missing what the reference hits) away from edges, and nothing behind
+/// the reference for the marchers. `cone-lerp` interpolates a patch of up to 8x8 pixels whose
+/// corners and centre lie on one plane, which a low hump between them at this angle does not
+/// change: it draws the ground behind the hump there (measured: 236 of the 6144 pixels more
+/// than 12 % behind, the worst 2.3x the reference's depth, all on the heightfield), so for it
+/// the test bounds how many.
+#[test]
+fn rough_ground_under_grazing_rays() {
+    use glam::Vec2;
+    let q = Quality::default();
+    let terrain = Shape::heightfield(std::sync::Arc::new(
+        engine::heightfield::Heightfield::noise(129, Vec2::new(20.0, 20.0), 0.6, 6.0, 4, 1.0)
+            .unwrap(),
+    ));
+    let rock = Shape::cuboid(Vec3::new(20.0, 20.0, 1.0))
+        .unwrap()
+        .displace_noise(0.15, 2.0, 9)
+        .unwrap()
+        .translate(DVec3::new(0.0, 45.0, -0.6))
+        .unwrap();
+    let s = scene(vec![terrain, rock], q);
+    let cam = Camera::look_at(
+        DVec3::new(0.0, -19.0, 0.65),
+        DVec3::new(0.0, 40.0, 0.6),
+        60.0,
+    );
+    let (r, frames) = check_all(&s, &cam, q, (96, 64), "grazing rough ground");
+    let hits = r.depth.iter().filter(|d| d.is_finite()).count();
+    assert!(hits > 96 * 64 / 4, "the reference hits only {hits} pixels");
+    for (m, f) in &frames {
+        let (_, holes_off_edge) = holes(f, &r, 1);
+        assert_eq!(holes_off_edge, 0, "{m}: holes away from the edges");
+        if *m == Method::ConeLerp {
+            let behind = (0..f.depth.len())
+                .filter(|&i| r.depth[i].is_finite() && f.object[i] == r.object[i])
+                .filter(|&i| f.depth[i] > r.depth[i] * (1.0 + slack(*m)) + 1e-5)
+                .count();
+            assert!(
+                behind * 20 < f.depth.len(),
+                "{m}: {behind} pixels behind the reference"
+            );
+        } else {
+            assert_not_behind(f, &r, slack(*m), &format!("grazing rough ground {m}"));
+        }
     }
 }
