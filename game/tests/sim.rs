@@ -396,6 +396,27 @@ fn generated_levels_are_valid_for_many_seeds() {
     }
 }
 
+/// The shipped levels with pickups are playable: the spawn is clear and on the floor, and every
+/// pickup can be reached on foot (the grotto's last one up its spiral stair, on the ledge).
+#[test]
+fn shipped_levels_are_playable() {
+    for file in ["colonnade.rhai", "city_block.rhai", "grotto.rhai"] {
+        let path = format!("{}/../levels/{file}", env!("CARGO_MANIFEST_DIR"));
+        let s = engine::script::load_file(std::path::Path::new(&path))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(!s.env.pickups.is_empty(), "{file} has no pickups");
+        procgen::validate(&s).unwrap_or_else(|e| panic!("{file}: {e}"));
+    }
+    // Without its stair the grotto's ledge, and its pickup, are out of reach.
+    let path = format!("{}/../levels/grotto.rhai", env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(&path).unwrap();
+    let stair = "add(union_all(treads)";
+    assert!(src.contains(stair));
+    let s = engine::script::load_str(&src.replace(stair, "(union_all(treads)"), &path).unwrap();
+    let e = procgen::validate(&s).unwrap_err();
+    assert!(e.contains("cannot be reached"), "{e}");
+}
+
 #[test]
 fn flythrough_stays_clear_of_walls() {
     let s = procgen::generate(procgen::DEFAULT_SEED).unwrap();
@@ -434,6 +455,13 @@ fn headless_random_play_stays_out_of_geometry() {
                 env!("CARGO_MANIFEST_DIR")
             )),
             5,
+        ),
+        (
+            Some(format!(
+                "{}/../levels/grotto.rhai",
+                env!("CARGO_MANIFEST_DIR")
+            )),
+            6,
         ),
     ] {
         let cfg = HeadlessConfig {
