@@ -387,8 +387,9 @@ proptest! {
     }
 
     /// Every node's reach tree gives the value tree's value bit for bit (one lane and eight),
-    /// and what it certifies holds: along the ray, the field stays above the threshold for the
-    /// whole reach.
+    /// and what each reach certifies holds: along the ray, the field stays above the threshold
+    /// for the whole reach. (Reaches on lanes may differ from one lane's in their last bits: a
+    /// reach is a bound, not a value.)
     #[test]
     fn reaches_hold_along_their_rays(
         a in prop::array::uniform3(-4.0f32..4.0),
@@ -407,15 +408,17 @@ proptest! {
             prop_assert_eq!(value.to_bits(), t.eval(p).to_bits(), "{} reach value", name);
             let (v8, r8) = t.reach_lanes(V3::new(f32x8::splat(p.x), f32x8::splat(p.y), f32x8::splat(p.z)), &ray8);
             prop_assert_eq!(v8.to_array()[3].to_bits(), value.to_bits(), "{} 8-lane reach value", name);
-            prop_assert_eq!(r8.to_array()[5].to_bits(), reach.to_bits(), "{} 8-lane reach", name);
-            if reach > 0.0 {
-                prop_assert!(value > c0, "{name}: reach {reach} from {value} below {c0}");
+            for (lanes, reach) in [("1", reach), ("8", r8.to_array()[5])] {
+                if reach <= 0.0 {
+                    continue;
+                }
+                prop_assert!(value > c0, "{name} ({lanes} lanes): reach {reach} from {value} below {c0}");
                 for i in 0..64 {
                     let s = reach.min(20.0) * i as f32 / 64.0;
                     let f = t.eval(p + u * s);
                     prop_assert!(
                         f > c0 + c1 * s - 1e-5 * (1.0 + f.abs()),
-                        "{name}: {f} at {s} of reach {reach} from {p} along {u}, below {}", c0 + c1 * s
+                        "{name} ({lanes} lanes): {f} at {s} of reach {reach} from {p} along {u}, below {}", c0 + c1 * s
                     );
                 }
             }
