@@ -21,7 +21,9 @@
 //!   point of it (the cylinder is convex: the nearest surface point is no nearer than that);
 //! - a bend is a twist's kin (see [`Bend`], [`bend_lipschitz`]);
 //! - noise displacement adds `a·n(p/s)` to the distance, `n` a gradient noise whose slope is at
-//!   most [`NOISE_LIPSCHITZ`], and divides by `1 + a·NOISE_LIPSCHITZ/s`.
+//!   most [`NOISE_LIPSCHITZ`], and divides by `1 + a·NOISE_LIPSCHITZ/s`; away from the surface it
+//!   takes the child's distance less `a·`[`NOISE_BOUND`] where that is farther (see
+//!   [`displaced`]).
 
 use crate::primitive::{Lane, V3};
 use std::f32::consts::PI;
@@ -286,6 +288,30 @@ impl Bend {
 /// is at most `15/8`, times the difference of two corner terms of at most `√3` each).
 pub const NOISE_LIPSCHITZ: f32 = 12.25;
 
+/// The largest magnitude of [`noise`]: each corner's term is `(±u ± v)/√2` with `u`, `v`
+/// offsets within the cell (`|u|, |v| ≤ 1`), at most `√2`, and the fades weigh the corners
+/// convexly. (A little above `√2` for rounding.)
+pub const NOISE_BOUND: f32 = 1.4143;
+
+/// A child's distance `d` displaced by `amplitude · n` (the noise `n` at the point), as a bound
+/// on the distance to the displaced surface: `g = (d + a·n) / λ`, with `λ = 1 + a·NOISE_LIPSCHITZ/s`
+/// the displaced field's Lipschitz constant, held within `[d − a·N, d + a·N]` (`N` the
+/// [`NOISE_BOUND`]).
+///
+/// Every point `q` of the displaced surface has `d(q) = −a·n(q)` within `±a·N`, so with `d`
+/// 1-Lipschitz a point `p` is at least `d(p) − a·N` from it outside and `−(d(p) + a·N)` inside:
+/// those bounds and `g` are all 1-Lipschitz, and so is `g` clamped between the first two (a
+/// median of three). On the surface `d` lies within `±a·N`, so the clamp leaves `g = 0` there and
+/// the sign of `g` everywhere. More than `a·N` from the surface, rays step by the child's own
+/// distance less `a·N` instead of `1/λ` of it (the grotto's rock has `λ = 2.53`; see the
+/// performance journal).
+#[inline(always)]
+pub fn displaced<L: Lane>(d: L, n: L, amplitude: f32, inv_lipschitz: f32) -> L {
+    let reach = L::splat(amplitude * NOISE_BOUND);
+    let g = (d + n * L::splat(amplitude)) * L::splat(inv_lipschitz);
+    g.max(d - reach).min(d + reach)
+}
+
 /// A pseudo-random value in `[0, 1)` for a lattice corner (hash without sine, from lane
 /// arithmetic only: exact small integers in, so every lane type gives the same bits).
 #[inline(always)]
@@ -376,8 +402,25 @@ mod tests {
             let dist = ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt();
             let dn = (noise(a, seed) - noise(b, seed)).abs() as f64;
             prop_assert!(dn <= NOISE_LIPSCHITZ as f64 * dist + 1e-5, "{dn} over {dist}");
-            prop_assert!(noise(a, seed).abs() <= 1.5);
+            prop_assert!(noise(a, seed).abs() <= NOISE_BOUND, "{}", noise(a, seed));
         }
+    }
+
+    /// Displacement steps by the child's distance (less the noise's reach) far from the surface,
+    /// by the Lipschitz-scaled field near it, with the field's sign.
+    #[test]
+    fn displacement_steps_by_the_child_far_from_the_surface() {
+        let (a, inv) = (0.5, 1.0 / 2.53);
+        let reach = a * NOISE_BOUND;
+        for n in [-1.0f32, 0.0, 1.0] {
+            // Far outside and far inside: the child's distance less the reach.
+            assert_eq!(displaced(4.0f32, n, a, inv), 4.0 - reach);
+            assert_eq!(displaced(-4.0f32, n, a, inv), -4.0 + reach);
+            // Near: the scaled field, zero where it is.
+            let near = displaced(0.2f32, n, a, inv);
+            assert!((near - (0.2 + n * a) * inv).abs() < 1e-6, "{near}");
+        }
+        assert_eq!(displaced(0.5f32, -1.0, a, inv), 0.0);
     }
 
     /// The twist's stated stretch is the Jacobian's largest singular value (by finite

@@ -58,7 +58,7 @@ impl Kind {
                 inv_lipschitz,
             } => {
                 let n = warp::noise(p * k(*inv_scale), *seed);
-                (child(p) + n * k(*amplitude)) * k(*inv_lipschitz)
+                warp::displaced(child(p), n, *amplitude, *inv_lipschitz)
             }
         }
     }
