@@ -30,8 +30,9 @@ levels=(levels/seed_demo.rhai levels/colonnade.rhai levels/city_block.rhai level
   echo "the reference; times are wall-clock medians on a shared 2-core machine (differences under ~30 %"
   echo "are noise; PSNR and evaluations are deterministic). Presets: \`low\` (0.5x resolution),"
   echo "\`medium\` (0.75x) and \`high\` (native) draw shadows and occlusion, \`ultra\` adds"
-  echo "anti-aliasing. A preset that renders exactly as one knob's row does (\`high\` is \`eps_scale\` 0.5) is"
-  echo "that row's point and shares its measurement. What these tables say about the presets is discussed in the performance journal"
+  echo "anti-aliasing. Rows that do the same work (equal images, evaluations and steps: a preset and the"
+  echo "knob row it equals) are one point timed more than once and share the median of their times."
+  echo "What these tables say about the presets is discussed in the performance journal"
   echo "(\`docs/performance.md\`, the entry of the commit above)."
   echo
 } > "$doc"

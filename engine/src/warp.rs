@@ -312,6 +312,20 @@ pub fn displaced<L: Lane>(d: L, n: L, amplitude: f32, inv_lipschitz: f32) -> L {
     g.max(d - reach).min(d + reach)
 }
 
+/// [`displaced`] without the noise, where every lane is so far from the child's surface that the
+/// clamp holds it at `d ∓ a·N` whatever the noise: `|d| > a·N·(λ + 1)/(λ − 1)` (then
+/// `(d + a·n)/λ` is beyond `d ∓ a·N` for every `|n| ≤ N`), with a margin of a hundredth so that
+/// rounding cannot tip it. The same bits as [`displaced`] there, without the noise's cost (the
+/// largest part of a displaced rock's evaluation far from it).
+#[inline(always)]
+pub fn displaced_far<L: Lane>(d: L, amplitude: f32, inv_lipschitz: f32) -> Option<L> {
+    let reach = amplitude * NOISE_BOUND;
+    let far = reach * (1.0 + inv_lipschitz) / (1.0 - inv_lipschitz) * 1.01 + 1e-6;
+    let out = d.cmp_gt(L::splat(far));
+    let inside = d.cmp_lt(L::splat(-far));
+    L::all(out | inside).then(|| L::select(out, d - L::splat(reach), d + L::splat(reach)))
+}
+
 /// A pseudo-random value in `[0, 1)` for a lattice corner (hash without sine, from lane
 /// arithmetic only: exact small integers in, so every lane type gives the same bits).
 #[inline(always)]
@@ -421,6 +435,19 @@ mod tests {
             assert!((near - (0.2 + n * a) * inv).abs() < 1e-6, "{near}");
         }
         assert_eq!(displaced(0.5f32, -1.0, a, inv), 0.0);
+        // Skipping the noise far away gives the same bits; near, it is not skipped.
+        let far = reach * (1.0 + inv) / (1.0 - inv);
+        for d in [far * 1.02, -far * 1.02, 9.0, -9.0] {
+            for n in [-NOISE_BOUND, 0.3, NOISE_BOUND] {
+                assert_eq!(
+                    displaced_far(d, a, inv),
+                    Some(displaced(d, n, a, inv)),
+                    "{d} {n}"
+                );
+            }
+        }
+        assert_eq!(displaced_far(far * 0.99, a, inv), None);
+        assert_eq!(displaced_far(0.0f32, a, inv), None);
     }
 
     /// The twist's stated stretch is the Jacobian's largest singular value (by finite

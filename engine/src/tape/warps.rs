@@ -57,8 +57,14 @@ impl Kind {
                 seed,
                 inv_lipschitz,
             } => {
-                let n = warp::noise(p * k(*inv_scale), *seed);
-                warp::displaced(child(p), n, *amplitude, *inv_lipschitz)
+                let d = child(p);
+                match warp::displaced_far(d, *amplitude, *inv_lipschitz) {
+                    Some(v) => v,
+                    None => {
+                        let n = warp::noise(p * k(*inv_scale), *seed);
+                        warp::displaced(d, n, *amplitude, *inv_lipschitz)
+                    }
+                }
             }
         }
     }

@@ -69,16 +69,6 @@ pub struct Config {
     pub scale: f32,
 }
 
-impl Config {
-    /// Does `other` render exactly as this does (same method, knobs, effects and size)?
-    pub fn same_render(&self, other: &Config) -> bool {
-        self.method == other.method
-            && self.quality == other.quality
-            && self.effects == other.effects
-            && self.scale == other.scale
-    }
-}
-
 /// The tight reference every configuration is compared against.
 pub fn reference_quality(base: Quality) -> Quality {
     Quality {
@@ -311,25 +301,10 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
                 b.inc(1);
             }
         }
-        let mut rows: Vec<Row> = Vec::with_capacity(configs.len());
-        for (i, cfg) in configs.iter().enumerate() {
+        let mut rows = Vec::with_capacity(configs.len());
+        for cfg in &configs {
             if let Some(b) = &bar {
                 b.set_message(format!("{} {} {}", cfg.method, cfg.knob, cfg.label));
-            }
-            // A configuration the sweep already measured (a preset equal to one knob's row) is
-            // the same point: it takes that row's measurement rather than a second, noisier one
-            // that could put the same configuration on and off the front.
-            if let Some(j) = configs[..i].iter().position(|c| c.same_render(cfg)) {
-                rows.push(Row {
-                    knob: cfg.knob,
-                    value: cfg.value,
-                    label: cfg.label.clone(),
-                    ..rows[j].clone()
-                });
-                if let Some(b) = &bar {
-                    b.inc(cameras.len() as u64);
-                }
-                continue;
             }
             rows.push(measure(
                 &scene,
@@ -374,40 +349,4 @@ pub fn run(args: &TradeoffArgs) -> Result<(), String> {
         args.out.display()
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_preset_equal_to_a_knob_row_is_found_as_the_same_render() {
-        let base = Quality::default();
-        let lit = Preset::High.effects();
-        let all = configs(base, true, lit, Preset::effects);
-        let find = |knob: &str, label: &str| {
-            all.iter()
-                .find(|c| c.method == Method::ConeLerp && c.knob == knob && c.label == label)
-                .unwrap_or_else(|| panic!("no {knob} {label} row"))
-        };
-        let high = find("preset", "high");
-        // `high` is `cone-lerp` at native size with `eps_scale` 0.5 and the level's other knobs.
-        assert_eq!(
-            high.quality,
-            Quality {
-                eps_scale: 0.5,
-                ..base
-            }
-        );
-        assert!(find("eps_scale", "0.5").same_render(high));
-        assert!(!find("default", "0").same_render(high));
-        assert!(!find("eps_scale", "2").same_render(high));
-        // Same knobs, other effects: another render.
-        let unlit = configs(base, true, Effects::default(), Preset::effects);
-        let eps = unlit
-            .iter()
-            .find(|c| c.method == Method::ConeLerp && c.knob == "eps_scale" && c.label == "0.5")
-            .unwrap();
-        assert!(!eps.same_render(high));
-    }
 }

@@ -69,6 +69,44 @@ fn psnr_text(p: f64) -> String {
     }
 }
 
+/// Rows that do the same work (the same render size, images, evaluations and steps: a preset
+/// whose knobs equal one knob's row, or differ only where nothing reaches them) are one point
+/// measured more than once: each takes the median of their median times (and the mean of their
+/// means), so that timing noise does not put the same configuration both on and off the front.
+pub fn share_equal_work(rows: &mut [Row]) {
+    let work = |r: &Row| {
+        (
+            r.render_size,
+            r.frames,
+            [
+                r.psnr_db,
+                r.silhouette_pct,
+                r.depth_mean_rel,
+                r.depth_p99_rel,
+                r.depth_max_rel,
+                r.evals_per_pixel,
+                r.steps_per_pixel,
+            ]
+            .map(f64::to_bits),
+        )
+    };
+    for i in 0..rows.len() {
+        let group: Vec<usize> = (0..rows.len())
+            .filter(|&j| work(&rows[j]) == work(&rows[i]))
+            .collect();
+        if group.len() < 2 || group[0] < i {
+            continue;
+        }
+        let medians: Vec<f64> = group.iter().map(|&j| rows[j].median_ms).collect();
+        let mean = group.iter().map(|&j| rows[j].mean_ms).sum::<f64>() / group.len() as f64;
+        let median = super::metrics::median(&medians);
+        for &j in &group {
+            rows[j].median_ms = median;
+            rows[j].mean_ms = mean;
+        }
+    }
+}
+
 /// Mark the Pareto front of `rows` (median ms vs PSNR).
 pub fn mark_front(rows: &mut [Row]) {
     let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.median_ms, r.psnr_db)).collect();
@@ -236,6 +274,7 @@ pub fn plot_pareto(path: &Path, title: &str, rows: &[Row]) -> Result<(), String>
 
 /// Mark the front and write `report.csv`, `report.md` and `pareto.png` into `dir`; returns the rows.
 pub fn write(dir: &Path, info: &Info, mut rows: Vec<Row>) -> Result<Vec<Row>, String> {
+    share_equal_work(&mut rows);
     mark_front(&mut rows);
     let put = |name: &str, text: String| {
         let p = dir.join(name);
@@ -246,4 +285,60 @@ pub fn write(dir: &Path, info: &Info, mut rows: Vec<Row>) -> Result<Vec<Row>, St
     let title = format!("{} {}x{}", info.level, info.size.0, info.size.1);
     plot_pareto(&dir.join("pareto.png"), &title, &rows)?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(label: &str, ms: f64, psnr: f64, evals: f64) -> Row {
+        Row {
+            method: Method::ConeLerp,
+            knob: "eps_scale",
+            value: 0.0,
+            label: label.into(),
+            render_size: (1280, 720),
+            frames: 2,
+            median_ms: ms,
+            mean_ms: ms,
+            psnr_db: psnr,
+            silhouette_pct: 0.1,
+            depth_mean_rel: 1e-3,
+            depth_p99_rel: 1e-2,
+            depth_max_rel: 0.5,
+            evals_per_pixel: evals,
+            steps_per_pixel: 0.2,
+            pareto: false,
+        }
+    }
+
+    #[test]
+    fn rows_of_equal_work_share_their_time_and_the_front() {
+        // The same work timed twice (16.3 and 14.5 ms), a faster other point, a slower better one.
+        let mut rows = vec![
+            row("high", 16.3, 38.4, 2.19),
+            row("0.5", 14.5, 38.4, 2.19),
+            row("fast", 6.0, 32.4, 0.74),
+            row("best", 30.0, 40.0, 3.9),
+            // Same image but more evaluations: other work, keeps its own time.
+            row("more", 15.0, 38.4, 2.5),
+        ];
+        share_equal_work(&mut rows);
+        assert_eq!(rows[0].median_ms, rows[1].median_ms);
+        assert!((rows[0].median_ms - 15.4).abs() < 1e-9);
+        assert_eq!(rows[2].median_ms, 6.0);
+        assert_eq!(rows[4].median_ms, 15.0);
+        mark_front(&mut rows);
+        let front: Vec<&str> = rows
+            .iter()
+            .filter(|r| r.pareto)
+            .map(|r| r.label.as_str())
+            .collect();
+        // `more` does the twins' image faster than their shared time: both are off the front.
+        assert_eq!(front, ["fast", "best", "more"]);
+        // Without it, both twins are on it together (neither beats the other).
+        rows.pop();
+        mark_front(&mut rows);
+        assert!(rows[0].pareto && rows[1].pareto);
+    }
 }
