@@ -635,10 +635,31 @@ impl Object {
 }
 
 /// A transform above a union, to be re-applied to each part.
+/// Rings of at most this many copies (`repeat_polar` at the top of an object, under unions,
+/// materials and placements) are split into one object per copy, like the operands of a union:
+/// the scan then skips the copies whose boxes are farther than what it has found, where one
+/// object's box around the whole ring made every sample inside the ring evaluate it (the
+/// grotto's ten lathe-turned columns, three copies per sample, were 38 % of its instructions per
+/// frame; see the performance journal). The union of the copies is also exact where the ring's
+/// node bounds the copies beyond a sample's neighbours. Larger rings stay one node, three copies
+/// a sample.
+pub const SPLIT_POLAR: usize = 64;
+
 enum Wrap {
     Translate(DVec3),
     Rotate(glam::DQuat),
     Scale(f32),
+}
+
+/// Does `s` split into several objects (a union, a material over one, or a ring of copies)?
+fn splits(s: &Shape) -> bool {
+    match s.node() {
+        Node::Union(_) | Node::Material(..) => true,
+        Node::Warp(crate::shape::Warp::RepeatPolar(n), c) => {
+            *n as usize <= SPLIT_POLAR && shape_bounds(c).is_finite()
+        }
+        _ => false,
+    }
 }
 
 fn distribute(
@@ -660,14 +681,17 @@ fn distribute(
             }
         }
         Node::Material(m, c) => distribute(c, wraps, material.or(Some(*m)), out)?,
-        Node::Translate(o, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
-            inner(c, Wrap::Translate(*o), wraps, out)?
-        }
-        Node::Rotate(q, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
-            inner(c, Wrap::Rotate(*q), wraps, out)?
-        }
-        Node::Scale(k, c) if matches!(c.node(), Node::Union(_) | Node::Material(..)) => {
-            inner(c, Wrap::Scale(*k), wraps, out)?
+        Node::Translate(o, c) if splits(c) => inner(c, Wrap::Translate(*o), wraps, out)?,
+        Node::Rotate(q, c) if splits(c) => inner(c, Wrap::Rotate(*q), wraps, out)?,
+        Node::Scale(k, c) if splits(c) => inner(c, Wrap::Scale(*k), wraps, out)?,
+        // A ring of copies is the union of its copies: each its own object, culled by its own
+        // box (see [`SPLIT_POLAR`]).
+        Node::Warp(crate::shape::Warp::RepeatPolar(n), c) if splits(s) => {
+            let step = std::f64::consts::TAU / *n as f64;
+            for i in 0..*n {
+                let turn = glam::DQuat::from_rotation_z(step * i as f64);
+                inner(c, Wrap::Rotate(turn), wraps, out)?;
+            }
         }
         _ => {
             let mut shape = s.clone();

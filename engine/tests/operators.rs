@@ -240,7 +240,10 @@ proptest! {
                 let f0 = t.eval(p);
                 ((t.eval(p + e * h) - f0) / h - (f0 - t.eval(p - e * h)) / h).abs()
             };
-            let bent = [Vec3::X, Vec3::Y, Vec3::Z].iter().any(|&e| one_sided(e) > 2e-2);
+            // (A kink within a step of the point moves the central difference by up to half the
+            // one-sided jump, so kinks are taken from a jump of 1.5e-2: an unnoticed one moves it
+            // by under the 1e-2 the gradient is held to.)
+            let bent = [Vec3::X, Vec3::Y, Vec3::Z].iter().any(|&e| one_sided(e) > 1.5e-2);
             if (a - b).length() > 2e-3 || bent {
                 continue; // a kink between the probes
             }
@@ -346,18 +349,27 @@ proptest! {
         let arc = Profile::Arc { radius: 1.0, thickness: 0.15, aperture: 2.0 };
         let rho = q.truncate().length();
         for (o, exact) in [(2.0f64, true), (0.5, false)] {
-            let mut want = f64::INFINITY;
-            for i in 0..=4000 {
-                let a = 2.0 * (2.0 * i as f64 / 4000.0 - 1.0);
+            // Samples of the centre line 1e-3 apart, then 5e-7 apart around the nearest: within
+            // about 1e-7 of the distance (the coarse samples alone are up to 5e-4 off for a point
+            // on the line).
+            let at = |a: f64| {
                 let (x, y) = (a.sin(), a.cos());
-                if x + o >= 0.0 {
-                    want = want.min((rho - (x + o)).hypot(q.z - y));
+                if x + o >= 0.0 { (rho - (x + o)).hypot(q.z - y) } else { f64::INFINITY }
+            };
+            let coarse = (0..=4000).map(|i| 2.0 * (2.0 * i as f64 / 4000.0 - 1.0));
+            let (mut want, mut near) = (f64::INFINITY, 0.0);
+            for a in coarse {
+                if at(a) < want {
+                    (want, near) = (at(a), a);
                 }
+            }
+            for i in 0..=4000 {
+                let a = (near + 1e-3 * (2.0 * i as f64 / 4000.0 - 1.0)).clamp(-2.0, 2.0);
+                want = want.min(at(a));
             }
             want -= 0.15;
             let got = tape(&Shape::sweep(arc.clone(), Sweep::Revolve(o as f32)).unwrap()).eval(q.as_vec3()) as f64;
             if exact {
-                // (The samples of the centre line are 1e-3 apart: within 1e-6 of it.)
                 prop_assert!((got - want).abs() < 1e-4, "revolved arc at {q}: {got} vs {want}");
             } else {
                 prop_assert!(got <= want + 1e-4, "revolved arc across the axis at {q}: {got} above {want}");
@@ -800,4 +812,45 @@ fn heightfield_images_come_from_the_level_folder_only() {
         assert!(e.line == 1 && e.message.contains(want), "{src}: {e}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A ring of copies at the top of an object is split into one object per copy, whose union is
+/// the copies' exact union; a ring past the split limit stays one object.
+#[test]
+fn top_level_rings_become_one_object_per_copy() {
+    let ring = load("add(sphere(0.5).at(3, 0, 1).repeat_polar(8).rotate_z(10).color(1, 0, 0));")
+        .expect("the ring loads");
+    assert_eq!(ring.objects().len(), 8, "one object per copy");
+    let collider = engine::query::Collider::new(&ring);
+    let step = std::f32::consts::TAU / 8.0;
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 40) as f32 / (1u64 << 24) as f32 * 10.0 - 5.0
+    };
+    for _ in 0..500 {
+        let p = Vec3::new(next(), next(), next() * 0.4 + 1.0);
+        let exact = (0..8)
+            .map(|i| {
+                let a = (10.0f32).to_radians() + step * i as f32;
+                (p - Vec3::new(3.0 * a.cos(), 3.0 * a.sin(), 1.0)).length() - 0.5
+            })
+            .fold(f32::INFINITY, f32::min);
+        let d = collider.distance(p);
+        if exact < engine::query::SEARCH_RADIUS * 0.9 {
+            assert!((d - exact).abs() < 1e-4, "at {p}: {d} against {exact}");
+        }
+    }
+    // Every copy keeps the ring's material, and a ring too large to split stays one node.
+    assert!(ring
+        .objects()
+        .iter()
+        .all(|o| o.material == ring.objects()[0].material));
+    let big = load("add(sphere(0.01).at(3, 0, 0).repeat_polar(65));").expect("loads");
+    assert_eq!(big.objects().len(), 1);
+    // Inside another operator it is one node too.
+    let cut = load("add(box(4, 4, 1) - sphere(0.5).at(3, 0, 1).repeat_polar(8));").expect("loads");
+    assert_eq!(cut.objects().len(), 1);
 }
