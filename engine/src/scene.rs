@@ -2,7 +2,8 @@
 //! background, fog, named camera paths and the level's render-quality defaults.
 //!
 //! Adding a union splits it into separate objects (each keeps its own material and box), so culling works
-//! per part; translations, rotations and scales above a union are distributed over its parts.
+//! per part; translations, rotations and scales above a union are distributed over its parts. A
+//! ring of copies (`repeat_polar`, up to [`SPLIT_POLAR`]) is split the same way, one object per copy.
 //!
 //! A scene can change after it is built, always one object at a time so that everything else
 //! keeps its compiled state. **Movers** ([`Mover`], [`crate::motion`]) are objects placed by
@@ -634,7 +635,6 @@ impl Object {
     }
 }
 
-/// A transform above a union, to be re-applied to each part.
 /// Rings of at most this many copies (`repeat_polar` at the top of an object, under unions,
 /// materials and placements) are split into one object per copy, like the operands of a union:
 /// the scan then skips the copies whose boxes are farther than what it has found, where one
@@ -645,6 +645,7 @@ impl Object {
 /// a sample.
 pub const SPLIT_POLAR: usize = 64;
 
+/// A transform above a union, to be re-applied to each part.
 enum Wrap {
     Translate(DVec3),
     Rotate(glam::DQuat),
