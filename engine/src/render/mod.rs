@@ -740,7 +740,7 @@ pub fn render(
     }
     frame.costs = BandCosts(costs);
     if effects.aa && shader.shaded() {
-        sum += antialias(&ctx, &regions, (rw, rh, regions_x), frame);
+        sum += antialias(&ctx, frame);
     }
     let threads = threads as u32;
     Ok(Stats {
@@ -761,12 +761,7 @@ pub fn render(
 
 /// Silhouette anti-aliasing of a marched `frame` (see [`march::resample`]): its edge pixels found
 /// band by band, then each band's tiles with edges resampled, on all threads.
-fn antialias(
-    ctx: &march::FrameCtx,
-    regions: &[std::sync::OnceLock<march::Candidates>],
-    (rw, rh, regions_x): (u32, u32, u32),
-    frame: &mut Frame,
-) -> TileStats {
+fn antialias(ctx: &march::FrameCtx, frame: &mut Frame) -> TileStats {
     let (w, h) = (frame.width, frame.height);
     let tile = ctx.quality.tile;
     let band_px = (tile * w) as usize;
@@ -793,10 +788,7 @@ fn antialias(
                     if !(y0..y0 + th).any(|y| (x0..x0 + tw).any(|x| at(x, y))) {
                         continue;
                     }
-                    let (rx, ry) = (x0 / rw, y0 / rh);
-                    let _ = (rx, ry, regions_x, regions);
-                    let region = None;
-                    stats += ctx.resample_tile((x0, y0, tw, th), region, at, rows, w, &mut gbs[0]);
+                    stats += ctx.resample_tile((x0, y0, tw, th), at, rows, w, &mut gbs[0]);
                 }
             });
             stats.march_ns += t0.elapsed().as_nanos() as u64;

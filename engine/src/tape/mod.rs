@@ -41,7 +41,6 @@
 //! finite differences took three. A leaf takes its formula's gradient (written out for the common
 //! primitives in [`crate::gradient`]) back through its map, and operators join them as they join
 //! values, on [`Dual`] lanes. Seed demo `cone-lerp` 33.45M → 32.07M instructions per frame.
-
 //!
 //! A difference of many cuts (a carved piece: its box minus every ball carved into it) groups
 //! them, from eight on, into about `√n` unions of neighbouring cuts, which the value and reach

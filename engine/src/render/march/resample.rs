@@ -20,7 +20,7 @@
 
 use super::cone::{Quad, Span};
 
-use super::{Candidates, FrameCtx, GBuffer, Marcher, MAX_LANES};
+use super::{FrameCtx, GBuffer, Marcher, MAX_LANES};
 use crate::primitive::V3;
 use crate::render::shade::pack;
 use crate::render::TileStats;
@@ -79,11 +79,9 @@ impl FrameCtx<'_> {
     /// Resample the edge pixels (`edge(x, y)`) of the tile at `(x0, y0)` of `w × h` pixels, whose
     /// colours are the rows of `rgba` (of an image `width` pixels wide, starting at the tile's
     /// first row), with `gb` as scratch.
-    #[allow(clippy::too_many_arguments)]
     pub fn resample_tile(
         &self,
         (x0, y0, w, h): (u32, u32, u32, u32),
-        region: Option<&Candidates>,
         edge: impl Fn(u32, u32) -> bool,
         rgba: &mut [u8],
         width: u32,
@@ -103,7 +101,7 @@ impl FrameCtx<'_> {
         let ctx = &sub;
         // The tile's cone, a pixel wider on every side (the extra rays reach half a pixel out).
         let (qx, qy, qw, qh) = widened(x0, y0, w, h);
-        let candidates = ctx.candidates((qx, qy, qw, qh), region);
+        let candidates = ctx.candidates((qx, qy, qw, qh), None);
         let mut m = Marcher {
             ctx,
             gb,
