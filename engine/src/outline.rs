@@ -121,13 +121,23 @@ struct Part {
 pub struct Outline {
     parts: Vec<Part>,
     root: usize,
+    /// The whole solid is one convex solid (its solid in a box around all of it is): light uses
+    /// this to leave an object out of its own points' shadow rays and occlusion samples.
+    pub convex: bool,
 }
 
 impl Outline {
     pub fn new(shape: &Shape) -> Outline {
         let mut parts = Vec::new();
         let root = build(shape, &mut parts);
-        Outline { parts, root }
+        let mut outline = Outline {
+            parts,
+            root,
+            convex: false,
+        };
+        let whole = outline.parts[root].bounds;
+        outline.convex = !whole.is_empty() && outline.solid_in(&whole.expand(1.0)) == Solid::Convex;
+        outline
     }
 
     /// The solid inside `region` (world coordinates).
@@ -399,6 +409,28 @@ mod tests {
                 want,
                 "{what} at {centre:?}"
             );
+        }
+    }
+
+    #[test]
+    fn whole_objects_are_convex_only_when_one_convex_solid() {
+        let sphere = || Shape::sphere(1.0).unwrap();
+        let cube = || Shape::cuboid(Vec3::splat(1.0)).unwrap();
+        for (what, s, want) in [
+            ("sphere", sphere(), true),
+            ("moved box", at(cube(), 5.0, 0.0, 0.0), true),
+            ("box ∩ sphere", cube().intersect(&sphere()), true),
+            ("ground plane", Shape::plane(Vec3::Z, 0.0).unwrap(), true),
+            ("torus", Shape::torus(2.0, 0.5).unwrap(), false),
+            (
+                "two spheres",
+                sphere().union(&at(sphere(), 3.0, 0.0, 0.0)),
+                false,
+            ),
+            ("box − sphere", cube().subtract(&sphere()), false),
+            ("seed solid", seed(), false),
+        ] {
+            assert_eq!(Outline::new(&s).convex, want, "{what}");
         }
     }
 

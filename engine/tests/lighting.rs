@@ -222,6 +222,59 @@ camera(#{ pos: [6, -6, 5], look_at: [1.5, 0, 0], fov: 60 });
 }
 
 #[test]
+fn a_convex_object_neither_shadows_nor_occludes_itself() {
+    // Under a low sun with a wide penumbra (`softness` 0.5), a shadow ray leaving a flat floor
+    // climbs at `n · sun` (0.18 here) above it, so the floor's own distance alone put its
+    // estimate at 0.37 and dimmed its sunlight to a third where nothing shadows it. Alone, each
+    // scene here has nothing but an object itself near its points: lit with shadows and occlusion,
+    // every pixel must be what it is with neither (sun and ambient visibility 1 give the same
+    // arithmetic as no effects).
+    let floor = r#"
+add(plane(0, 0, 1, 0).color(1, 1, 1));
+camera(#{ pos: [0, -12, 4], look_at: [0, 0, 0], fov: 60 });
+"#;
+    let floating = r#"
+add(sphere(1).at(0, 0, 0).color(1, 1, 1));
+add(box(0.6, 0.8, 0.5).at(4.5, 4, 0).color(1, 1, 1));
+add(capsule(0, 0, -1, 0, 0, 1, 0.4).at(-4.5, -4, 0).color(1, 1, 1));
+camera(#{ pos: [0, -16, 3], look_at: [0, 0, 0], fov: 60 });
+"#;
+    let light = r#"
+sun(1, -0.4, 0.2);
+ambient(0.2);
+diffuse(0.8);
+background(0, 0, 0);
+lighting(#{ softness: 0.5, ao_distance: 1.5, srgb: false });
+"#;
+    let both = Effects {
+        shadows: true,
+        ao: true,
+        aa: false,
+    };
+    let none = Effects {
+        shadows: false,
+        ao: false,
+        aa: false,
+    };
+    for (name, objects) in [("floor", floor), ("floating", floating)] {
+        let s = scene(&format!("{objects}{light}"));
+        for method in [Method::Sphere, Method::ConeLerp] {
+            let lit = draw(&s, method, both, (320, 180), DebugView::Shaded);
+            let plain = draw(&s, method, none, (320, 180), DebugView::Shaded);
+            let hits = lit.depth.iter().filter(|t| t.is_finite()).count();
+            assert!(hits > 2000, "{name} {method:?}: {hits} pixels show it");
+            let differ = (0..lit.depth.len())
+                .filter(|&i| lit.rgba[4 * i..4 * i + 3] != plain.rgba[4 * i..4 * i + 3])
+                .count();
+            assert_eq!(
+                differ, 0,
+                "{name} {method:?}: pixels darkened by their own object"
+            );
+        }
+    }
+}
+
+#[test]
 fn patches_never_interpolate_across_a_shadow_edge_and_methods_agree_on_shadows() {
     let s = scene(SPHERE_OVER_PLANE);
     let size = (640, 360);

@@ -26,6 +26,18 @@
 //! nearer samples weighing more (`2^−i`); `ao = 1 − strength · mean`. Bounded: four evaluations a
 //! point.
 //!
+//! **A convex object's own points.** Where every point of a call lies on one object whose whole
+//! solid is convex ([`crate::outline::Outline::convex`]), that object is dropped from both lists.
+//! At a point `p` of its surface with outward normal `n` the solid lies behind the plane through
+//! `p` normal to `n`, so an occlusion sample `p + h·n` is at least `h` from it (it occludes
+//! nothing), and a shadow ray toward a sun with `n · sun > 0` only moves away from that plane
+//! (it never meets the solid). What the list loses is the estimate's self-term: a ray leaving a
+//! flat face climbs at `n · sun`, so its own face put `k · d / t` at `k · (n · sun)` and, under a
+//! low sun with a wide penumbra, dimmed open floor where nothing shadows it (a test). On `proc:1`
+//! with shadows and occlusion this took 2.087 → 1.962 evaluations per pixel and 264.7M → 252.6M
+//! instructions per frame, the colonnade 9.04 → 8.74 evaluations per pixel (1280x720, the level's
+//! camera; x86-64-v3).
+//!
 //! Both factors are stored with each traced pixel, and patches interpolate them from their corners
 //! only where the corners agree (see [`super::patch`]). Three more places reuse light rather than
 //! trace it, or trace it without the rest of a pixel's work:
@@ -92,13 +104,21 @@ pub struct Light<'a> {
 pub(super) struct Want {
     pub(super) shadows: bool,
     pub(super) ao: bool,
+    /// The object (of the frame's field) every lit point lies on, where the caller knows one.
+    pub(super) on: Option<Local>,
 }
 
 impl Want {
     pub(super) const BOTH: Want = Want {
         shadows: true,
         ao: true,
+        on: None,
     };
+
+    /// Both effects, of points on object `on` (if one).
+    pub(super) fn both_on(on: Option<Local>) -> Want {
+        Want { on, ..Want::BOTH }
+    }
 }
 
 /// A tile's occluders: those shadow rays can meet (with the box around them, where the rays
@@ -187,8 +207,15 @@ impl Marcher<'_, '_> {
     /// The lit lanes are first gathered into as few lanes as hold them (a packet's lit hits can be
     /// a few of its lanes; on `proc:1` they mostly fill them: 1.668 → 1.664 evaluations per pixel
     /// with occlusion alone).
-    pub(super) fn light_lanes<L: Packet>(&mut self, p: V3<L>, n: V3<L>, t: L, lit: L) -> (L, L) {
-        self.light_some(p, n, t, lit, Want::BOTH)
+    pub(super) fn light_lanes<L: Packet>(
+        &mut self,
+        p: V3<L>,
+        n: V3<L>,
+        t: L,
+        lit: L,
+        on: Option<Local>,
+    ) -> (L, L) {
+        self.light_some(p, n, t, lit, Want::both_on(on))
     }
 
     /// [`Marcher::light_lanes`] of the effects in `want` only ([`CLEAR`] and 1 for the others).
@@ -316,6 +343,15 @@ impl Marcher<'_, '_> {
         light.select((lo, hi), shadow, near, &mut occ);
         self.gb.region_occluders = region;
         self.gb.occluders = tile;
+        // A convex object neither occludes nor shadows the points on it (see the module's doc).
+        if let Some(on) = want.on.map(|i| &self.ctx.field.objects[i as usize]) {
+            if on.outline.convex {
+                let objects = &light.field.objects;
+                let other = |i: &Local| objects[*i as usize].scene_id != on.scene_id;
+                occ.near.retain(other);
+                occ.shadow.retain(other);
+            }
+        }
         let q = self.ctx.quality;
         // Off the surface by a few hit epsilons (a hit is within one of it, on either side).
         let eps = (t * k(self.ctx.view.pixel_size * q.eps_scale)).max(k(q.eps_min));

@@ -300,6 +300,7 @@ impl Marcher<'_, '_> {
                     let want = Want {
                         shadows: shadow.is_none(),
                         ao: ao.is_none(),
+                        on: sole_object(&rays, hit.bitmask()),
                     };
                     let (s, a) = if want.shadows || want.ao {
                         self.light_some(dir * rt, nrm, rt, hit, want)
@@ -308,7 +309,7 @@ impl Marcher<'_, '_> {
                     };
                     (shadow.unwrap_or(s), ao.unwrap_or(a))
                 }
-                _ => self.light_lanes(dir * rt, nrm, rt, hit),
+                _ => self.light_lanes(dir * rt, nrm, rt, hit, sole_object(&rays, hit.bitmask())),
             }
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
@@ -443,7 +444,7 @@ impl Marcher<'_, '_> {
         };
         (
             super::patch::shadows_agree(&five).then(|| blend(&|i| five[i].0)),
-            super::patch::occlusion_agrees(&five).then(|| blend(&|i| five[i].1)),
+            super::patch::occlusion_fits(&five, (0.5, 0.5)).then(|| blend(&|i| five[i].1)),
         )
     }
 
@@ -489,7 +490,7 @@ impl Marcher<'_, '_> {
         let hit = rwho.cmp_lt(L::splat(NO_HIT as f32));
         let light = if self.ctx.light.is_some() && rays.found != 0 {
             let lit = hit & emissive.cmp_le(L::splat(0.0));
-            self.light_lanes(dir * rt, nrm, rt, lit)
+            self.light_lanes(dir * rt, nrm, rt, lit, sole_object(&rays, lit.bitmask()))
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
         };
@@ -744,6 +745,24 @@ impl Marcher<'_, '_> {
             pick.put(v, &mut out[c]);
         }
     }
+}
+
+/// The object the rays of the lanes `lanes` all hit, if they hit one.
+fn sole_object(rays: &Rays, lanes: u32) -> Option<Local> {
+    let first = lanes.trailing_zeros() as usize;
+    if first >= MAX_LANES {
+        return None;
+    }
+    let who = rays.rwho[first];
+    let mut rest = lanes;
+    while rest != 0 {
+        let k = rest.trailing_zeros() as usize;
+        rest &= rest - 1;
+        if rays.rwho[k] != who {
+            return None;
+        }
+    }
+    Some(who as u32 as Local)
 }
 
 #[cfg(test)]

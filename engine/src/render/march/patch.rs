@@ -173,6 +173,30 @@ pub(super) fn occlusion_agrees(l: &[(f32, f32)]) -> bool {
     spread(l, |l| l.1) <= LIGHT_AGREE
 }
 
+/// Is occlusion over a patch near enough to the bilinear blend of its four corners' (`l[..4]`) to
+/// be interpolated? Where they agree ([`occlusion_agrees`]), or where they spread by at most
+/// [`AO_SPREAD`] and the centre's (`l[4]`, at `(u, v)` of the patch) lies within [`AO_FIT`] of
+/// the corners' blend there. Occlusion is a smooth ramp into a corner or under a ledge, not an
+/// edge: its spread over a patch beside a wall exceeds [`LIGHT_AGREE`], but it is nearly linear
+/// there, and the centre says how far it bends. On `proc:1` with shadows and occlusion, 42,500 of
+/// the 49,300 pixels relit one by one were relit because their corners' occlusion spread; with this
+/// test the level took 2.418 → 2.087 evaluations per pixel and 291.6M → 264.7M instructions per
+/// frame (x86-64-v3), the colonnade 9.71 → 9.04 evaluations per pixel, at 35.76 → 35.75 dB and
+/// 34.68 → 34.66 dB from a 2x2-supersampled per-pixel render with the same light (1280x720).
+pub(super) fn occlusion_fits(l: &[(f32, f32); 5], (u, v): (f32, f32)) -> bool {
+    if occlusion_agrees(l) {
+        return true;
+    }
+    let corners = [l[0].1, l[1].1, l[2].1, l[3].1];
+    spread(l, |l| l.1) <= AO_SPREAD && (l[4].1 - bilerp(&corners, u, v)).abs() <= AO_FIT
+}
+
+/// Most spread of occlusion over a patch that [`occlusion_fits`] interpolates.
+const AO_SPREAD: f32 = 0.5;
+
+/// Farthest a patch's centre's occlusion may lie from its corners' blend for [`occlusion_fits`].
+const AO_FIT: f32 = 0.03;
+
 /// Do these pixels' shadows agree: either every shadow ray kept clear of the occluders, or none did
 /// and their sun visibilities agree to [`LIGHT_AGREE`]? A clear pixel beside one that passed near
 /// an occluder, even a lit one, says a shadow's edge may pass between them (a thin shadow can
@@ -303,7 +327,9 @@ impl Marcher<'_, '_> {
                     {
                         return false;
                     }
-                    lit_alike &= lights_agree(&five);
+                    let (fw, fh) = quad.patch_extent();
+                    let uv = ((cx - quad.x0) as f32 / fw, (cy - quad.y0) as f32 / fh);
+                    lit_alike = shadows_agree(&five) && occlusion_fits(&five, uv);
                 }
                 _ => return false,
             }
@@ -320,7 +346,17 @@ impl Marcher<'_, '_> {
             let centre_light = centre.map(|(x, y)| l[self.gb.index(x - self.x0, y - self.y0)]);
             let [a, b, c2, d] = c.at.map(|i| l[i]);
             let five = [a, b, c2, d, centre_light.unwrap_or(a)];
-            self.relight_patch(quad, &c, centre, occlusion_agrees(&five));
+            let blend_ao = match centre {
+                Some((cx, cy)) => {
+                    let (fw, fh) = quad.patch_extent();
+                    occlusion_fits(
+                        &five,
+                        ((cx - quad.x0) as f32 / fw, (cy - quad.y0) as f32 / fh),
+                    )
+                }
+                None => occlusion_agrees(&five),
+            };
+            self.relight_patch(quad, &c, centre, blend_ao);
         }
         true
     }
@@ -372,32 +408,34 @@ impl Marcher<'_, '_> {
                 at[count] = self.gb.index(x - self.x0, y - self.y0);
                 count += 1;
                 if count == MAX_LANES {
-                    self.relight_batch(&batch, &at, count, m, blend_ao);
+                    self.relight_batch(&batch, &at, count, c.who, blend_ao);
                     count = 0;
                 }
             }
         }
         if count > 0 {
-            self.relight_batch(&batch, &at, count, m, blend_ao);
+            self.relight_batch(&batch, &at, count, c.who, blend_ao);
         }
     }
 
     /// Light and shade the first `count` points of `batch` (point, normal, distance and blended
-    /// occlusion columns) of material `m` on sixteen lanes, writing their colours to the tile
+    /// occlusion columns) on object `who` on sixteen lanes, writing their colours to the tile
     /// pixels `at`; with `blend_ao`, the blended occlusion is used rather than sampled.
     fn relight_batch(
         &mut self,
         batch: &[[f32; MAX_LANES]; 8],
         at: &[usize; MAX_LANES],
         count: usize,
-        m: crate::shape::Material,
+        who: Local,
         blend_ao: bool,
     ) {
         let k = f32x16::splat;
         let col = |i: usize| f32x16::load(&batch[i]);
+        let m = self.ctx.field.objects[who as usize].material;
         let want = light::Want {
             shadows: true,
             ao: !blend_ao,
+            on: Some(who),
         };
         let (shadow, ao) = self.light_columns(batch, count, want);
         let light = (shadow, if blend_ao { col(7) } else { ao });
@@ -511,7 +549,7 @@ impl Marcher<'_, '_> {
                 (dir.x * t, dir.y * t, dir.z * t, t);
             count = j + 1;
             if count == MAX_LANES {
-                self.light_batch(&batch, count, &mut lights);
+                self.light_batch(&batch, count, c.who, &mut lights);
                 count = 0;
                 if !lights_agree(&lights) {
                     return false;
@@ -519,20 +557,21 @@ impl Marcher<'_, '_> {
             }
         }
         if count > 0 {
-            self.light_batch(&batch, count, &mut lights);
+            self.light_batch(&batch, count, c.who, &mut lights);
         }
         lights_agree(&lights)
     }
 
-    /// Light the first `count` points of `batch` ([`Marcher::light_columns`]), appending their
-    /// `(shadow, ao)` to `out`.
+    /// Light the first `count` points of `batch` ([`Marcher::light_columns`]), all on object
+    /// `who`, appending their `(shadow, ao)` to `out`.
     fn light_batch(
         &mut self,
         batch: &[[f32; MAX_LANES]; 8],
         count: usize,
+        who: Local,
         out: &mut Vec<(f32, f32)>,
     ) {
-        let (s, a) = self.light_columns(batch, count, light::Want::BOTH);
+        let (s, a) = self.light_columns(batch, count, light::Want::both_on(Some(who)));
         let (s, a) = (s.lanes(), a.lanes());
         out.extend((0..count).map(|j| (s.as_ref()[j], a.as_ref()[j])));
     }
@@ -740,5 +779,38 @@ impl Marcher<'_, '_> {
                 };
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Five lights of a patch: its corners' occlusion `ao` (shadows clear) and its centre's.
+    fn five(ao: [f32; 4], centre: f32) -> [(f32, f32); 5] {
+        let l = |a: f32| (light::CLEAR, a);
+        [l(ao[0]), l(ao[1]), l(ao[2]), l(ao[3]), l(centre)]
+    }
+
+    #[test]
+    fn occlusion_is_interpolated_along_a_ramp_and_not_across_a_bend() {
+        // A ramp into a corner: 0.6 → 0.9 across, linear, centre on the blend.
+        let ramp = [0.6, 0.9, 0.6, 0.9];
+        assert!(!occlusion_agrees(&five(ramp, 0.75)), "the ramp spreads");
+        assert!(occlusion_fits(&five(ramp, 0.75), (0.5, 0.5)));
+        // Off centre, the blend is taken where the centre pixel is.
+        assert!(occlusion_fits(&five(ramp, 0.675), (0.25, 0.5)));
+        assert!(!occlusion_fits(&five(ramp, 0.75), (0.25, 0.5)));
+        // A bend: the centre lies off the corners' blend by more than the fit allows.
+        assert!(!occlusion_fits(
+            &five(ramp, 0.75 + 2.0 * AO_FIT),
+            (0.5, 0.5)
+        ));
+        // Too steep: the corners spread by more than a patch may hold.
+        let steep = [0.2, 0.9, 0.2, 0.9];
+        assert!(!occlusion_fits(&five(steep, 0.55), (0.5, 0.5)));
+        // Agreeing corners pass whatever the centre (as before).
+        let flat = [0.8, 0.82, 0.8, 0.82];
+        assert!(occlusion_fits(&five(flat, 0.85), (0.5, 0.5)));
     }
 }
