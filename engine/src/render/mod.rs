@@ -643,16 +643,21 @@ pub fn render(
     let tile = q.tile as usize;
     let band_px = tile * w as usize;
     let shader = shade::Shader::new(scene, &field, settings.debug, effects);
-    let light = occluders.as_ref().map(|f| march::light::Light {
-        field: f,
-        sun: lighting.sun,
-        shadows: effects.shadows,
-        ao: effects.ao,
-        k: 1.0 / lighting.softness.max(1e-3),
-        distance: lighting.shadow_distance,
-        ao_distance: lighting.ao_distance,
-        ao_strength: lighting.ao_strength,
-    });
+    let boxes = occluders.as_ref().map(march::light::OccluderBoxes::new);
+    let light = occluders
+        .as_ref()
+        .zip(boxes.as_ref())
+        .map(|(f, boxes)| march::light::Light {
+            field: f,
+            boxes,
+            sun: lighting.sun,
+            shadows: effects.shadows,
+            ao: effects.ao,
+            k: 1.0 / lighting.softness.max(1e-3),
+            distance: lighting.shadow_distance,
+            ao_distance: lighting.ao_distance,
+            ao_strength: lighting.ao_strength,
+        });
     let ctx = march::FrameCtx {
         field: &field,
         shader: &shader,
