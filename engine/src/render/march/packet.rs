@@ -443,7 +443,7 @@ impl Marcher<'_, '_> {
             }))
         };
         (
-            super::patch::shadows_agree(&five).then(|| blend(&|i| five[i].0)),
+            super::patch::shadows_fit(&five, (0.5, 0.5)).then(|| blend(&|i| five[i].0)),
             super::patch::occlusion_fits(&five, (0.5, 0.5)).then(|| blend(&|i| five[i].1)),
         )
     }

@@ -175,7 +175,7 @@ pub(super) fn occlusion_agrees(l: &[(f32, f32)]) -> bool {
 
 /// Is occlusion over a patch near enough to the bilinear blend of its four corners' (`l[..4]`) to
 /// be interpolated? Where they agree ([`occlusion_agrees`]), or where they spread by at most
-/// [`AO_SPREAD`] and the centre's (`l[4]`, at `(u, v)` of the patch) lies within [`AO_FIT`] of
+/// [`FIT_SPREAD`] and the centre's (`l[4]`, at `(u, v)` of the patch) lies within [`FIT`] of
 /// the corners' blend there. Occlusion is a smooth ramp into a corner or under a ledge, not an
 /// edge: its spread over a patch beside a wall exceeds [`LIGHT_AGREE`], but it is nearly linear
 /// there, and the centre says how far it bends. On `proc:1` with shadows and occlusion, 42,500 of
@@ -188,14 +188,34 @@ pub(super) fn occlusion_fits(l: &[(f32, f32); 5], (u, v): (f32, f32)) -> bool {
         return true;
     }
     let corners = [l[0].1, l[1].1, l[2].1, l[3].1];
-    spread(l, |l| l.1) <= AO_SPREAD && (l[4].1 - bilerp(&corners, u, v)).abs() <= AO_FIT
+    spread(l, |l| l.1) <= FIT_SPREAD && (l[4].1 - bilerp(&corners, u, v)).abs() <= FIT
 }
 
-/// Most spread of occlusion over a patch that [`occlusion_fits`] interpolates.
-const AO_SPREAD: f32 = 0.5;
+/// Do a patch's shadows agree ([`shadows_agree`]), or lie in one penumbra (no corner or centre
+/// clear) spreading by at most [`FIT_SPREAD`] in sun visibility, the centre's within [`FIT`] of
+/// the corners' blend? A wide penumbra ramps as occlusion does ([`occlusion_fits`]); a clear
+/// point beside a shadowed one still fails, as a thin shadow may pass between them. On the
+/// colonnade with shadows and occlusion this took 8.74 → 8.55 evaluations per pixel, at the same
+/// 34.63 dB from a 2x2-supersampled per-pixel render (1280x720, the level's camera); `proc:1`,
+/// whose shadows are sharper, 1.962 → 1.959.
+pub(super) fn shadows_fit(l: &[(f32, f32); 5], (u, v): (f32, f32)) -> bool {
+    if shadows_agree(l) {
+        return true;
+    }
+    let vis = |i: usize| light::visibility(l[i].0);
+    let corners = [vis(0), vis(1), vis(2), vis(3)];
+    l.iter().all(|l| l.0 < CLEAR_MARGIN)
+        && spread(l, |l| light::visibility(l.0)) <= FIT_SPREAD
+        && (vis(4) - bilerp(&corners, u, v)).abs() <= FIT
+}
 
-/// Farthest a patch's centre's occlusion may lie from its corners' blend for [`occlusion_fits`].
-const AO_FIT: f32 = 0.03;
+/// Most spread of occlusion (or sun visibility) over a patch that [`occlusion_fits`] (or
+/// [`shadows_fit`]) interpolates.
+const FIT_SPREAD: f32 = 0.5;
+
+/// Farthest a patch's centre's occlusion (or sun visibility) may lie from its corners' blend for
+/// [`occlusion_fits`] (or [`shadows_fit`]).
+const FIT: f32 = 0.03;
 
 /// Do these pixels' shadows agree: either every shadow ray kept clear of the occluders, or none did
 /// and their sun visibilities agree to [`LIGHT_AGREE`]? A clear pixel beside one that passed near
@@ -329,7 +349,7 @@ impl Marcher<'_, '_> {
                     }
                     let (fw, fh) = quad.patch_extent();
                     let uv = ((cx - quad.x0) as f32 / fw, (cy - quad.y0) as f32 / fh);
-                    lit_alike = shadows_agree(&five) && occlusion_fits(&five, uv);
+                    lit_alike = shadows_fit(&five, uv) && occlusion_fits(&five, uv);
                 }
                 _ => return false,
             }
@@ -802,15 +822,47 @@ mod tests {
         assert!(occlusion_fits(&five(ramp, 0.675), (0.25, 0.5)));
         assert!(!occlusion_fits(&five(ramp, 0.75), (0.25, 0.5)));
         // A bend: the centre lies off the corners' blend by more than the fit allows.
-        assert!(!occlusion_fits(
-            &five(ramp, 0.75 + 2.0 * AO_FIT),
-            (0.5, 0.5)
-        ));
+        assert!(!occlusion_fits(&five(ramp, 0.75 + 2.0 * FIT), (0.5, 0.5)));
         // Too steep: the corners spread by more than a patch may hold.
         let steep = [0.2, 0.9, 0.2, 0.9];
         assert!(!occlusion_fits(&five(steep, 0.55), (0.5, 0.5)));
-        // Agreeing corners pass whatever the centre (as before).
+        // Agreeing corners pass whatever the centre.
         let flat = [0.8, 0.82, 0.8, 0.82];
         assert!(occlusion_fits(&five(flat, 0.85), (0.5, 0.5)));
+    }
+
+    /// Five lights of a patch with shadow estimates `s` (occlusion 1).
+    fn shadows(s: [f32; 5]) -> [(f32, f32); 5] {
+        s.map(|s| (s, 1.0))
+    }
+
+    #[test]
+    fn a_wide_penumbra_is_interpolated_and_a_shadows_edge_is_not() {
+        // Estimates whose visibilities ramp linearly across the patch, the centre on the blend.
+        let vis = light::visibility::<f32>;
+        let (a, b) = (0.35, 0.6);
+        let centre = (vis(a) + vis(b)) / 2.0;
+        // The estimate whose visibility is `centre` (visibility rises on [0, 1]).
+        let (mut lo, mut hi) = (a, b);
+        for _ in 0..60 {
+            let m = (lo + hi) / 2.0;
+            if vis(m) < centre {
+                lo = m
+            } else {
+                hi = m
+            }
+        }
+        let ramp = shadows([a, b, a, b, lo]);
+        assert!(!shadows_agree(&ramp), "the penumbra spreads");
+        assert!(shadows_fit(&ramp, (0.5, 0.5)));
+        // Bent: the centre darker than the blend by more than the fit allows.
+        let bent = shadows([a, b, a, b, a]);
+        assert!(!shadows_fit(&bent, (0.5, 0.5)));
+        // A clear corner beside shadowed ones: a shadow's edge, or a thin shadow between them.
+        let edge = shadows([light::CLEAR, b, light::CLEAR, b, 1.2]);
+        assert!(!shadows_fit(&edge, (0.5, 0.5)));
+        // Light to dark across one patch: too steep.
+        let steep = shadows([0.05, 0.95, 0.05, 0.95, 0.5]);
+        assert!(!shadows_fit(&steep, (0.5, 0.5)));
     }
 }
