@@ -24,18 +24,12 @@ use wide::{f32x16, f32x4, f32x8, i32x16, i32x4, i32x8};
 pub trait ShadeLane: Lane {
     /// `2^self` for an integral `self` in `[-126, 127]`.
     fn pow2i(self) -> Self;
-    /// `f` applied to every lane.
-    fn map(self, f: impl Fn(f32) -> f32) -> Self;
 }
 
 impl ShadeLane for f32 {
     #[inline(always)]
     fn pow2i(self) -> f32 {
         f32::from_bits(((self as i32 + 127) as u32) << 23)
-    }
-    #[inline(always)]
-    fn map(self, f: impl Fn(f32) -> f32) -> f32 {
-        f(self)
     }
 }
 
@@ -45,10 +39,6 @@ macro_rules! shade_lane {
             #[inline(always)]
             fn pow2i(self) -> $t {
                 bytemuck::cast((self.round_int() + $i::splat(127)) << 23u32)
-            }
-            #[inline(always)]
-            fn map(self, f: impl Fn(f32) -> f32) -> $t {
-                $t::from(self.to_array().map(f))
             }
         }
     };
@@ -215,8 +205,8 @@ impl<'a> Shader<'a> {
         if !self.lighting.srgb || self.debug == DebugView::Normals {
             return c;
         }
-        let e = super::srgb::encode;
-        V3::new(c.x.map(e), c.y.map(e), c.z.map(e))
+        let e = super::srgb::encode_lanes;
+        V3::new(e(c.x), e(c.y), e(c.z))
     }
 
     /// The lit colour of a surface before fog (or the normal as a colour, in the normals view), with
