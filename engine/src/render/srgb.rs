@@ -8,7 +8,7 @@
 //! it), with square roots, multiplies and adds only, so every lane of a packet computes it at once
 //! and equals the scalar value bit for bit. A 4097-entry table interpolated linearly, read lane by
 //! lane, was 12 % of the instructions of `proc:1`'s frame without light (whose fog shades every
-//! pixel of a flat face: 12.6M of 105.9M); with the polynomial that frame took 103.9M → 93.7M. The
+//! pixel of a flat face: 12.6M of 105.6M); with the polynomial that frame took 105.6M → 93.7M. The
 //! encoded value carries half a level more, so that the frame's truncation to 8 bits rounds to the
 //! nearest level (sRGB 128, linear 0.2158605, writes 128).
 
