@@ -56,22 +56,51 @@ fn widened(x0: u32, y0: u32, w: u32, h: u32) -> (u32, u32, u32, u32) {
 
 /// Mark the edge pixels of the rows `y0..y0 + rows` (of an image `w` pixels wide and `h` high,
 /// RGBA8 `rgba`) in `out` (one flag per pixel of those rows).
+///
+/// Row by row, as runs of bytes the compiler turns into vector instructions: each channel's
+/// contrast with the right and the lower neighbour, then each pixel's flag from its own pair and
+/// its left and upper neighbours' (a closure per pixel and neighbour cost 174 instructions a pixel,
+/// more than all the extra rays together).
 pub fn edges(rgba: &[u8], (w, h): (u32, u32), y0: u32, out: &mut [bool]) {
     let (w, h) = (w as usize, h as usize);
-    let px = |x: usize, y: usize| {
-        let i = 4 * (y * w + x);
-        [rgba[i], rgba[i + 1], rgba[i + 2]]
-    };
-    let differ = |a: [u8; 3], b: [u8; 3]| (0..3).any(|c| a[c].abs_diff(b[c]) > EDGE_CONTRAST);
-    for (r, row) in out.chunks_mut(w).enumerate() {
-        let y = y0 as usize + r;
-        for (x, e) in row.iter_mut().enumerate() {
-            let c = px(x, y);
-            *e = (x + 1 < w && differ(c, px(x + 1, y)))
-                || (x > 0 && differ(c, px(x - 1, y)))
-                || (y + 1 < h && differ(c, px(x, y + 1)))
-                || (y > 0 && differ(c, px(x, y - 1)));
+    let row = |y: usize| &rgba[4 * w * y..4 * w * (y + 1)];
+    // Per pixel, whether it differs from the pixel at the same place of another row (`down`), or
+    // from the one to its right (`right`, the last pixel's never).
+    let mut bytes = vec![0u8; 4 * w];
+    let mut up = vec![false; w];
+    let mut down = vec![false; w];
+    let mut right = vec![false; w];
+    let y0 = y0 as usize;
+    if y0 > 0 {
+        contrast(row(y0 - 1), row(y0), &mut bytes, &mut up);
+    }
+    for (r, flags) in out.chunks_mut(w).enumerate() {
+        let y = y0 + r;
+        let here = row(y);
+        if y + 1 < h {
+            contrast(here, row(y + 1), &mut bytes, &mut down);
+        } else {
+            down.fill(false);
         }
+        contrast(&here[..4 * (w - 1)], &here[4..], &mut bytes, &mut right[..w - 1]);
+        flags[0] = up[0] | down[0] | right[0];
+        for x in 1..w {
+            flags[x] = up[x] | down[x] | right[x] | right[x - 1];
+        }
+        std::mem::swap(&mut up, &mut down);
+    }
+}
+
+/// Whether each pixel of `a` differs from the pixel at the same index of `b` (rows of RGBA8) by
+/// more than [`EDGE_CONTRAST`] levels in some colour channel, into `out`, with `bytes` as scratch.
+fn contrast(a: &[u8], b: &[u8], bytes: &mut [u8], out: &mut [bool]) {
+    let bytes = &mut bytes[..a.len()];
+    for ((o, &p), &q) in bytes.iter_mut().zip(a).zip(b) {
+        *o = u8::from(p.abs_diff(q) > EDGE_CONTRAST);
+    }
+    for (o, px) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+        // Alpha (the fourth byte) is no colour.
+        *o = u32::from_le_bytes([px[0], px[1], px[2], px[3]]) & 0x00ff_ffff != 0;
     }
 }
 
@@ -166,5 +195,58 @@ impl FrameCtx<'_> {
             }
         }
         m.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{edges, EDGE_CONTRAST};
+
+    /// The rule as written: a pixel is an edge where some channel of a neighbour's colour differs
+    /// from its own by more than the contrast.
+    fn edges_by_rule(rgba: &[u8], (w, h): (usize, usize)) -> Vec<bool> {
+        let px = |x: usize, y: usize| &rgba[4 * (y * w + x)..4 * (y * w + x) + 3];
+        let differ = |a: &[u8], b: &[u8]| (0..3).any(|c| a[c].abs_diff(b[c]) > EDGE_CONTRAST);
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let c = px(x, y);
+                (x + 1 < w && differ(c, px(x + 1, y)))
+                    || (x > 0 && differ(c, px(x - 1, y)))
+                    || (y + 1 < h && differ(c, px(x, y + 1)))
+                    || (y > 0 && differ(c, px(x, y - 1)))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn edges_follow_the_rule_band_by_band() {
+        let (w, h) = (37usize, 23usize);
+        // Levels near one another (so some neighbours differ by just the contrast, some by one
+        // more) and alpha that varies (it must not count).
+        let mut state = 0x2545_f491_u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        let rgba: Vec<u8> = (0..w * h)
+            .flat_map(|_| {
+                let r = next();
+                let base = 100 + (r % 3) as u8 * (EDGE_CONTRAST / 2 + 1);
+                let c = |k: u32| if r >> (8 + k) & 7 == 0 { base + EDGE_CONTRAST } else { base };
+                [c(0), c(3), c(6), (r >> 24) as u8]
+            })
+            .collect();
+        let want = edges_by_rule(&rgba, (w, h));
+        assert!(want.iter().any(|&e| e) && want.iter().any(|&e| !e));
+        for band in [1, 4, 23] {
+            let mut got = vec![false; w * h];
+            for (b, out) in got.chunks_mut(band * w).enumerate() {
+                edges(&rgba, (w as u32, h as u32), (b * band) as u32, out);
+            }
+            assert_eq!(got, want, "bands of {band} rows");
+        }
     }
 }
