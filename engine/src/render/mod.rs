@@ -759,21 +759,16 @@ pub fn render(
     })
 }
 
-/// Silhouette anti-aliasing of a marched `frame` (see [`march::resample`]): its edge pixels found
-/// band by band, then each band's tiles with edges resampled, on all threads.
+/// Silhouette anti-aliasing of a marched `frame` (see [`march::resample`]): its edge pixels found,
+/// then each band's tiles with edges resampled, on all threads.
 fn antialias(ctx: &march::FrameCtx, frame: &mut Frame) -> TileStats {
     let (w, h) = (frame.width, frame.height);
     let tile = ctx.quality.tile;
-    let band_px = (tile * w) as usize;
-    let mut edge = vec![false; (w * h) as usize];
-    let rgba = &frame.rgba;
-    edge.par_chunks_mut(band_px)
-        .enumerate()
-        .for_each(|(b, out)| march::resample::edges(rgba, (w, h), b as u32 * tile, out));
-    let edge = &edge;
+    let edges = march::resample::Edges::find(&frame.rgba, (w, h));
+    let edges = &edges;
     frame
         .rgba
-        .par_chunks_mut(band_px * 4)
+        .par_chunks_mut((tile * w) as usize * 4)
         .enumerate()
         .with_max_len(1)
         .map(|(b, rows)| {
@@ -781,14 +776,12 @@ fn antialias(ctx: &march::FrameCtx, frame: &mut Frame) -> TileStats {
             let th = (h - y0).min(tile);
             let mut stats = TileStats::default();
             let t0 = Instant::now();
+            let mut scratch = march::resample::Scratch::default();
             with_gbuffers(tile as usize, |gbs| {
                 for x0 in (0..w).step_by(tile as usize) {
                     let tw = (w - x0).min(tile);
-                    let at = |x: u32, y: u32| edge[(y * w + x) as usize];
-                    if !(y0..y0 + th).any(|y| (x0..x0 + tw).any(|x| at(x, y))) {
-                        continue;
-                    }
-                    stats += ctx.resample_tile((x0, y0, tw, th), at, rows, w, &mut gbs[0]);
+                    let tile = (x0, y0, tw, th);
+                    stats += ctx.resample_tile(tile, edges, rows, &mut gbs[0], &mut scratch);
                 }
             });
             stats.march_ns += t0.elapsed().as_nanos() as u64;

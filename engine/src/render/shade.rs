@@ -219,6 +219,17 @@ impl<'a> Shader<'a> {
         V3::new(c.x.map(e), c.y.map(e), c.z.map(e))
     }
 
+    /// The linear colour a shaded frame's pixel of levels `rgb` shows: the inverse of
+    /// [`Shader::display_lanes`] and the truncation to levels (a linear-look level `b` stands for
+    /// `(b + ½) / 255`, the middle of what truncates to it).
+    pub fn linear_of(&self, rgb: [u8; 3]) -> Vec3 {
+        if self.lighting.srgb {
+            rgb.map(super::srgb::decode_byte).into()
+        } else {
+            rgb.map(|b| (b as f32 + 0.5) / 255.0).into()
+        }
+    }
+
     /// The lit colour of a surface before fog (or the normal as a colour, in the normals view), with
     /// shadow estimate `shadow` (see [`super::march::light::visibility`]) and ambient visibility `ao`.
     #[inline(always)]

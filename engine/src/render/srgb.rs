@@ -58,6 +58,14 @@ pub fn byte(x: f32) -> u8 {
     (encode(x) * 255.0).clamp(0.0, 255.0) as u8
 }
 
+/// The linear value an 8-bit sRGB level of the frame stands for (the inverse of [`byte`]: the
+/// exact decoding of `level / 255`), from a table of the 256 levels.
+#[inline]
+pub fn decode_byte(level: u8) -> f32 {
+    static LEVELS: OnceLock<[f32; 256]> = OnceLock::new();
+    LEVELS.get_or_init(|| std::array::from_fn(|b| decode_exact(b as f64 / 255.0) as f32))[level as usize]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -68,6 +76,10 @@ mod tests {
         assert_eq!(byte(1.0), 255);
         // sRGB mid-grey (level 128) and the linear value of half the display range.
         assert_eq!(byte(decode_exact(128.0 / 255.0) as f32), 128);
+        // Every level decodes to a value that encodes back to it.
+        for b in 0..=255u8 {
+            assert_eq!(byte(decode_byte(b)), b, "level {b}");
+        }
         assert_eq!(byte(0.5), 188, "linear 0.5 is sRGB 0.7354 = level 187.5");
         assert_eq!(byte(0.214_041_14), 127, "linear 0.2140 is sRGB 0.4999");
         // Out of range and NaN clamp.

@@ -18,34 +18,23 @@
 //! 4x4-supersampled image (45.06 before); the blocks' cones then 1.385 → 1.175 evaluations and
 //! 0.818 → 0.602 steps per pixel, 287.14M → 281.24M instructions, 45.14 dB.
 
-use super::cone::{Quad, Span};
+use super::cone::Quad;
 
 use super::{FrameCtx, GBuffer, Marcher, MAX_LANES};
 use crate::primitive::V3;
 use crate::render::shade::pack;
 use crate::render::TileStats;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// A neighbour differing by more than this many levels in some channel makes both edge pixels.
 pub const EDGE_CONTRAST: u8 = 8;
 
-/// Rays per edge pixel (in place of its own).
-pub const SUBSAMPLES: usize = 4;
-
 /// The extra rays' hit epsilon, as a fraction of a pixel ray's.
-const SUBSAMPLE_EPS: f32 = 0.5;
+const SUBSAMPLE_EPS: f32 = 0.25;
 
-/// Edge pixels are resampled block by block, each block of at most this many pixels a side marching
-/// its own cone first.
-const BLOCK: u32 = 8;
-
-/// The rotated grid's offsets from the pixel centre.
-const OFFSETS: [(f32, f32); SUBSAMPLES] = [
-    (0.125, -0.375),
-    (0.375, 0.125),
-    (-0.125, 0.375),
-    (-0.375, -0.125),
-];
+/// The side of the square blocks of pixels whose edge flags are one `u64`.
+const BLOCK: usize = 8;
 
 /// The pixels `x0..x0+w, y0..y0+h` grown by one on every side (within the image's top-left edge):
 /// the extra rays reach half a pixel beyond their pixels.
@@ -54,71 +43,163 @@ fn widened(x0: u32, y0: u32, w: u32, h: u32) -> (u32, u32, u32, u32) {
     (qx, qy, w + 1 + (x0 - qx), h + 1 + (y0 - qy))
 }
 
-/// Mark the edge pixels of the rows `y0..y0 + rows` (of an image `w` pixels wide and `h` high,
-/// RGBA8 `rgba`) in `out` (one flag per pixel of those rows).
-///
-/// Row by row, as runs of bytes the compiler turns into vector instructions: each channel's
-/// contrast with the right and the lower neighbour, then each pixel's flag from its own pair and
-/// its left and upper neighbours' (a closure per pixel and neighbour cost 174 instructions a pixel,
-/// more than all the extra rays together).
-pub fn edges(rgba: &[u8], (w, h): (u32, u32), y0: u32, out: &mut [bool]) {
-    let (w, h) = (w as usize, h as usize);
-    let row = |y: usize| &rgba[4 * w * y..4 * w * (y + 1)];
-    // Per pixel, whether it differs from the pixel at the same place of another row (`down`), or
-    // from the one to its right (`right`, the last pixel's never).
-    let mut bytes = vec![0u8; 4 * w];
-    let mut up = vec![false; w];
-    let mut down = vec![false; w];
-    let mut right = vec![false; w];
-    let y0 = y0 as usize;
-    if y0 > 0 {
-        contrast(row(y0 - 1), row(y0), &mut bytes, &mut up);
+/// The edge pixels of an image: one bit per pixel, in blocks of [`BLOCK`]² pixels (a `u64` each,
+/// bit `BLOCK · row + column` within the block), the blocks row by row.
+pub struct Edges {
+    size: (u32, u32),
+    blocks_x: usize,
+    bits: Vec<u64>,
+}
+
+impl Edges {
+    /// The edge pixels of the RGBA8 image `rgba` of `size` pixels, found on all threads.
+    ///
+    /// Row by row, as runs of bytes the compiler turns into vector instructions: each channel's
+    /// contrast with the right and the lower neighbour, then each pixel's flag from its own pair
+    /// and its left and upper neighbours' (a closure per pixel and neighbour cost 174
+    /// instructions a pixel, more than all the extra rays together).
+    pub fn find(rgba: &[u8], size: (u32, u32)) -> Edges {
+        let (w, h) = (size.0 as usize, size.1 as usize);
+        let blocks_x = w.div_ceil(BLOCK);
+        let mut bits = vec![0u64; blocks_x * h.div_ceil(BLOCK)];
+        let row = |y: usize| &rgba[4 * w * y..4 * w * (y + 1)];
+        // Per pixel, the channels (a byte each, nonzero where they differ) in which it differs
+        // from the pixel above (`up`), below (`down`) and to its right (`right`, the last
+        // pixel's never), and whether it is an edge pixel (`flags`, nonzero where it is).
+        let scratch = || [0, 1, 2, 3].map(|_| vec![0u32; w]);
+        bits.par_chunks_mut(blocks_x).enumerate().for_each_init(
+            scratch,
+            |[up, down, right, flags], (by, out)| {
+                let y0 = by * BLOCK;
+                if y0 > 0 {
+                    contrast(row(y0 - 1), row(y0), up);
+                }
+                for r in 0..BLOCK.min(h - y0) {
+                    let y = y0 + r;
+                    let here = row(y);
+                    if y + 1 < h {
+                        contrast(here, row(y + 1), down);
+                    } else {
+                        down.fill(0);
+                    }
+                    contrast(&here[..4 * (w - 1)], &here[4..], &mut right[..w - 1]);
+                    right[w - 1] = 0;
+                    flags[0] = up[0] | down[0] | right[0];
+                    for x in 1..w {
+                        flags[x] = up[x] | down[x] | right[x] | right[x - 1];
+                    }
+                    for (o, f) in out.iter_mut().zip(flags.chunks(BLOCK)) {
+                        let run = f
+                            .iter()
+                            .enumerate()
+                            .fold(0u64, |m, (i, &f)| m | u64::from(f != 0) << i);
+                        *o = if r == 0 { 0 } else { *o } | run << (BLOCK * r);
+                    }
+                    std::mem::swap(up, down);
+                }
+            },
+        );
+        Edges {
+            size,
+            blocks_x,
+            bits,
+        }
     }
-    for (r, flags) in out.chunks_mut(w).enumerate() {
-        let y = y0 + r;
-        let here = row(y);
-        if y + 1 < h {
-            contrast(here, row(y + 1), &mut bytes, &mut down);
-        } else {
-            down.fill(false);
+
+    /// Is the pixel at `(x, y)` an edge pixel (`false` outside the image)?
+    #[inline]
+    pub fn at(&self, x: i64, y: i64) -> bool {
+        let (w, h) = (self.size.0 as i64, self.size.1 as i64);
+        if x < 0 || y < 0 || x >= w || y >= h {
+            return false;
         }
-        contrast(&here[..4 * (w - 1)], &here[4..], &mut bytes, &mut right[..w - 1]);
-        flags[0] = up[0] | down[0] | right[0];
-        for x in 1..w {
-            flags[x] = up[x] | down[x] | right[x] | right[x - 1];
+        let (x, y) = (x as usize, y as usize);
+        let block = self.bits[y / BLOCK * self.blocks_x + x / BLOCK];
+        block >> (BLOCK * (y % BLOCK) + x % BLOCK) & 1 != 0
+    }
+
+    /// The edge pixels of the rectangle `(x0, y0, w, h)`, row by row within blocks of
+    /// [`BLOCK`]², into `out`.
+    pub fn within(&self, (x0, y0, w, h): (u32, u32, u32, u32), out: &mut Vec<(u32, u32)>) {
+        out.clear();
+        let (x1, y1) = ((x0 + w) as usize, (y0 + h) as usize);
+        for by in y0 as usize / BLOCK..y1.div_ceil(BLOCK) {
+            // The rows of this block row inside the rectangle.
+            let (ra, rb) = ((y0 as usize).max(by * BLOCK), y1.min(by * BLOCK + BLOCK));
+            let rows = (!0u64 >> (64 - BLOCK * (rb - ra))) << (BLOCK * (ra - by * BLOCK));
+            for bx in x0 as usize / BLOCK..x1.div_ceil(BLOCK) {
+                let (ca, cb) = ((x0 as usize).max(bx * BLOCK), x1.min(bx * BLOCK + BLOCK));
+                let run = (0xffu64 >> (BLOCK - (cb - ca))) << (ca - bx * BLOCK);
+                let cols = run * 0x0101_0101_0101_0101;
+                let mut m = self.bits[by * self.blocks_x + bx] & rows & cols;
+                while m != 0 {
+                    let i = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    out.push(((bx * BLOCK + i % BLOCK) as u32, (by * BLOCK + i / BLOCK) as u32));
+                }
+            }
         }
-        std::mem::swap(&mut up, &mut down);
     }
 }
 
-/// Whether each pixel of `a` differs from the pixel at the same index of `b` (rows of RGBA8) by
-/// more than [`EDGE_CONTRAST`] levels in some colour channel, into `out`, with `bytes` as scratch.
-fn contrast(a: &[u8], b: &[u8], bytes: &mut [u8], out: &mut [bool]) {
-    let bytes = &mut bytes[..a.len()];
+/// The colour channels in which each pixel of `a` differs from the pixel at the same index of
+/// `b` (rows of RGBA8) by more than [`EDGE_CONTRAST`] levels: per pixel a word of a byte per
+/// channel, nonzero where it does (alpha's always zero), into `out`.
+fn contrast(a: &[u8], b: &[u8], out: &mut [u32]) {
+    let bytes: &mut [u8] = bytemuck::cast_slice_mut(out);
     for ((o, &p), &q) in bytes.iter_mut().zip(a).zip(b) {
-        *o = u8::from(p.abs_diff(q) > EDGE_CONTRAST);
+        *o = p.abs_diff(q).saturating_sub(EDGE_CONTRAST);
     }
-    for (o, px) in out.iter_mut().zip(bytes.chunks_exact(4)) {
-        // Alpha (the fourth byte) is no colour.
-        *o = u32::from_le_bytes([px[0], px[1], px[2], px[3]]) & 0x00ff_ffff != 0;
+    let colour = u32::from_ne_bytes([0xff, 0xff, 0xff, 0]);
+    for o in out.iter_mut() {
+        *o &= colour;
     }
+}
+
+/// No second pixel: a sample on the side of a tile's edge pixel whose neighbour lies in
+/// another tile.
+const NONE: u32 = u32::MAX;
+
+/// What resampling a tile keeps from tile to tile (so a band's tiles allocate it once).
+#[derive(Default)]
+pub struct Scratch {
+    /// The tile's edge pixels.
+    pixels: Vec<(u32, u32)>,
+    /// Per pixel of the tile, its index in `pixels` ([`NONE`] for all others, between tiles).
+    slot: Vec<u32>,
+    /// The samples, and the indices in `pixels` of the one or two pixels each belongs to.
+    pts: Vec<(f32, f32)>,
+    owners: Vec<(u32, u32)>,
+    /// Per edge pixel, the sum of its samples and how many.
+    sums: Vec<(Vec3, u8)>,
 }
 
 impl FrameCtx<'_> {
-    /// Resample the edge pixels (`edge(x, y)`) of the tile at `(x0, y0)` of `w × h` pixels, whose
-    /// colours are the rows of `rgba` (of an image `width` pixels wide, starting at the tile's
-    /// first row), with `gb` as scratch.
+    /// Resample the edge pixels (`edges`) of the tile at `(x0, y0)` of `w × h` pixels, whose
+    /// colours are the rows of `rgba` (of the image's width, starting at the tile's first row),
+    /// with `gb` and `scratch` as scratch.
     pub fn resample_tile(
         &self,
         (x0, y0, w, h): (u32, u32, u32, u32),
-        edge: impl Fn(u32, u32) -> bool,
+        edges: &Edges,
         rgba: &mut [u8],
-        width: u32,
         gb: &mut GBuffer,
+        scratch: &mut Scratch,
     ) -> TileStats {
+        let Scratch {
+            pixels,
+            slot,
+            pts,
+            owners,
+            sums,
+        } = scratch;
+        edges.within((x0, y0, w, h), pixels);
+        if pixels.is_empty() {
+            return TileStats::default();
+        }
         gb.reset();
-        // The extra rays hit within their own footprint's epsilon, half a pixel's: with the
-        // pixel's, a silhouette stays as much too wide as one sample draws it.
+        // The extra rays hit within a quarter of a pixel ray's epsilon: a silhouette grows by
+        // about its rays' epsilon.
         let sub = FrameCtx {
             quality: crate::render::Quality {
                 eps_scale: self.quality.eps_scale * SUBSAMPLE_EPS,
@@ -128,7 +209,7 @@ impl FrameCtx<'_> {
             ..*self
         };
         let ctx = &sub;
-        // The tile's cone, a pixel wider on every side (the extra rays reach half a pixel out).
+        // The tile's cone, a pixel wider on every side (the samples lie on its pixels' sides).
         let (qx, qy, qw, qh) = widened(x0, y0, w, h);
         let candidates = ctx.candidates((qx, qy, qw, qh), None);
         let mut m = Marcher {
@@ -142,57 +223,80 @@ impl FrameCtx<'_> {
         };
         let quad = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
         let group = m.lists.start(&candidates);
-        let span = m.lists.narrow(ctx, &group, &quad, true);
+        let mut span = m.lists.narrow(ctx, &group, &quad, true);
         m.prepare_light(&quad, &span);
-        // Edge pixels four at a time: their sixteen rays as one packet, from the span of the
-        // block of the tile they lie in.
-        const BATCH: usize = MAX_LANES / SUBSAMPLES;
-        let flush = |m: &mut Marcher, batch: &[(u32, u32)], rgba: &mut [u8], span: &Span| {
-            let mut pts = [(0.0, 0.0); MAX_LANES];
-            for (j, &(x, y)) in batch.iter().enumerate() {
-                for (k, (dx, dy)) in OFFSETS.into_iter().enumerate() {
-                    pts[j * SUBSAMPLES + k] = (x as f32 + 0.5 + dx, y as f32 + 0.5 + dy);
+        // The samples: the midpoint of each side two edge pixels share, once, with the pixels
+        // (their indices in `pixels`) whose means it enters.
+        let index = |x: u32, y: u32| ((y - y0) * w + (x - x0)) as usize;
+        if slot.len() < (w * h) as usize {
+            slot.resize((w * h) as usize, NONE);
+        }
+        for (k, &(x, y)) in pixels.iter().enumerate() {
+            slot[index(x, y)] = k as u32;
+        }
+        pts.clear();
+        owners.clear();
+        for (k, &(x, y)) in pixels.iter().enumerate() {
+            let (fx, fy) = (x as f32 + 0.5, y as f32 + 0.5);
+            let (xi, yi) = (x as i64, y as i64);
+            let other = |x: u32, y: u32, inside: bool| if inside { slot[index(x, y)] } else { NONE };
+            // The right and lower sides, and the left and upper ones on the tile's border
+            // (inside, the pixel there owns them).
+            if edges.at(xi + 1, yi) {
+                pts.push((fx + 0.5, fy));
+                owners.push((k as u32, other(x + 1, y, x + 1 < x0 + w)));
+            }
+            if edges.at(xi, yi + 1) {
+                pts.push((fx, fy + 0.5));
+                owners.push((k as u32, other(x, y + 1, y + 1 < y0 + h)));
+            }
+            if x == x0 && edges.at(xi - 1, yi) {
+                pts.push((fx - 0.5, fy));
+                owners.push((k as u32, NONE));
+            }
+            if y == y0 && edges.at(xi, yi - 1) {
+                pts.push((fx, fy - 0.5));
+                owners.push((k as u32, NONE));
+            }
+        }
+        for &(x, y) in pixels.iter() {
+            slot[index(x, y)] = NONE;
+        }
+        // Per edge pixel: the sum of its sides' samples, and how many.
+        sums.clear();
+        sums.resize(pixels.len(), (Vec3::ZERO, 0));
+        let mut add = |(a, b): (u32, u32), c: Vec3| {
+            for k in [a, b] {
+                if k != NONE {
+                    let s = &mut sums[k as usize];
+                    *s = (s.0 + c, s.1 + 1);
                 }
             }
-            let colours = m.sample_points(&pts[..batch.len() * SUBSAMPLES], span);
-            for (j, &(x, y)) in batch.iter().enumerate() {
-                let sum: Vec3 = colours[j * SUBSAMPLES..(j + 1) * SUBSAMPLES].iter().sum();
-                let c = sum / SUBSAMPLES as f32;
-                let c = self.shader.display_lanes(V3::new(c.x, c.y, c.z));
-                let o = 4 * ((y - y0) as usize * width as usize + x as usize);
-                rgba[o..o + 4].copy_from_slice(&pack(Vec3::new(c.x, c.y, c.z)).to_le_bytes());
-            }
-            m.stats.traced += (batch.len() * SUBSAMPLES) as u64;
         };
-        let mut edges = Vec::with_capacity((BLOCK * BLOCK) as usize);
-        for by in (y0..y0 + h).step_by(BLOCK as usize) {
-            for bx in (x0..x0 + w).step_by(BLOCK as usize) {
-                let (bw, bh) = (BLOCK.min(x0 + w - bx), BLOCK.min(y0 + h - by));
-                edges.clear();
-                edges.extend(
-                    (by..by + bh)
-                        .flat_map(|y| (bx..bx + bw).map(move |x| (x, y)))
-                        .filter(|&(x, y)| edge(x, y)),
-                );
-                if edges.is_empty() {
-                    continue;
+        // The tile's cone marched first: its rays start where it stops (edge rays graze the
+        // silhouettes they sample, and from the tile's start spent most of their steps getting
+        // there), and where it passes everything they all miss.
+        if m.march(&quad, &mut span).is_some() {
+            for (chunk, who) in pts.chunks(MAX_LANES).zip(owners.chunks(MAX_LANES)) {
+                let colours = m.sample_points(chunk, &span);
+                for (&o, &c) in who.iter().zip(&colours) {
+                    add(o, c);
                 }
-                // The block's cone, a pixel wider on every side (as the tile's), narrowed and
-                // marched: its rays start where it stops rather than where the tile's did (edge
-                // rays graze the silhouettes they sample, and from the tile's start spent most
-                // of their steps getting there).
-                let (qx, qy, qw, qh) = widened(bx, by, bw, bh);
-                let block = Quad::new(&ctx.view, qx, qy, qw, qh, 0);
-                let start = m.lists.arena.len();
-                let mut bspan = m.lists.narrow(ctx, &span, &block, true);
-                let missed = m.march(&block, &mut bspan).is_none();
-                let from = if missed { &span } else { &bspan };
-                for batch in edges.chunks(BATCH) {
-                    flush(&mut m, batch, rgba, from);
-                }
-                m.lists.arena.truncate(start);
-                m.lists.exits.truncate(start);
             }
+            m.stats.traced += pts.len() as u64;
+        } else {
+            for &o in owners.iter() {
+                add(o, self.shader.sky_linear);
+            }
+        }
+        // Each edge pixel: the mean of its four sides' samples, where a side's neighbour is no
+        // edge pixel its own colour standing in (they differ by no more than the contrast).
+        for (&(x, y), &(sum, n)) in pixels.iter().zip(sums.iter()) {
+            let o = 4 * ((y - y0) * edges.size.0 + x) as usize;
+            let own = self.shader.linear_of([rgba[o], rgba[o + 1], rgba[o + 2]]);
+            let c = (sum + (4 - n) as f32 * own) / 4.0;
+            let c = self.shader.display_lanes(V3::new(c.x, c.y, c.z));
+            rgba[o..o + 4].copy_from_slice(&pack(Vec3::new(c.x, c.y, c.z)).to_le_bytes());
         }
         m.stats
     }
@@ -200,7 +304,7 @@ impl FrameCtx<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::{edges, EDGE_CONTRAST};
+    use super::{Edges, EDGE_CONTRAST};
 
     /// The rule as written: a pixel is an edge where some channel of a neighbour's colour differs
     /// from its own by more than the contrast.
@@ -220,7 +324,7 @@ mod tests {
     }
 
     #[test]
-    fn edges_follow_the_rule_band_by_band() {
+    fn edges_follow_the_rule() {
         let (w, h) = (37usize, 23usize);
         // Levels near one another (so some neighbours differ by just the contrast, some by one
         // more) and alpha that varies (it must not count).
@@ -241,12 +345,28 @@ mod tests {
             .collect();
         let want = edges_by_rule(&rgba, (w, h));
         assert!(want.iter().any(|&e| e) && want.iter().any(|&e| !e));
-        for band in [1, 4, 23] {
-            let mut got = vec![false; w * h];
-            for (b, out) in got.chunks_mut(band * w).enumerate() {
-                edges(&rgba, (w as u32, h as u32), (b * band) as u32, out);
-            }
-            assert_eq!(got, want, "bands of {band} rows");
+        let edges = Edges::find(&rgba, (w as u32, h as u32));
+        let got: Vec<bool> = (0..h as i64)
+            .flat_map(|y| (0..w as i64).map(move |x| (x, y)))
+            .map(|(x, y)| edges.at(x, y))
+            .collect();
+        assert_eq!(got, want);
+        assert!(!edges.at(-1, 0) && !edges.at(0, h as i64) && !edges.at(w as i64, 0));
+        // A rectangle's edge pixels, those of the rule inside it.
+        let mut within = Vec::new();
+        for rect in [(0, 0, w, h), (3, 5, 17, 9), (8, 8, 8, 8), (30, 20, 7, 3)] {
+            edges.within(
+                (rect.0 as u32, rect.1 as u32, rect.2 as u32, rect.3 as u32),
+                &mut within,
+            );
+            let mut got: Vec<(usize, usize)> =
+                within.iter().map(|&(x, y)| (x as usize, y as usize)).collect();
+            got.sort_by_key(|&(x, y)| (y, x));
+            let want: Vec<(usize, usize)> = (rect.1..rect.1 + rect.3)
+                .flat_map(|y| (rect.0..rect.0 + rect.2).map(move |x| (x, y)))
+                .filter(|&(x, y)| want[y * w + x])
+                .collect();
+            assert_eq!(got, want, "{rect:?}");
         }
     }
 }
