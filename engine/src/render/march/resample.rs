@@ -65,15 +65,16 @@ impl Edges {
         let row = |y: usize| &rgba[4 * w * y..4 * w * (y + 1)];
         // Per pixel, the channels (a byte each, nonzero where they differ) in which it differs
         // from the pixel above (`up`), below (`down`) and to its right (`right`, the last
-        // pixel's never), and whether it is an edge pixel (`flags`, nonzero where it is).
-        let scratch = || [0, 1, 2, 3].map(|_| vec![0u32; w]);
+        // pixel's never), and whether it is an edge pixel (`flags`, 1 where it is).
+        let scratch = || ([0, 1, 2].map(|_| vec![0u32; w]), vec![0u8; w]);
         bits.par_chunks_mut(blocks_x).enumerate().for_each_init(
             scratch,
-            |[up, down, right, flags], (by, out)| {
+            |([up, down, right], flags), (by, out)| {
                 let y0 = by * BLOCK;
                 if y0 > 0 {
                     contrast(row(y0 - 1), row(y0), up);
                 }
+                out.fill(0);
                 for r in 0..BLOCK.min(h - y0) {
                     let y = y0 + r;
                     let here = row(y);
@@ -84,16 +85,14 @@ impl Edges {
                     }
                     contrast(&here[..4 * (w - 1)], &here[4..], &mut right[..w - 1]);
                     right[w - 1] = 0;
-                    flags[0] = up[0] | down[0] | right[0];
-                    for x in 1..w {
-                        flags[x] = up[x] | down[x] | right[x] | right[x - 1];
+                    flags[0] = u8::from(up[0] | down[0] | right[0] != 0);
+                    let left = &right[..w - 1];
+                    let sides = up[1..].iter().zip(&down[1..]).zip(&right[1..]).zip(left);
+                    for (f, (((u, d), r), l)) in flags[1..].iter_mut().zip(sides) {
+                        *f = u8::from(u | d | r | l != 0);
                     }
                     for (o, f) in out.iter_mut().zip(flags.chunks(BLOCK)) {
-                        let run = f
-                            .iter()
-                            .enumerate()
-                            .fold(0u64, |m, (i, &f)| m | u64::from(f != 0) << i);
-                        *o = if r == 0 { 0 } else { *o } | run << (BLOCK * r);
+                        *o |= run_bits(f) << (BLOCK * r);
                     }
                     std::mem::swap(up, down);
                 }
@@ -139,6 +138,19 @@ impl Edges {
                 }
             }
         }
+    }
+}
+
+/// The bits of a run of at most [`BLOCK`] flags (each 0 or 1), the first the lowest.
+#[inline]
+fn run_bits(flags: &[u8]) -> u64 {
+    match <[u8; BLOCK]>::try_from(flags) {
+        // Each byte's bit carried to the top byte, in place `i` for byte `i`.
+        Ok(bytes) => u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56,
+        Err(_) => flags
+            .iter()
+            .enumerate()
+            .fold(0, |m, (i, &f)| m | u64::from(f) << i),
     }
 }
 
