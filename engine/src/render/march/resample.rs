@@ -86,10 +86,12 @@ impl Edges {
                     contrast(&here[..4 * (w - 1)], &here[4..], &mut right[..w - 1]);
                     right[w - 1] = 0;
                     flags[0] = u8::from(up[0] | down[0] | right[0] != 0);
-                    let left = &right[..w - 1];
-                    let sides = up[1..].iter().zip(&down[1..]).zip(&right[1..]).zip(left);
-                    for (f, (((u, d), r), l)) in flags[1..].iter_mut().zip(sides) {
-                        *f = u8::from(u | d | r | l != 0);
+                    // Slices of one length, so the loop has no bounds checks and is vectorised.
+                    let n = w - 1;
+                    let (u, d, rt, l) = (&up[1..], &down[1..], &right[1..], &right[..n]);
+                    let f = &mut flags[1..];
+                    for i in 0..n {
+                        f[i] = u8::from(u[i] | d[i] | rt[i] | l[i] != 0);
                     }
                     for (o, f) in out.iter_mut().zip(flags.chunks(BLOCK)) {
                         *o |= run_bits(f) << (BLOCK * r);
