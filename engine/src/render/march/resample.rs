@@ -93,8 +93,15 @@ impl Edges {
                     for i in 0..n {
                         f[i] = u8::from(u[i] | d[i] | rt[i] | l[i] != 0);
                     }
-                    for (o, f) in out.iter_mut().zip(flags.chunks(BLOCK)) {
-                        *o |= run_bits(f) << (BLOCK * r);
+                    let (runs, rest) = flags.as_chunks::<BLOCK>();
+                    for (o, run) in out.iter_mut().zip(runs) {
+                        // Each byte's bit carried to the top byte, in place `i` for byte `i`.
+                        let bits = u64::from_le_bytes(*run).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+                        *o |= bits << (BLOCK * r);
+                    }
+                    if let (Some(o), false) = (out.last_mut(), rest.is_empty()) {
+                        let bits = rest.iter().enumerate().fold(0, |m, (i, &f)| m | u64::from(f) << i);
+                        *o |= bits << (BLOCK * r);
                     }
                     std::mem::swap(up, down);
                 }
@@ -140,19 +147,6 @@ impl Edges {
                 }
             }
         }
-    }
-}
-
-/// The bits of a run of at most [`BLOCK`] flags (each 0 or 1), the first the lowest.
-#[inline]
-fn run_bits(flags: &[u8]) -> u64 {
-    match <[u8; BLOCK]>::try_from(flags) {
-        // Each byte's bit carried to the top byte, in place `i` for byte `i`.
-        Ok(bytes) => u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56,
-        Err(_) => flags
-            .iter()
-            .enumerate()
-            .fold(0, |m, (i, &f)| m | u64::from(f) << i),
     }
 }
 
