@@ -1,7 +1,8 @@
 //! Lighting: sun shadows fall where geometry puts them (against the analytic shadow of a sphere
 //! over a plane), their penumbra widens with distance from the occluder, occlusion darkens a
 //! concave corner, patches never interpolate across a shadow's edge, every method agrees on the
-//! shadowed pixels, and a level's own choice of effects wins over a preset.
+//! shadowed pixels, a level's own choice of effects wins over a preset, and anti-aliasing brings a
+//! turned solid close to a supersampled image with the samples its edge pixels share.
 
 use engine::{
     render, DebugView, EffectChoice, Effects, Frame, Method, Preset, RenderSettings, Scene,
@@ -371,6 +372,112 @@ fn anti_aliasing_covers_a_tilted_edge_monotonically_and_leaves_interiors_alone()
             }
         }
     }
+}
+
+/// The seed solid turned so its edges cross the pixel grid at every angle (the level's own look:
+/// linear output, no shadows or occlusion), its camera path dropped.
+fn turned_seed_solid() -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../levels/seed_demo.rhai");
+    let src = std::fs::read_to_string(path).expect("level reads");
+    let add = "add(solid.color(1.0, 0.0, 0.0));";
+    assert!(src.contains(add), "the seed demo adds its solid as expected");
+    let src = src.replace(
+        add,
+        "add(solid.rotate_x(-48.7).rotate_z(-34.1).color(1.0, 0.0, 0.0));",
+    );
+    let src = &src[..src.find("path(").expect("the seed demo has a camera path")];
+    scene(src)
+}
+
+/// `frame` box-filtered down by `n` (its levels are linear light: the level's look).
+fn downsampled(frame: &Frame, n: u32) -> Vec<u8> {
+    let (w, h) = (frame.width / n, frame.height / n);
+    let mut out = vec![255u8; (4 * w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                let sum: u32 = (0..n * n)
+                    .map(|k| {
+                        let (sx, sy) = (x * n + k % n, y * n + k / n);
+                        frame.rgba[(4 * (sy * frame.width + sx) + c) as usize] as u32
+                    })
+                    .sum();
+                out[(4 * (y * w + x) + c) as usize] = (sum as f64 / (n * n) as f64).round() as u8;
+            }
+        }
+    }
+    out
+}
+
+fn psnr(a: &[u8], b: &[u8]) -> f64 {
+    let (se, n) = a
+        .iter()
+        .zip(b)
+        .enumerate()
+        .filter(|(i, _)| i % 4 != 3)
+        .fold((0.0, 0), |(se, n), (_, (&x, &y))| {
+            (se + (x as f64 - y as f64).powi(2), n + 1)
+        });
+    10.0 * (255.0f64.powi(2) / (se / n as f64)).log10()
+}
+
+/// Anti-aliasing samples the sides edge pixels share, each once: on the turned seed solid it
+/// brings the image from 36 dB to within 42 dB of a 4x4-supersampled per-pixel render (45.5 dB
+/// at 1280x720) with fewer than one and a half extra rays per edge pixel (four each before,
+/// for 45.1 dB).
+#[test]
+fn anti_aliasing_brings_a_turned_solid_close_to_a_supersampled_image_sharing_its_samples() {
+    let s = turned_seed_solid();
+    let (w, h) = (1280, 720);
+    let run = |method: Method, aa: bool, n: u32| {
+        let settings = RenderSettings {
+            method,
+            quality: s.env.quality,
+            debug: DebugView::Shaded,
+            effects: Effects {
+                aa,
+                ..EffectChoice::default().resolve(&s, None)
+            },
+        };
+        let mut frame = Frame::image_only(w * n, h * n);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let stats = pool
+            .install(|| render(&s, &s.env.camera, &settings, &mut frame))
+            .expect("renders");
+        (frame, stats)
+    };
+    let reference = downsampled(&run(Method::Sphere, false, 4).0, 4);
+    let (off, off_stats) = run(Method::ConeLerp, false, 1);
+    let (on, on_stats) = run(Method::ConeLerp, true, 1);
+    let (p_off, p_on) = (psnr(&off.rgba, &reference), psnr(&on.rgba, &reference));
+    // The edge pixels, by the rule: a neighbour differs by more than the contrast (8 levels) in
+    // some channel.
+    let (wu, hu) = (w as usize, h as usize);
+    let px = |x: usize, y: usize| &off.rgba[4 * (y * wu + x)..4 * (y * wu + x) + 3];
+    let differ = |a: &[u8], b: &[u8]| (0..3).any(|c| a[c].abs_diff(b[c]) > 8);
+    let edge_pixels = (0..hu)
+        .flat_map(|y| (0..wu).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            (x + 1 < wu && differ(px(x, y), px(x + 1, y)))
+                || (x > 0 && differ(px(x, y), px(x - 1, y)))
+                || (y + 1 < hu && differ(px(x, y), px(x, y + 1)))
+                || (y > 0 && differ(px(x, y), px(x, y - 1)))
+        })
+        .count();
+    let rays = on_stats.traced_pixels - off_stats.traced_pixels;
+    println!(
+        "{p_off:.2} dB without, {p_on:.2} dB with {rays} extra rays for {edge_pixels} edge pixels"
+    );
+    assert!(p_on >= 42.0, "{p_on:.2} dB from the supersampled image");
+    assert!(p_on > p_off + 4.0, "{p_on:.2} dB with, {p_off:.2} dB without");
+    assert!(edge_pixels > 1000, "{edge_pixels} edge pixels");
+    assert!(
+        (rays as f64) < 1.5 * edge_pixels as f64,
+        "{rays} rays for {edge_pixels} edge pixels"
+    );
 }
 
 /// A small ball high over a wide floor, seen from above: its shadow is a disc of about twenty
