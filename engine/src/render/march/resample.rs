@@ -33,6 +33,9 @@ pub const EDGE_CONTRAST: u8 = 8;
 /// The extra rays' hit epsilon, as a fraction of a pixel ray's.
 const SUBSAMPLE_EPS: f32 = 0.25;
 
+/// The colour bytes of a pixel's word (alpha is no colour).
+const COLOUR: u32 = u32::from_ne_bytes([0xff, 0xff, 0xff, 0]);
+
 /// The side of the square blocks of pixels whose edge flags are one `u64`.
 const BLOCK: usize = 8;
 
@@ -85,13 +88,13 @@ impl Edges {
                     }
                     contrast(&here[..4 * (w - 1)], &here[4..], &mut right[..w - 1]);
                     right[w - 1] = 0;
-                    flags[0] = u8::from(up[0] | down[0] | right[0] != 0);
+                    flags[0] = u8::from((up[0] | down[0] | right[0]) & COLOUR != 0);
                     // Slices of one length, so the loop has no bounds checks and is vectorised.
                     let n = w - 1;
                     let (u, d, rt, l) = (&up[1..], &down[1..], &right[1..], &right[..n]);
                     let f = &mut flags[1..];
                     for i in 0..n {
-                        f[i] = u8::from(u[i] | d[i] | rt[i] | l[i] != 0);
+                        f[i] = u8::from((u[i] | d[i] | rt[i] | l[i]) & COLOUR != 0);
                     }
                     let (runs, rest) = flags.as_chunks::<BLOCK>();
                     for (o, run) in out.iter_mut().zip(runs) {
@@ -152,15 +155,11 @@ impl Edges {
 
 /// The colour channels in which each pixel of `a` differs from the pixel at the same index of
 /// `b` (rows of RGBA8) by more than [`EDGE_CONTRAST`] levels: per pixel a word of a byte per
-/// channel, nonzero where it does (alpha's always zero), into `out`.
+/// channel, nonzero where it does, into `out` (its alpha byte is no channel: see [`COLOUR`]).
 fn contrast(a: &[u8], b: &[u8], out: &mut [u32]) {
     let bytes: &mut [u8] = bytemuck::cast_slice_mut(out);
     for ((o, &p), &q) in bytes.iter_mut().zip(a).zip(b) {
         *o = p.abs_diff(q).saturating_sub(EDGE_CONTRAST);
-    }
-    let colour = u32::from_ne_bytes([0xff, 0xff, 0xff, 0]);
-    for o in out.iter_mut() {
-        *o &= colour;
     }
 }
 
