@@ -380,7 +380,10 @@ fn turned_seed_solid() -> Scene {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../levels/seed_demo.rhai");
     let src = std::fs::read_to_string(path).expect("level reads");
     let add = "add(solid.color(1.0, 0.0, 0.0));";
-    assert!(src.contains(add), "the seed demo adds its solid as expected");
+    assert!(
+        src.contains(add),
+        "the seed demo adds its solid as expected"
+    );
     let src = src.replace(
         add,
         "add(solid.rotate_x(-48.7).rotate_z(-34.1).color(1.0, 0.0, 0.0));",
@@ -472,7 +475,10 @@ fn anti_aliasing_brings_a_turned_solid_close_to_a_supersampled_image_sharing_its
         "{p_off:.2} dB without, {p_on:.2} dB with {rays} extra rays for {edge_pixels} edge pixels"
     );
     assert!(p_on >= 42.0, "{p_on:.2} dB from the supersampled image");
-    assert!(p_on > p_off + 4.0, "{p_on:.2} dB with, {p_off:.2} dB without");
+    assert!(
+        p_on > p_off + 4.0,
+        "{p_on:.2} dB with, {p_off:.2} dB without"
+    );
     assert!(edge_pixels > 1000, "{edge_pixels} edge pixels");
     assert!(
         (rays as f64) < 1.5 * edge_pixels as f64,

@@ -6,6 +6,8 @@
 //! level), exact at 0 and 1, and one table read per channel instead of a `powf` (which lanes would
 //! run one at a time anyway). The encoded value carries half a level more, so that the frame's
 //! truncation to 8 bits rounds to the nearest level (sRGB 128, linear 0.2158605, writes 128).
+//! Anti-aliasing reads a frame's levels back as linear light through [`decode_byte`], a table of
+//! the 256 levels' exact decodings.
 
 use std::sync::OnceLock;
 
@@ -63,7 +65,8 @@ pub fn byte(x: f32) -> u8 {
 #[inline]
 pub fn decode_byte(level: u8) -> f32 {
     static LEVELS: OnceLock<[f32; 256]> = OnceLock::new();
-    LEVELS.get_or_init(|| std::array::from_fn(|b| decode_exact(b as f64 / 255.0) as f32))[level as usize]
+    LEVELS.get_or_init(|| std::array::from_fn(|b| decode_exact(b as f64 / 255.0) as f32))
+        [level as usize]
 }
 
 #[cfg(test)]

@@ -3,20 +3,37 @@
 //! After a frame is marched, a pixel is an *edge* where its colour differs from a neighbour's by
 //! more than [`EDGE_CONTRAST`] levels in some channel: silhouettes, material boundaries and creases,
 //! which is where one sample per pixel steps (and where the marcher's quads split; flat interiors,
-//! which patches fill, have no such contrast). Each edge pixel traces [`SUBSAMPLES`] rays on a
-//! rotated grid (offsets ±1/8, ±3/8 of a pixel) as one four-lane packet, lit as traced pixels are
-//! (shadows and occlusion included), with half a pixel's hit epsilon, and shows their mean,
-//! averaged in linear light, in place of its own sample (whose epsilon draws a silhouette about
-//! that much too wide: mixing it in kept the turned seed solid at 37.4 dB from a 4x4-supersampled
-//! image). Every
+//! which patches fill, have no such contrast). [`Edges::find`] marks them as bits, a `u64` per 8x8
+//! pixels, from each row's contrasts computed over runs of bytes (vector instructions).
+//!
+//! Each edge pixel then shows the mean, in linear light, of four samples at the midpoints of its
+//! sides: a side it shares with another edge pixel is traced, once for both; a side toward a pixel
+//! that is no edge takes the pixel's own colour (the two differ by no more than the contrast).
+//! Sample rays are lit as traced pixels are (shadows and occlusion included), hit within a
+//! quarter of a pixel ray's epsilon, and start where the cone of their tile (a pixel wider on
+//! every side) stopped; where that cone passes everything they all show the sky untraced. Every
 //! other pixel keeps its one sample, so the image gets closer to a supersampled one without
-//! blurring what has no edge. Four edge pixels' rays go together as one sixteen-lane packet, and
-//! each block of 8x8 pixels with edges first marches its own cone, from whose stop its rays start.
-//! On the turned seed solid (1280x720) the packets took anti-aliasing from 326.66M to 287.14M
-//! instructions per frame (70.02M without it; x86-64-v3, where sixteen lanes are two registers)
-//! and from 32.0 to 20–28 ms a frame (8.0 ms without; 2 threads, native build) at 45.04 dB from a
-//! 4x4-supersampled image (45.06 before); the blocks' cones then 1.385 → 1.175 evaluations and
-//! 0.818 → 0.602 steps per pixel, 287.14M → 281.24M instructions, 45.14 dB.
+//! blurring what has no edge.
+//!
+//! Why so, on the seed solid turned by `rotate_x(-48.7).rotate_z(-34.1)` at 1280x720 (x86-64-v3,
+//! one thread; dB against a 4x4-supersampled `sphere` image, 36.3 dB without anti-aliasing).
+//! Before, each edge pixel traced four rays of its own on a rotated grid (offsets ±1/8, ±3/8) with
+//! half a pixel ray's epsilon, from its 8x8 block's cone: 280.3M instructions per frame against
+//! 70.0M without (2.7x the frame time), 45.14 dB. Of the 210M, 160M went to finding the edge
+//! pixels with a closure per pixel and neighbour (174 instructions a pixel); as runs of bytes,
+//! 130.0M and the same image. Sharing the sides' samples takes 1.43 rays per edge pixel instead of
+//! four (19657 for 13772 edge pixels), and the epsilon decided the accuracy more than the count
+//! did: a ray hits where it passes within its epsilon of a surface, so a silhouette grows by about
+//! that much (the frame's own samples draw it up to a pixel too wide). With half a pixel ray's
+//! epsilon the shared sides gave 43.9 dB, a quarter 45.5 dB, an eighth 45.1, a sixteenth 44.8, a
+//! whole one 38.0; a fifth ray at the pixel's centre 45.3 dB (the centre's sample added nothing the
+//! sides lacked). One cone per 32-pixel tile cost 3.7M fewer instructions than one per 8x8 block
+//! (whose handful of rays no longer repaid a march each) and 6.3M fewer than none. Tried and
+//! dropped: sides between two edge pixels of like colour taking the pixel's colour rather than a
+//! ray, 4.4M fewer for 43.0 dB (the frame's too-wide silhouette pixels keep their colour then);
+//! a contrast of 32 rather than 8, 5.8M fewer for 43.9 dB (24: 1.0M fewer, 45.0 dB). Now 94.4M
+//! instructions against 70.1M (1.35x) and 8.32 against 6.06 ms a frame (1.37x; medians of 21
+//! alternating runs of 9 frames, 2 threads, native build), 45.46 dB.
 
 use super::cone::Quad;
 
@@ -99,11 +116,15 @@ impl Edges {
                     let (runs, rest) = flags.as_chunks::<BLOCK>();
                     for (o, run) in out.iter_mut().zip(runs) {
                         // Each byte's bit carried to the top byte, in place `i` for byte `i`.
-                        let bits = u64::from_le_bytes(*run).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+                        let bits =
+                            u64::from_le_bytes(*run).wrapping_mul(0x0102_0408_1020_4080) >> 56;
                         *o |= bits << (BLOCK * r);
                     }
                     if let (Some(o), false) = (out.last_mut(), rest.is_empty()) {
-                        let bits = rest.iter().enumerate().fold(0, |m, (i, &f)| m | u64::from(f) << i);
+                        let bits = rest
+                            .iter()
+                            .enumerate()
+                            .fold(0, |m, (i, &f)| m | u64::from(f) << i);
                         *o |= bits << (BLOCK * r);
                     }
                     std::mem::swap(up, down);
@@ -146,7 +167,10 @@ impl Edges {
                 while m != 0 {
                     let i = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    out.push(((bx * BLOCK + i % BLOCK) as u32, (by * BLOCK + i / BLOCK) as u32));
+                    out.push((
+                        (bx * BLOCK + i % BLOCK) as u32,
+                        (by * BLOCK + i / BLOCK) as u32,
+                    ));
                 }
             }
         }
@@ -246,7 +270,8 @@ impl FrameCtx<'_> {
         for (k, &(x, y)) in pixels.iter().enumerate() {
             let (fx, fy) = (x as f32 + 0.5, y as f32 + 0.5);
             let (xi, yi) = (x as i64, y as i64);
-            let other = |x: u32, y: u32, inside: bool| if inside { slot[index(x, y)] } else { NONE };
+            let other =
+                |x: u32, y: u32, inside: bool| if inside { slot[index(x, y)] } else { NONE };
             // The right and lower sides, and the left and upper ones on the tile's border
             // (inside, the pixel there owns them).
             if edges.at(xi + 1, yi) {
@@ -346,7 +371,13 @@ mod tests {
             .flat_map(|_| {
                 let r = next();
                 let base = 100 + (r % 3) as u8 * (EDGE_CONTRAST / 2 + 1);
-                let c = |k: u32| if r >> (8 + k) & 7 == 0 { base + EDGE_CONTRAST } else { base };
+                let c = |k: u32| {
+                    if r >> (8 + k) & 7 == 0 {
+                        base + EDGE_CONTRAST
+                    } else {
+                        base
+                    }
+                };
                 [c(0), c(3), c(6), (r >> 24) as u8]
             })
             .collect();
@@ -366,8 +397,10 @@ mod tests {
                 (rect.0 as u32, rect.1 as u32, rect.2 as u32, rect.3 as u32),
                 &mut within,
             );
-            let mut got: Vec<(usize, usize)> =
-                within.iter().map(|&(x, y)| (x as usize, y as usize)).collect();
+            let mut got: Vec<(usize, usize)> = within
+                .iter()
+                .map(|&(x, y)| (x as usize, y as usize))
+                .collect();
             got.sort_by_key(|&(x, y)| (y, x));
             let want: Vec<(usize, usize)> = (rect.1..rect.1 + rect.3)
                 .flat_map(|y| (rect.0..rect.0 + rect.2).map(move |x| (x, y)))
