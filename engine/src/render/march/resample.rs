@@ -32,8 +32,9 @@
 //! dropped: sides between two edge pixels of like colour taking the pixel's colour rather than a
 //! ray, 4.4M fewer for 43.0 dB (the frame's too-wide silhouette pixels keep their colour then);
 //! a contrast of 32 rather than 8, 5.8M fewer for 43.9 dB (24: 1.0M fewer, 45.0 dB). Now 94.4M
-//! instructions against 70.1M (1.35x) and 8.32 against 6.06 ms a frame (1.37x; medians of 21
-//! alternating runs of 9 frames, 2 threads, native build), 45.46 dB.
+//! instructions against 70.1M (1.35x), 45.46 dB; in 15 rounds taking turns with the code before
+//! (9 frames a run, 2 threads), 3.99 against 2.96 ms a frame (1.35x), where it took 8.18 against
+//! 3.07 ms (2.67x).
 
 use super::cone::Quad;
 
