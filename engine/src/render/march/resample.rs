@@ -32,7 +32,7 @@
 //! dropped: sides between two edge pixels of like colour taking the pixel's colour rather than a
 //! ray, 4.4M fewer for 43.0 dB (the frame's too-wide silhouette pixels keep their colour then);
 //! a contrast of 32 rather than 8, 5.8M fewer for 43.9 dB (24: 1.0M fewer, 45.0 dB). Now 94.4M
-//! instructions against 70.1M (1.35x), 45.46 dB; in 15 rounds taking turns with the code before
+//! instructions against 70.1M (1.35x), 45.46 dB; in 15 rounds alternating with the code before
 //! (9 frames a run, 2 threads), 3.99 against 2.96 ms a frame (1.35x), where it took 8.18 against
 //! 3.07 ms (2.67x).
 
@@ -75,7 +75,7 @@ pub struct Edges {
 impl Edges {
     /// The edge pixels of the RGBA8 image `rgba` of `size` pixels, found on all threads.
     ///
-    /// Row by row, as runs of bytes the compiler turns into vector instructions: each channel's
+    /// Row by row, as runs of bytes the compiler makes vector instructions of: each channel's
     /// contrast with the right and the lower neighbour, then each pixel's flag from its own pair
     /// and its left and upper neighbours' (a closure per pixel and neighbour cost 174
     /// instructions a pixel, more than all the extra rays together).
