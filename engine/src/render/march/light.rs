@@ -179,13 +179,9 @@ impl Light<'_> {
     /// field one by one for each tile was two thirds of the candidates all selections tested on
     /// `proc:1` (490,000 of 787,000 a frame).
     pub(super) fn occluders(&self, hits: (Vec3, Vec3), out: &mut Occluders) {
-        out.shadow.clear();
-        out.near.clear();
-        out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        let (lo, hi) = self.grown(hits);
-        if !(lo.cmple(hi).all()) {
+        let Some((lo, hi)) = self.cleared(hits, out) else {
             return;
-        }
+        };
         let b = self.boxes;
         let k = f32x8::splat;
         let (lx, ly, lz, hx, hy, hz) = (k(lo.x), k(lo.y), k(lo.z), k(hi.x), k(hi.y), k(hi.z));
@@ -235,6 +231,16 @@ impl Light<'_> {
         }
     }
 
+    /// Empty `out`'s lists, and give the box the tests meet (`hits` grown by the occlusion
+    /// distance and a little), `None` for an empty one.
+    fn cleared(&self, hits: (Vec3, Vec3), out: &mut Occluders) -> Option<(Vec3, Vec3)> {
+        out.shadow.clear();
+        out.near.clear();
+        out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        let (lo, hi) = self.grown(hits);
+        lo.cmple(hi).all().then_some((lo, hi))
+    }
+
     /// The box `hits` grown by the occlusion distance (and a little): what the tests meet.
     fn grown(&self, hits: (Vec3, Vec3)) -> (Vec3, Vec3) {
         let grow = Vec3::splat(self.ao_distance + 1e-3);
@@ -261,13 +267,9 @@ impl Light<'_> {
         near: impl Iterator<Item = Local>,
         out: &mut Occluders,
     ) {
-        out.shadow.clear();
-        out.near.clear();
-        out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        let (lo, hi) = self.grown(hits);
-        if !(lo.cmple(hi).all()) {
+        let Some((lo, hi)) = self.cleared(hits, out) else {
             return;
-        }
+        };
         let boxes = &self.field.culling;
         if self.ao {
             out.near.extend(near.filter(|&i| {
