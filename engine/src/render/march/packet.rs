@@ -398,7 +398,7 @@ impl Marcher<'_, '_> {
     /// the traced corners and centre of the patch it failed to be, without shadow rays or occlusion
     /// samples of its own: `(shadow estimates, ambient visibilities)`, each where all five hit the
     /// object every ray of the quad hit and agree in it as a patch's pixels must
-    /// ([`super::patch::shadows_agree`], [`super::patch::occlusion_agrees`]), else `None` (its
+    /// ([`super::patch::shadows_fit`], [`super::patch::occlusion_fits`]), else `None` (its
     /// lanes are lit one by one). The patch failed for its geometry (a column's curve, a
     /// cornice's edge) or for the other effect (a shadow's edge crossing smooth occlusion): the
     /// agreeing one varies no faster there than patches already assume. On `proc:1` most such

@@ -386,9 +386,9 @@ impl Marcher<'_, '_> {
     /// interpolated between theirs, and shade it there: the patch keeps its interpolated geometry
     /// and saves the primary rays, the normals' gradients and the split that the disagreement
     /// used to cost, and its light is traced per pixel as a traced pixel's is. Where the traced
-    /// pixels' occlusion agrees (`blend_ao`; on a shadow's edge it mostly does), it is blended
-    /// from the corners and only the shadow rays are traced. The traced corners and centre keep
-    /// their own colours.
+    /// pixels' occlusion fits their blend (`blend_ao`, [`occlusion_fits`]; on a shadow's edge it
+    /// mostly does), it is blended from the corners and only the shadow rays are traced. The
+    /// traced corners and centre keep their own colours.
     fn relight_patch(
         &mut self,
         quad: &Quad,
