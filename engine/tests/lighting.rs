@@ -276,6 +276,65 @@ lighting(#{ softness: 0.5, ao_distance: 1.5, srgb: false });
 }
 
 #[test]
+fn a_convex_floor_is_lit_alike_beside_other_objects() {
+    // The floor leaves its own points' shadow rays wherever they are traced: alone in a call, or
+    // beside the rays of a box standing on it (a silhouette's packet, an anti-aliasing batch),
+    // where the box's points still see the floor. Under a low sun and a wide penumbra, floor
+    // pixels near the box's outline dimmed to a third when a packet mixed the two; each method
+    // then drew a different floor. Every method, with and without anti-aliasing, must draw the
+    // floor's pixels as per-pixel tracing does (their hit points agree too).
+    let s = scene(
+        r#"
+add(box(8, 8, 0.5).at(0, 0, -0.5).color(1, 1, 1));
+add(box(0.6, 0.6, 0.6).at(0, 0, 0.6).color(1, 1, 1));
+sun(1, -0.4, 0.2);
+ambient(0.2);
+diffuse(0.8);
+background(0, 0, 0);
+lighting(#{ softness: 0.5, ao_distance: 0.5, srgb: false });
+camera(#{ pos: [-1, -5, 2.5], look_at: [0, 0, 0.3], fov: 60 });
+"#,
+    );
+    let both = Effects {
+        shadows: true,
+        ao: true,
+        aa: false,
+    };
+    let size = (320, 180);
+    let truth = draw(&s, Method::Sphere, both, size, DebugView::Shaded);
+    let pts = points(&s, &truth);
+    // Floor pixels the box can neither shadow nor occlude: the sun shines from +x, so its shadow
+    // and wide penumbra fall toward −x, and its occlusion reaches 0.5 beyond its side at 0.6.
+    let open = |p: Vec3| p.z.abs() < 0.02 && p.x > 1.3 && p.x < 7.0 && p.y.abs() < 7.0;
+    for (method, aa) in [
+        (Method::ConeLerp, false),
+        (Method::Cone, false),
+        (Method::ConeLerp, true),
+    ] {
+        let f = draw(&s, method, Effects { aa, ..both }, size, DebugView::Shaded);
+        let fp = points(&s, &f);
+        let mut checked = 0;
+        let mut worst = 0.0f32;
+        for i in 0..pts.len() {
+            let (Some(a), Some(b)) = (pts[i], fp[i]) else {
+                continue;
+            };
+            if !open(a) || !open(b) {
+                continue;
+            }
+            checked += 1;
+            let e = (red(&f, i) - red(&truth, i)).abs();
+            worst = worst.max(e);
+        }
+        assert!(checked > 5000, "{method:?} aa {aa}: {checked} floor pixels");
+        assert!(
+            worst < 0.05,
+            "{method:?} aa {aa}: a floor pixel off by {worst:.3} from per-pixel tracing"
+        );
+    }
+}
+
+#[test]
 fn patches_never_interpolate_across_a_shadow_edge_and_methods_agree_on_shadows() {
     let s = scene(SPHERE_OVER_PLANE);
     let size = (640, 360);

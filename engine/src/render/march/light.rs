@@ -26,8 +26,14 @@
 //! nearer samples weighing more (`2^−i`); `ao = 1 − strength · mean`. Bounded: four evaluations a
 //! point.
 //!
-//! **A convex object's own points.** Where every point of a call lies on one object whose whole
-//! solid is convex ([`crate::outline::Outline::convex`]), that object is dropped from both lists.
+//! **A convex object's own points.** An object whose whole solid is convex
+//! ([`crate::outline::Outline::convex`]) is left out of the shadow rays and occlusion samples of
+//! the points on it. Where every lane of a call lies on it, it leaves both lists; where lanes on
+//! other objects share the call (a silhouette's packet, an anti-aliasing batch), it is scanned
+//! apart for those lanes only, so a floor is lit alike whatever its pixels are traced beside
+//! (a test: leaving it out only for calls of one object drew a floor up to 0.09 darker beside a
+//! box than per-pixel tracing does, and cost 216.3M → 221.7M instructions per frame on `proc:1`
+//! to mend).
 //! At a point `p` of its surface with outward normal `n` the solid lies behind the plane through
 //! `p` normal to `n`, so an occlusion sample `p + h·n` is at least `h` from it (it occludes
 //! nothing), and a shadow ray toward a sun with `n · sun > 0` only moves away from that plane
@@ -132,21 +138,31 @@ impl OccluderBoxes {
 pub(super) struct Want {
     pub(super) shadows: bool,
     pub(super) ao: bool,
-    /// The object (of the frame's field) every lit point lies on, where the caller knows one.
-    pub(super) on: Option<Local>,
+    /// Per lane, the object (of the frame's field) its point lies on, [`Local::MAX`] where the
+    /// caller does not say.
+    pub(super) on: [Local; MAX_LANES],
 }
 
 impl Want {
-    pub(super) const BOTH: Want = Want {
-        shadows: true,
-        ao: true,
-        on: None,
-    };
-
-    /// Both effects, of points on object `on` (if one).
+    /// Both effects, of points on object `on` (if one) in every lane.
     pub(super) fn both_on(on: Option<Local>) -> Want {
-        Want { on, ..Want::BOTH }
+        Want {
+            shadows: true,
+            ao: true,
+            on: [on.unwrap_or(Local::MAX); MAX_LANES],
+        }
     }
+}
+
+/// An object of the occluders' field left out of the lists for the lanes of `lanes` (whose points
+/// lie on it, a convex solid), and kept for the other lanes: whether it is in the shadow list and
+/// in the occlusion list.
+#[derive(Clone, Copy, Default)]
+struct Own {
+    object: Local,
+    lanes: u32,
+    shadow: bool,
+    near: bool,
 }
 
 /// A tile's occluders: those shadow rays can meet (with the box around them, where the rays
@@ -310,9 +326,13 @@ impl Marcher<'_, '_> {
         n: V3<L>,
         t: L,
         lit: L,
-        on: Option<Local>,
+        on: [Local; MAX_LANES],
     ) -> (L, L) {
-        self.light_some(p, n, t, lit, Want::both_on(on))
+        let want = Want {
+            on,
+            ..Want::both_on(None)
+        };
+        self.light_some(p, n, t, lit, want)
     }
 
     /// [`Marcher::light_lanes`] of the effects in `want` only ([`CLEAR`] and 1 for the others).
@@ -353,12 +373,14 @@ impl Marcher<'_, '_> {
         );
         let mut idx = [0usize; MAX_LANES];
         let mut g = [[0.0f32; MAX_LANES]; 7];
+        let mut on = [Local::MAX; MAX_LANES];
         let mut b = bits;
         let mut j = 0;
         while b != 0 {
             let i = b.trailing_zeros() as usize;
             b &= b - 1;
             idx[j] = i;
+            on[j] = want.on[i];
             for (c, src) in [&px, &py, &pz, &nx, &ny, &nz, &tt].into_iter().enumerate() {
                 g[c][j] = src[i];
             }
@@ -369,6 +391,7 @@ impl Marcher<'_, '_> {
             let first = col[0];
             col[count..].fill(first);
         }
+        let want = Want { on, ..want };
         let (sh, ao) = match count {
             ..=4 => self.light_gathered::<f32x4>(&g, count, want),
             5..=8 => self.light_gathered::<f32x8>(&g, count, want),
@@ -440,15 +463,47 @@ impl Marcher<'_, '_> {
         light.select((lo, hi), shadow, near, &mut occ);
         self.gb.region_occluders = region;
         self.gb.occluders = tile;
-        // A convex object neither occludes nor shadows the points on it (see the module's doc).
-        if let Some(on) = want.on.map(|i| &self.ctx.field.objects[i as usize]) {
-            if on.outline.convex {
-                let objects = &light.field.objects;
-                let other = |i: &Local| objects[*i as usize].scene_id != on.scene_id;
-                occ.near.retain(other);
-                occ.shadow.retain(other);
+        // A convex object neither occludes nor shadows the points on it (see the module's doc):
+        // it leaves the lists, and where lanes of other objects share the call, it is scanned
+        // apart for them.
+        let mut own = [Own::default(); MAX_LANES];
+        let mut owns = 0;
+        let mut rest = bits;
+        while rest != 0 {
+            let on = want.on[rest.trailing_zeros() as usize];
+            let lanes = (0..L::N)
+                .filter(|&j| rest >> j & 1 != 0 && want.on[j] == on)
+                .fold(0u32, |m, j| m | 1 << j);
+            rest &= !lanes;
+            let Some(o) = self.ctx.field.objects.get(on as usize) else {
+                continue;
+            };
+            if !o.outline.convex {
+                continue;
             }
+            let objects = &light.field.objects;
+            let find = |list: &[Local]| {
+                list.iter()
+                    .position(|&i| objects[i as usize].scene_id == o.scene_id)
+            };
+            let (in_shadow, in_near) = (find(&occ.shadow), find(&occ.near));
+            let Some(object) = in_shadow
+                .map(|i| occ.shadow[i])
+                .or(in_near.map(|i| occ.near[i]))
+            else {
+                continue;
+            };
+            in_shadow.map(|i| occ.shadow.remove(i));
+            in_near.map(|i| occ.near.remove(i));
+            own[owns] = Own {
+                object,
+                lanes,
+                shadow: in_shadow.is_some(),
+                near: in_near.is_some(),
+            };
+            owns += 1;
         }
+        let own = &own[..owns];
         let q = self.ctx.quality;
         // Off the surface by a few hit epsilons (a hit is within one of it, on either side).
         let eps = (t * k(self.ctx.view.pixel_size * q.eps_scale)).max(k(q.eps_min));
@@ -459,12 +514,12 @@ impl Marcher<'_, '_> {
             lit = lit & seen.cmp_gt(k(0.5 / 255.0));
         }
         let shadow = if light.shadows && want.shadows {
-            self.shadow_lanes(light, &occ, p + n * (eps * k(4.0)), n, eps, lit)
+            self.shadow_lanes(light, &occ, own, p + n * (eps * k(4.0)), n, eps, lit)
         } else {
             k(CLEAR)
         };
         let ao = if light.ao && want.ao {
-            self.ao_lanes(light, &occ.near, p, n, lit)
+            self.ao_lanes(light, &occ.near, own, p, n, lit)
         } else {
             one
         };
@@ -473,10 +528,12 @@ impl Marcher<'_, '_> {
     }
 
     /// The soft-shadow estimate of rays from `o` toward the sun, in the lanes of `lit` that face it.
+    #[allow(clippy::too_many_arguments)]
     fn shadow_lanes<L: Packet>(
         &mut self,
         light: &Light,
         occ: &Occluders,
+        own: &[Own],
         o: V3<L>,
         n: V3<L>,
         eps: L,
@@ -506,8 +563,10 @@ impl Marcher<'_, '_> {
             if bits == 0 {
                 break;
             }
-            let (d, _, _, lanes) = L::scan_active(light.field, o + sun * s, None, list, bits);
+            let q = o + sun * s;
+            let (d, _, _, lanes) = L::scan_active(light.field, q, None, list, bits);
             self.stats.evals += lanes;
+            let d = self.others(light, own, |o| o.shadow, q, bits, d);
             res = L::select(active, res.min(kk * d / s), res);
             // (At least a fiftieth of the distance travelled: a ray skimming a surface moves on.)
             s = s + d.max(eps).max(s * k(0.02));
@@ -520,11 +579,41 @@ impl Marcher<'_, '_> {
         )
     }
 
+    /// `d`, the distance at `q` over a list the objects `own` left, with each of them (those
+    /// `listed` in that list) scanned for the lanes of `active` whose points do not lie on it.
+    #[inline(always)]
+    fn others<L: Packet>(
+        &mut self,
+        light: &Light,
+        own: &[Own],
+        listed: fn(&Own) -> bool,
+        q: V3<L>,
+        active: u32,
+        d: L,
+    ) -> L {
+        let mut d = d;
+        for o in own.iter().filter(|o| listed(o)) {
+            let others = active & !o.lanes;
+            if others == 0 {
+                continue;
+            }
+            let theirs = L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| {
+                (others >> k & 1) as f32
+            }))
+            .cmp_gt(L::splat(0.5));
+            let (e, _, _, lanes) = L::scan_active(light.field, q, None, &[o.object], others);
+            self.stats.evals += lanes;
+            d = L::select(theirs, d.min(e), d);
+        }
+        d
+    }
+
     /// Ambient visibility of `p` (normal `n`) in the lanes of `lit`.
     fn ao_lanes<L: Packet>(
         &mut self,
         light: &Light,
         list: &[Local],
+        own: &[Own],
         p: V3<L>,
         n: V3<L>,
         lit: L,
@@ -537,8 +626,10 @@ impl Marcher<'_, '_> {
         let (mut occ, mut w, mut total) = (k(0.0), 1.0, 0.0);
         for i in 1..=AO_SAMPLES {
             let h = light.ao_distance * i as f32 / AO_SAMPLES as f32;
-            let (d, _, _, lanes) = L::scan_active(light.field, p + n * k(h), None, list, bits);
+            let q = p + n * k(h);
+            let (d, _, _, lanes) = L::scan_active(light.field, q, None, list, bits);
             self.stats.evals += lanes;
+            let d = self.others(light, own, |o| o.near, q, bits, d);
             occ = occ + (k(h) - d).max(k(0.0)).min(k(h)) * k(w / h);
             total += w;
             w *= 0.5;

@@ -300,7 +300,7 @@ impl Marcher<'_, '_> {
                     let want = Want {
                         shadows: shadow.is_none(),
                         ao: ao.is_none(),
-                        on: sole_object(&rays, hit.bitmask()),
+                        on: objects_of(&rays),
                     };
                     let (s, a) = if want.shadows || want.ao {
                         self.light_some(dir * rt, nrm, rt, hit, want)
@@ -309,7 +309,7 @@ impl Marcher<'_, '_> {
                     };
                     (shadow.unwrap_or(s), ao.unwrap_or(a))
                 }
-                _ => self.light_lanes(dir * rt, nrm, rt, hit, sole_object(&rays, hit.bitmask())),
+                _ => self.light_lanes(dir * rt, nrm, rt, hit, objects_of(&rays)),
             }
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
@@ -490,7 +490,7 @@ impl Marcher<'_, '_> {
         let hit = rwho.cmp_lt(L::splat(NO_HIT as f32));
         let light = if self.ctx.light.is_some() && rays.found != 0 {
             let lit = hit & emissive.cmp_le(L::splat(0.0));
-            self.light_lanes(dir * rt, nrm, rt, lit, sole_object(&rays, lit.bitmask()))
+            self.light_lanes(dir * rt, nrm, rt, lit, objects_of(&rays))
         } else {
             (L::splat(super::light::CLEAR), L::splat(1.0))
         };
@@ -747,22 +747,15 @@ impl Marcher<'_, '_> {
     }
 }
 
-/// The object the rays of the lanes `lanes` all hit, if they hit one.
-fn sole_object(rays: &Rays, lanes: u32) -> Option<Local> {
-    let first = lanes.trailing_zeros() as usize;
-    if first >= MAX_LANES {
-        return None;
-    }
-    let who = rays.rwho[first];
-    let mut rest = lanes;
-    while rest != 0 {
-        let k = rest.trailing_zeros() as usize;
-        rest &= rest - 1;
-        if rays.rwho[k] != who {
-            return None;
+/// The object each lane's ray hit ([`Local::MAX`] for a miss and past the rays).
+fn objects_of(rays: &Rays) -> [Local; MAX_LANES] {
+    std::array::from_fn(|k| {
+        if rays.found >> k & 1 != 0 {
+            rays.rwho[k] as u32 as Local
+        } else {
+            Local::MAX
         }
-    }
-    Some(who as u32 as Local)
+    })
 }
 
 #[cfg(test)]

@@ -455,7 +455,7 @@ impl Marcher<'_, '_> {
         let want = light::Want {
             shadows: true,
             ao: !blend_ao,
-            on: Some(who),
+            on: [who; MAX_LANES],
         };
         let (shadow, ao) = self.light_columns(batch, count, want);
         let light = (shadow, if blend_ao { col(7) } else { ao });
