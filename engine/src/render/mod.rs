@@ -376,7 +376,7 @@ pub struct Stats {
     /// Pixels shaded by patch interpolation.
     pub interpolated_pixels: u64,
     /// Pixels whose own ray was traced (the rest were interpolated, or shown as sky because a
-    /// quad's cone met nothing).
+    /// quad's cone met nothing), and anti-aliasing's sample rays.
     pub traced_pixels: u64,
     /// Objects in the scene and in the view frustum.
     pub scene_objects: u32,

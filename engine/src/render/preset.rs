@@ -81,9 +81,10 @@ impl Preset {
     /// gain of accuracy of any knob, larger than resolution: on `proc:1` the unlit `low` (0.5x)
     /// took 10.7 ms for 22.5 dB and the unlit `medium` (0.75x) 19.1 ms for 23.3 dB, while the lit
     /// 0.25x and 0.5x took 6.1 ms for 29.2 dB and 14.1 ms for 32.4 dB, so both unlit presets
-    /// were dominated; lit, each is on the front. Anti-aliasing, which `ultra` alone draws, was
-    /// chosen so when it cost the turned seed solid 3.5-4x the frame time; it now costs 1.35x
-    /// (for 36.3 → 45.5 dB against a 4x4-supersampled image, see `render::march::resample`).
+    /// were dominated; lit, each is on the front. Anti-aliasing, which `ultra` alone draws, costs
+    /// the turned seed solid 1.35x the frame time for 36.3 → 45.5 dB against a 4x4-supersampled
+    /// image (see `render::march::resample`); at native resolution with `cone-lerp` it is on the
+    /// front of four levels, between `high` and `ultra` (the trade-off at 07f7ca3).
     pub fn effects(self) -> Effects {
         Effects {
             shadows: true,

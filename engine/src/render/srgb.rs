@@ -4,7 +4,7 @@
 //! `1.055·x^(1/2.4) − 0.055`). Above the linear segment, `x^(1/2.4)` is `u^(10/3)` for
 //! `u = x^(1/8)` (three square roots), and on the `u` of that range, `[0.4863, 1]`, a polynomial
 //! of degree 5 (a Chebyshev least-squares fit) is within 5.2e-7 of `u^(10/3)`: the encoding is
-//! within 1e-6 of the exact curve everywhere (a twenty-thousandth of an 8-bit level; a test sweeps
+//! within 1e-6 of the exact curve everywhere (under a three-thousandth of an 8-bit level; a test sweeps
 //! it), with square roots, multiplies and adds only, so every lane of a packet computes it at once
 //! and equals the scalar value bit for bit. A 4097-entry table interpolated linearly, read lane by
 //! lane, was 12 % of the instructions of `proc:1`'s frame without light (whose fog shades every

@@ -45,10 +45,10 @@
 //! camera; x86-64-v3).
 //!
 //! Both factors are stored with each traced pixel, and patches interpolate them from their corners
-//! only where the corners agree (see [`super::patch`]). Three more places reuse light rather than
+//! only where the corners agree or lie on one ramp (see [`super::patch`]). Three more places reuse light rather than
 //! trace it, or trace it without the rest of a pixel's work:
 //! - a 4x4 quad whose patch test failed blends whichever factor its patch's five traced pixels
-//!   agree on (on `proc:1` most such quads lie on a shadow's edge, where occlusion still agrees);
+//!   agree on or fit (on `proc:1` most such quads lie on a shadow's edge, where occlusion still agrees);
 //! - a proved flat face lights a grid of points on its plane `patch_max` pixels apart and is
 //!   filled only where they agree with its corners;
 //! - a patch of at most 4x4 pixels whose geometry passes but whose light does not (a shadow's
@@ -192,7 +192,7 @@ impl Light<'_> {
     ///
     /// It tests the field's boxes eight at a time ([`OccluderBoxes`]), with the same operations
     /// as [`Light::select`] in each lane, so the lists are the same: scanning every box of the
-    /// field one by one for each tile was two thirds of the candidates all selections tested on
+    /// field one by one for each tile was three fifths of the candidates all selections tested on
     /// `proc:1` (490,000 of 787,000 a frame).
     pub(super) fn occluders(&self, hits: (Vec3, Vec3), out: &mut Occluders) {
         let Some((lo, hi)) = self.cleared(hits, out) else {

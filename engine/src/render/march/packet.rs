@@ -450,8 +450,7 @@ impl Marcher<'_, '_> {
 
     /// The linear colours the rays through the image points `pts` (at most [`MAX_LANES`]) see,
     /// traced together from `span` as one packet of the narrowest lanes that hold them and lit as
-    /// traced pixels are: the extra samples of anti-aliasing, sixteen at a time (one sixteen-lane
-    /// packet rather than four of four lanes).
+    /// traced pixels are: the extra samples of anti-aliasing, sixteen at a time.
     pub(super) fn sample_points(&mut self, pts: &[(f32, f32)], span: &Span) -> [Vec3; MAX_LANES] {
         match pts.len() {
             ..=4 => self.sample_lanes::<f32x4>(pts, span),

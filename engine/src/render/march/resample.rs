@@ -7,7 +7,8 @@
 //! pixels, from each row's contrasts computed over runs of bytes (vector instructions).
 //!
 //! Each edge pixel then shows the mean, in linear light, of four samples at the midpoints of its
-//! sides: a side it shares with another edge pixel is traced, once for both; a side toward a pixel
+//! sides: a side it shares with another edge pixel is traced, once for both (once in each tile
+//! where the two lie in different tiles); a side toward a pixel
 //! that is no edge takes the pixel's own colour (the two differ by no more than the contrast).
 //! Sample rays are lit as traced pixels are (shadows and occlusion included), hit within a
 //! quarter of a pixel ray's epsilon, and start where the cone of their tile (a pixel wider on
