@@ -436,11 +436,12 @@ fn capture_binary_proc_level_is_identical_across_thread_counts() {
         cols(&two, 6),
         "evaluation counts differ across threads"
     );
-    // With the level default's shadows and occlusion (their rays count): 8.6-12.1 per pixel here,
-    // against 4.0-4.7 for the march alone.
+    // With the level default's shadows and occlusion (their rays count): 10.7-13.6 per pixel
+    // here (at 64x36 nearly every packet holds a silhouette, whose lanes scan a convex object
+    // apart for the lanes not on it), with 15 % either side, against 4.0-4.7 for the march alone.
     for e in cols(&one, 6) {
         let e: f64 = e.parse().unwrap();
-        assert!((7.0..=14.0).contains(&e), "{e} evals/pixel");
+        assert!((9.0..=15.6).contains(&e), "{e} evals/pixel");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -601,6 +601,19 @@ impl Marcher<'_, '_> {
                 (others >> k & 1) as f32
             }))
             .cmp_gt(L::splat(0.5));
+            // Not where its box is beyond `d` in all of them (the scan's own pruning: an object's
+            // distance is never below its box's).
+            let b = &light.field.culling[o.object as usize];
+            let k = L::splat;
+            let out = |x: L, lo: f32, hi: f32| (k(lo) - x).max(x - k(hi)).max(k(0.0));
+            let gap = L::hypot3(
+                out(q.x, b.lo.x, b.hi.x),
+                out(q.y, b.lo.y, b.hi.y),
+                out(q.z, b.lo.z, b.hi.z),
+            );
+            if (gap.cmp_lt(d) & theirs).bitmask() == 0 {
+                continue;
+            }
             let (e, _, _, lanes) = L::scan_active(light.field, q, None, &[o.object], others);
             self.stats.evals += lanes;
             d = L::select(theirs, d.min(e), d);
