@@ -32,7 +32,7 @@
 //! other objects share the call (a silhouette's packet, an anti-aliasing batch), it is scanned
 //! apart for those lanes only, so a floor is lit alike whatever its pixels are traced beside
 //! (a test: leaving it out only for calls of one object drew a floor up to 0.09 darker beside a
-//! box than per-pixel tracing does, and cost 216.3M → 221.7M instructions per frame on `proc:1`
+//! box than per-pixel tracing does, and cost 216.3M → 221.9M instructions per frame on `proc:1`
 //! to mend).
 //! At a point `p` of its surface with outward normal `n` the solid lies behind the plane through
 //! `p` normal to `n`, so an occlusion sample `p + h·n` is at least `h` from it (it occludes
