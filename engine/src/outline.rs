@@ -121,9 +121,8 @@ struct Part {
 pub struct Outline {
     parts: Vec<Part>,
     root: usize,
-    /// The whole solid is one convex solid (its solid in a box around all of it is): light uses
-    /// this to leave an object out of its own points' shadow rays and occlusion samples.
-    pub convex: bool,
+    /// See [`Outline::convex()`].
+    convex: bool,
 }
 
 impl Outline {
@@ -138,6 +137,12 @@ impl Outline {
         let whole = outline.parts[root].bounds;
         outline.convex = !whole.is_empty() && outline.solid_in(&whole.expand(1.0)) == Solid::Convex;
         outline
+    }
+
+    /// Is the whole solid one convex solid (its solid in a box around all of it is)? Light uses
+    /// this to leave an object out of its own points' shadow rays and occlusion samples.
+    pub fn convex(&self) -> bool {
+        self.convex
     }
 
     /// The solid inside `region` (world coordinates).
@@ -430,7 +435,7 @@ mod tests {
             ("box − sphere", cube().subtract(&sphere()), false),
             ("seed solid", seed(), false),
         ] {
-            assert_eq!(Outline::new(&s).convex, want, "{what}");
+            assert_eq!(Outline::new(&s).convex(), want, "{what}");
         }
     }
 

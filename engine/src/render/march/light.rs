@@ -27,7 +27,7 @@
 //! point.
 //!
 //! **A convex object's own points.** An object whose whole solid is convex
-//! ([`crate::outline::Outline::convex`]) is left out of the shadow rays and occlusion samples of
+//! ([`crate::outline::Outline::convex()`]) is left out of the shadow rays and occlusion samples of
 //! the points on it. Where every lane of a call lies on it, it leaves both lists; where lanes on
 //! other objects share the call (a silhouette's packet, an anti-aliasing batch), it is scanned
 //! apart for those lanes only, so a floor is lit alike whatever its pixels are traced beside
@@ -478,7 +478,7 @@ impl Marcher<'_, '_> {
             let Some(o) = self.ctx.field.objects.get(on as usize) else {
                 continue;
             };
-            if !o.outline.convex {
+            if !o.outline.convex() {
                 continue;
             }
             let objects = &light.field.objects;
