@@ -9,6 +9,8 @@ use engine::{
 };
 use glam::Vec3;
 
+mod scenes;
+
 fn scene(src: &str) -> Scene {
     engine::script::load_str(src, "test.rhai").expect("level loads")
 }
@@ -486,24 +488,6 @@ fn anti_aliasing_covers_a_tilted_edge_monotonically_and_leaves_interiors_alone()
     }
 }
 
-/// The seed solid turned so its edges cross the pixel grid at every angle (the level's own look:
-/// linear output, no shadows or occlusion), its camera path dropped.
-fn turned_seed_solid() -> Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../levels/seed_demo.rhai");
-    let src = std::fs::read_to_string(path).expect("level reads");
-    let add = "add(solid.color(1.0, 0.0, 0.0));";
-    assert!(
-        src.contains(add),
-        "the seed demo adds its solid as expected"
-    );
-    let src = src.replace(
-        add,
-        "add(solid.rotate_x(-48.7).rotate_z(-34.1).color(1.0, 0.0, 0.0));",
-    );
-    let src = &src[..src.find("path(").expect("the seed demo has a camera path")];
-    scene(src)
-}
-
 /// `frame` box-filtered down by `n` (its levels are linear light: the level's look).
 fn downsampled(frame: &Frame, n: u32) -> Vec<u8> {
     let (w, h) = (frame.width / n, frame.height / n);
@@ -542,7 +526,7 @@ fn psnr(a: &[u8], b: &[u8]) -> f64 {
 /// for 45.1 dB).
 #[test]
 fn anti_aliasing_brings_a_turned_solid_close_to_a_supersampled_image_sharing_its_samples() {
-    let s = turned_seed_solid();
+    let s = scenes::turned_seed_solid();
     let (w, h) = (1280, 720);
     let run = |method: Method, aa: bool, n: u32| {
         let settings = RenderSettings {

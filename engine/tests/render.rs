@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 #[path = "../../tests/src/prerequisite.rs"]
 mod prerequisite;
+mod scenes;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -567,17 +568,7 @@ fn relaxed_tracing_never_costs_more_evaluations_than_sphere_tracing() {
     // (its culling box is the rotated cube's), and shipped levels. Over-relaxing every step there
     // overshot a face at nearly every step and paid a second evaluation for the fallback: 10.11
     // against 7.24 evaluations per pixel on the turned solid, 8.22 against 6.84 on the city block.
-    let src = std::fs::read_to_string(repo().join("levels/seed_demo.rhai")).expect("level reads");
-    let add = "add(solid.color(1.0, 0.0, 0.0));";
-    assert!(
-        src.contains(add),
-        "the seed demo adds its solid as expected"
-    );
-    let turned = src.replace(
-        add,
-        "add(solid.rotate_x(-48.7).rotate_z(-34.1).color(1.0, 0.0, 0.0));",
-    );
-    let turned = engine::script::load_str(&turned, "seed_demo_turned.rhai").expect("scene loads");
+    let turned = scenes::turned_seed_solid();
     let scenes = [
         ("turned seed demo", turned, 45.0),
         ("seed demo", level("seed_demo.rhai"), 45.0),

@@ -34,6 +34,13 @@ pub trait Packet:
     fn lanes(self) -> Self::Lanes;
     /// Bit `k` is set where lane `k` of the mask holds.
     fn bitmask(self) -> u32;
+    /// The mask holding in lane `k` where bit `k` of `bits` is set (the inverse of
+    /// [`Packet::bitmask`]).
+    #[inline(always)]
+    fn from_bitmask(bits: u32) -> Self {
+        let lanes: [f32; MAX_LANES] = std::array::from_fn(|k| (bits >> k & 1) as f32);
+        Self::load(&lanes).cmp_gt(Self::splat(0.5))
+    }
     /// The lanes as integers, truncated toward zero (each lane must be in `i32` range).
     fn trunc_lanes(self) -> Self::Ints;
     /// Integer lanes.

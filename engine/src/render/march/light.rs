@@ -253,14 +253,9 @@ impl Light<'_> {
         out.shadow.clear();
         out.near.clear();
         out.bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        let (lo, hi) = self.grown(hits);
-        lo.cmple(hi).all().then_some((lo, hi))
-    }
-
-    /// The box `hits` grown by the occlusion distance (and a little): what the tests meet.
-    fn grown(&self, hits: (Vec3, Vec3)) -> (Vec3, Vec3) {
         let grow = Vec3::splat(self.ao_distance + 1e-3);
-        (hits.0 - grow, hits.1 + grow)
+        let (lo, hi) = (hits.0 - grow, hits.1 + grow);
+        lo.cmple(hi).all().then_some((lo, hi))
     }
 
     /// `1 / sun`, each component kept away from zero.
@@ -597,10 +592,7 @@ impl Marcher<'_, '_> {
             if others == 0 {
                 continue;
             }
-            let theirs = L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| {
-                (others >> k & 1) as f32
-            }))
-            .cmp_gt(L::splat(0.5));
+            let theirs = L::from_bitmask(others);
             // Not where its box is beyond `d` in all of them (the scan's own pruning: an object's
             // distance is never below its box's).
             let b = &light.field.culling[o.object as usize];
@@ -649,5 +641,76 @@ impl Marcher<'_, '_> {
         }
         let ao = (k(1.0) - k(light.ao_strength / total) * occ).clamp(0.0, 1.0);
         L::select(lit, ao, k(1.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Boxes in every size and place, a plane and a sun along no axis: the tile's selection
+    /// (eight boxes at a time) gives the lists, in order, and the box around the shadow list that
+    /// the one-box test gives over every object, for hit boxes all around them.
+    #[test]
+    fn a_tiles_occluders_are_those_the_one_box_tests_select() {
+        let mut src = String::from("add(plane(0, 0, 1, 0));\n");
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as f32 / (1u64 << 31) as f32
+        };
+        // 37 objects: four full rows of eight and a short one.
+        for _ in 0..36 {
+            let (x, y, z) = (next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 6.0);
+            let (a, b, c) = (0.1 + next() * 2.0, 0.1 + next() * 2.0, 0.1 + next() * 3.0);
+            src += &format!("add(box({a}, {b}, {c}).at({x}, {y}, {z}));\n");
+        }
+        let scene = crate::script::load_str(&src, "boxes.rhai").expect("level loads");
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        let field = Field::compile(&scene, glam::DVec3::ZERO, &ids);
+        let boxes = OccluderBoxes::new(&field);
+        for (shadows, ao) in [(true, true), (true, false), (false, true)] {
+            let light = Light {
+                field: &field,
+                boxes: &boxes,
+                sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
+                shadows,
+                ao,
+                k: 10.0,
+                distance: 6.0,
+                ao_distance: 0.8,
+                ao_strength: 1.0,
+            };
+            let (mut picked, mut offered) = (0, 0);
+            for _ in 0..300 {
+                let c = Vec3::new(
+                    next() * 50.0 - 25.0,
+                    next() * 50.0 - 25.0,
+                    next() * 8.0 - 1.0,
+                );
+                let h = Vec3::new(next(), next(), next()) * 4.0;
+                let hits = (c - h, c + h);
+                let (mut fast, mut plain) = (Occluders::default(), Occluders::default());
+                light.occluders(hits, &mut fast);
+                let all = 0..field.culling.len() as Local;
+                light.select(hits, all.clone(), all, &mut plain);
+                assert_eq!(fast.shadow, plain.shadow, "shadow list for {hits:?}");
+                assert_eq!(fast.near, plain.near, "occlusion list for {hits:?}");
+                assert_eq!(fast.bounds, plain.bounds, "shadow bounds for {hits:?}");
+                picked += fast.shadow.len() + fast.near.len();
+                offered += if shadows { field.culling.len() } else { 0 }
+                    + if ao { field.culling.len() } else { 0 };
+            }
+            assert!(
+                picked > 0 && picked < offered / 2,
+                "{picked} of {offered} candidates selected: the tests both keep and drop"
+            );
+            assert!(
+                !field.culling.len().is_multiple_of(8),
+                "a short last row is tested too"
+            );
+        }
     }
 }

@@ -290,10 +290,8 @@ impl Marcher<'_, '_> {
                 L::load(&rays.dir[2]),
             );
             // (Not the idle lanes: resolved pixels riding along.)
-            let busy: [f32; MAX_LANES] = std::array::from_fn(|k| {
-                (rays.found >> k & 1 != 0 && todo.idle >> k & 1 == 0) as u8 as f32
-            });
-            let hit = L::load(&busy).cmp_gt(L::splat(0.5)) & emissive.cmp_le(L::splat(0.0));
+            let busy = L::from_bitmask(rays.found & !todo.idle);
+            let hit = busy & emissive.cmp_le(L::splat(0.0));
             match todo.rows {
                 Some(stride) if n == MAX_LANES => {
                     let (shadow, ao) = self.quad_light::<L>(todo.at[0], stride, &rays);
@@ -553,11 +551,7 @@ impl Marcher<'_, '_> {
         // → 38.16M instructions per frame, same image; `proc:1` 0.981x, city block 0.985x).
         let mut march = L::load(&IOTA).cmp_lt(splat(rays.count as f32));
         if rays.idle != 0 {
-            let mut idle = [0.0; MAX_LANES];
-            for (k, v) in idle.iter_mut().enumerate() {
-                *v = (rays.idle >> k & 1) as f32;
-            }
-            march = march & L::load(&idle).cmp_eq(zero);
+            march = march & !L::from_bitmask(rays.idle);
         }
         let (mut refine, mut found) = (zero.cmp_gt(zero), zero.cmp_gt(zero));
         // The hit: distance, field value, object.
