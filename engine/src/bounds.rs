@@ -285,10 +285,12 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
             .fold(Aabb::EMPTY, |acc, c| acc.union(&shape_bounds(c))),
         Node::Intersect(a, c) => shape_bounds(a).intersect(&shape_bounds(c)),
         Node::Subtract(a, _) => shape_bounds(a),
-        // The polynomial smooth union bulges at most k/4 beyond the sharp union.
-        Node::SmoothUnion(a, c, k) => shape_bounds(a)
-            .union(&shape_bounds(c))
-            .expand(*k as f64 * 0.25),
+        // The polynomial smooth union is never below `min(a, c) − k/4`: it is solid only where an
+        // operand's value is below `k/4`.
+        Node::SmoothUnion(a, c, k) => {
+            let k4 = *k as f64 * 0.25;
+            bounds_within(a, k4).union(&bounds_within(c, k4))
+        }
         Node::SmoothIntersect(a, c, _) => shape_bounds(a).intersect(&shape_bounds(c)),
         Node::SmoothSubtract(a, _, _) => shape_bounds(a),
         Node::Translate(o, c) => {
@@ -298,14 +300,7 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
                 hi: cb.hi + *o,
             }
         }
-        Node::Rotate(q, c) => {
-            let cb = shape_bounds(c);
-            if cb.is_finite() {
-                cb.transformed(DMat3::from_quat(*q), DVec3::ZERO)
-            } else {
-                rotate_infinite(&cb, DMat3::from_quat(*q))
-            }
-        }
+        Node::Rotate(q, c) => rotated(&shape_bounds(c), DMat3::from_quat(*q)),
         Node::Scale(s, c) => {
             let cb = shape_bounds(c);
             Aabb {
@@ -346,10 +341,15 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
             cb
         }
         Node::Material(_, c) => shape_bounds(c),
-        Node::SmoothUnionAll(children, k) => children
-            .iter()
-            .fold(Aabb::EMPTY, |acc, c| acc.union(&shape_bounds(c)))
-            .expand(*k as f64 * 0.25),
+        Node::SmoothUnionAll(children, k) => children.iter().fold(Aabb::EMPTY, |acc, c| {
+            acc.union(&bounds_within(c, *k as f64 * 0.25))
+        }),
+        // Solid where the child's value is at most `r` (`t`, `a·N`): see `bounds_within`.
+        Node::Warp(Warp::Offset(r), c) => bounds_within(c, *r as f64),
+        Node::Warp(Warp::Shell(t), c) => bounds_within(c, *t as f64),
+        Node::Warp(Warp::Noise { amplitude, .. }, c) => {
+            bounds_within(c, (*amplitude * crate::warp::NOISE_BOUND) as f64)
+        }
         Node::Warp(w, c) => warp_bounds(w, &shape_bounds(c)),
         Node::Heightfield(h) => {
             let (lo, hi) = h.bounds();
@@ -389,8 +389,6 @@ fn warp_bounds(w: &Warp, cb: &Aabb) -> Aabb {
         }
     };
     match w {
-        Warp::Offset(r) => cb.expand((*r as f64).max(0.0)),
-        Warp::Shell(t) => cb.expand(*t as f64),
         Warp::Elongate(h) => Aabb {
             lo: cb.lo - h.as_dvec3(),
             hi: cb.hi + h.as_dvec3(),
@@ -409,8 +407,120 @@ fn warp_bounds(w: &Warp, cb: &Aabb) -> Aabb {
                 hi: DVec3::new(r, cb.hi.y, r),
             }
         }
-        // The noise is at most √3 in size (unit corner gradients, weights summing to one).
-        Warp::Noise { amplitude, .. } => cb.expand(*amplitude as f64 * 3f64.sqrt()),
+        // Offsets, shells and noise move the surface, not the points: see `bounds_within`.
+        Warp::Offset(_) | Warp::Shell(_) | Warp::Noise { .. } => *cb,
+    }
+}
+
+/// A box holding every point where `shape`'s value is below `delta` (its solid grown to the
+/// level `delta`), for operators whose solid reaches where an operand's value is small but
+/// positive: a smooth union (`k/4`), an offset, a shell, a noise displacement. For a shape whose
+/// distance is never below its box's ([`distance_above_bounds`]) that is its box grown by
+/// `delta`; for any other it follows the tree, as its value may stay small far beyond its box (a
+/// non-uniform scale divides distances by its largest stretch: a thin rod scaled long stays
+/// within a blend's reach of a box far past the rod's end):
+/// - a union is below `delta` where an operand is; an intersection (sharp or smooth, never below
+///   `max(a, c)`) where both are; a difference (never below `a`) where its base is;
+/// - a smooth union (never below `min(a, c) − k/4`) where an operand is below `delta + k/4`;
+/// - a translation, rotation or mirror maps its child's box; a uniform scale `s` its child's at
+///   `delta / s`; a non-uniform one, whose value is the child's times its least factor `m`, its
+///   child's at `delta / m`;
+/// - an offset by `r` or a shell of `t` is its child's at `delta + r` (`+ t`); noise, never below
+///   `d − a·N` ([`crate::warp::displaced`]), its child's at `delta + a·N`;
+/// - an elongation or a polar repetition (each copy the child's value, the bound beyond no less
+///   than the distance to the ring of copies) maps its child's box, grown for the ring; a twist
+///   or bend (the child's value over the warp's Lipschitz constant `λ` inside its cylinder, at
+///   least the distance to it outside) maps its child's box at `λ·delta`, grown by `delta`;
+/// - a repetition whose copies fit their cells is never below the distance to its box (each copy
+///   is at least its own box's distance, see [`distance_above_bounds`]); one whose copies overlap
+///   bounds far copies by their gaps along one axis, so nothing finite is claimed.
+pub fn bounds_within(shape: &Shape, delta: f64) -> Aabb {
+    if delta <= 0.0 {
+        return shape_bounds(shape);
+    }
+    if distance_above_bounds(shape) {
+        return shape_bounds(shape).expand(delta);
+    }
+    let within = |c: &Shape| bounds_within(c, delta);
+    match shape.node() {
+        Node::Union(children) => children
+            .iter()
+            .fold(Aabb::EMPTY, |acc, c| acc.union(&within(c))),
+        Node::Intersect(a, c) | Node::SmoothIntersect(a, c, _) => within(a).intersect(&within(c)),
+        Node::Subtract(a, _) | Node::SmoothSubtract(a, _, _) => within(a),
+        Node::SmoothUnion(a, c, k) => {
+            let d = delta + *k as f64 * 0.25;
+            bounds_within(a, d).union(&bounds_within(c, d))
+        }
+        Node::SmoothUnionAll(children, k) => {
+            let d = delta + *k as f64 * 0.25;
+            children
+                .iter()
+                .fold(Aabb::EMPTY, |acc, c| acc.union(&bounds_within(c, d)))
+        }
+        Node::Translate(o, c) => {
+            let cb = within(c);
+            Aabb {
+                lo: cb.lo + *o,
+                hi: cb.hi + *o,
+            }
+        }
+        Node::Rotate(q, c) => rotated(&within(c), DMat3::from_quat(*q)),
+        Node::Scale(s, c) => {
+            let cb = bounds_within(c, delta / *s as f64);
+            Aabb {
+                lo: cb.lo * *s as f64,
+                hi: cb.hi * *s as f64,
+            }
+        }
+        Node::ScaleXyz(s, c) => {
+            let cb = bounds_within(c, delta / s.min_element() as f64);
+            Aabb {
+                lo: cb.lo * s.as_dvec3(),
+                hi: cb.hi * s.as_dvec3(),
+            }
+        }
+        Node::Mirror(axes, c) => {
+            let mut cb = within(c);
+            for (i, &flip) in axes.iter().enumerate() {
+                if flip {
+                    let m = cb.lo[i].abs().max(cb.hi[i].abs());
+                    (cb.lo[i], cb.hi[i]) = (-m, m);
+                }
+            }
+            cb
+        }
+        Node::Material(_, c) => within(c),
+        Node::Warp(Warp::Offset(r), c) => bounds_within(c, delta + *r as f64),
+        Node::Warp(Warp::Shell(t), c) => bounds_within(c, delta + *t as f64),
+        Node::Warp(Warp::Noise { amplitude, .. }, c) => {
+            bounds_within(c, delta + (*amplitude * crate::warp::NOISE_BOUND) as f64)
+        }
+        Node::Warp(w @ Warp::Elongate(_), c) => warp_bounds(w, &within(c)),
+        Node::Warp(w @ Warp::RepeatPolar(_), c) => {
+            warp_bounds(w, &within(c)).union(&warp_bounds(w, &shape_bounds(c)).expand(delta))
+        }
+        Node::Warp(w @ (Warp::Twist(_) | Warp::Bend(_)), c) => {
+            let b = shape_bounds(c);
+            let lipschitz = match w {
+                Warp::Twist(rate) => {
+                    let radius = b.lo.truncate().abs().max(b.hi.truncate().abs()).length();
+                    crate::warp::twist_lipschitz(*rate, radius)
+                }
+                Warp::Bend(rate) => {
+                    let (x, z) = (
+                        b.lo.x.abs().max(b.hi.x.abs()),
+                        b.lo.z.abs().max(b.hi.z.abs()),
+                    );
+                    crate::warp::bend_lipschitz(*rate, DVec3::new(x, 0.0, z).length())
+                }
+                _ => unreachable!(),
+            };
+            warp_bounds(w, &bounds_within(c, delta * lipschitz)).expand(delta)
+        }
+        Node::Repeat { .. } if repeat_fits(shape) => shape_bounds(shape).expand(delta),
+        // (Primitives, sweeps and heightfields are never below their boxes' distance: above.)
+        _ => Aabb::EVERYTHING,
     }
 }
 
@@ -468,19 +578,33 @@ pub fn distance_above_bounds(shape: &Shape) -> bool {
             distance_above_bounds(c)
         }
         Node::Mirror(_, c) => distance_above_bounds(c),
-        Node::Repeat {
-            spacing,
-            count,
-            child,
-        } => {
-            // (The cells a copy's box reaches beyond its own, as the evaluator counts them: none.)
-            let cb = shape_bounds(child);
-            let fits = (0..3).all(|i| {
-                count[i] <= 1 || cb.lo[i].abs().max(cb.hi[i].abs()) <= 0.5 * spacing[i] as f64
-            });
-            fits && distance_above_bounds(child)
-        }
+        Node::Repeat { child, .. } => repeat_fits(shape) && distance_above_bounds(child),
         Node::Intersect(..) | Node::SmoothIntersect(..) | Node::ScaleXyz(..) => false,
+    }
+}
+
+/// Is `shape` a repetition whose copies fit their cells (each copy's box within its own cell, as
+/// the evaluator counts cells: none reached beyond)?
+fn repeat_fits(shape: &Shape) -> bool {
+    let Node::Repeat {
+        spacing,
+        count,
+        child,
+    } = shape.node()
+    else {
+        return false;
+    };
+    let cb = shape_bounds(child);
+    (0..3).all(|i| count[i] <= 1 || cb.lo[i].abs().max(cb.hi[i].abs()) <= 0.5 * spacing[i] as f64)
+}
+
+/// A box turned by `m` (a rotation): the box around its turned corners, or for a box with
+/// infinite extents, see [`rotate_infinite`].
+fn rotated(b: &Aabb, m: DMat3) -> Aabb {
+    if b.is_finite() {
+        b.transformed(m, DVec3::ZERO)
+    } else {
+        rotate_infinite(b, m)
     }
 }
 

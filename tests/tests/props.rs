@@ -197,6 +197,51 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 384, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A shape's box holds its solid, and [`engine::bounds::bounds_within`] every point where its
+    /// value is below the level asked for, on a grid over the shapes' space.
+    #[test]
+    fn boxes_hold_their_levels(s in outlined(), delta in prop_oneof![Just(0.0f64), 0.01f64..1.0]) {
+        let t = tape::compile(&s, DVec3::ZERO).unwrap();
+        let b = engine::bounds::bounds_within(&s, delta).expand(1e-3);
+        let n = 13;
+        for i in 0..n * n * n {
+            let f = |k: usize| (k as f32 / (n - 1) as f32) * 16.0 - 8.0;
+            let p = Vec3::new(f(i % n), f(i / n % n), f(i / (n * n)));
+            prop_assert!(
+                t.eval(p) >= delta as f32 - 1e-4 || b.contains(p.as_dvec3()),
+                "{} at {p} outside {b:?}: {s:?}", t.eval(p)
+            );
+        }
+    }
+}
+
+/// A smooth union's box holds the bulge a thin rod scaled long makes with a box: the scale
+/// divides the rod's distance by its stretch, so its value stays within the blend's reach far
+/// past the rod's end (a case the outline property found).
+#[test]
+fn a_smooth_union_box_holds_a_scaled_rods_bulge() {
+    let rod = Shape::cylinder(0.618, 1.79)
+        .unwrap()
+        .scale_xyz(Vec3::new(0.05, 2.88, 0.61))
+        .unwrap();
+    let slab = Shape::round_box(Vec3::new(0.2, 2.53, 2.17), 0.0).unwrap();
+    let s = rod
+        .union(&Shape::sphere(0.1).unwrap())
+        .smooth_union(&slab, 1.81)
+        .unwrap();
+    let t = tape::compile(&s, DVec3::ZERO).unwrap();
+    let p = Vec3::new(-0.05, -3.5, -0.05);
+    assert!(t.eval(p) < -0.01, "{}", t.eval(p));
+    // The operands' boxes grown by k/4 end above y = −3.
+    let b = engine::bounds::shape_bounds(&s);
+    assert!(b.contains(p.as_dvec3()), "{b:?}");
+    let region = engine::bounds::Aabb::centred(p.as_dvec3(), DVec3::splat(0.05));
+    assert_ne!(Outline::new(&s).solid_in(&region), Solid::Absent);
+}
+
 /// Repetition against brute force (see the properties above).
 fn check_repeat(
     child: &Shape,
