@@ -4,13 +4,15 @@
 # one table per level of the presets and the Pareto front. The full per-level reports (every
 # configuration) stay in out/tradeoff/LEVEL/report.md.
 #
-# Usage: scripts/tradeoff.sh [FRAMES] [REFERENCE_SUPERSAMPLE]   (default: 2 frames per level, 2x2)
+# Usage: scripts/tradeoff.sh [FRAMES] [REFERENCE_SUPERSAMPLE] [REPEATS]
+# (default: 2 frames per level, a 2x2 reference, each frame rendered 3 times and the fastest kept)
 # A 4x4 reference frame of the colonnade at 1280x720 takes minutes on a 2-core machine, so the
 # default is 2x2; pass 4 for the tighter one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 frames=${1:-2}
 ss=${2:-2}
+repeats=${3:-3}
 cargo build --release -q -p game
 bin=target/release/game
 commit=$(git rev-parse --short HEAD)
@@ -21,14 +23,15 @@ levels=(levels/seed_demo.rhai levels/colonnade.rhai levels/city_block.rhai level
 {
   echo "# Speed–accuracy trade-off and quality presets"
   echo
-  echo "Measured at commit $commit ($(date -u +%Y-%m-%d)) by \`scripts/tradeoff.sh $frames $ss\`: \`game tradeoff\`"
+  echo "Measured at commit $commit ($(date -u +%Y-%m-%d)) by \`scripts/tradeoff.sh $frames $ss $repeats\`: \`game tradeoff\`"
   echo "on every shipped level at 1280x720, $frames frames along the level's first camera path, 2 threads,"
   echo "\`--quick\` (each knob at its ends and middle). Every configuration is compared with a reference"
   echo "traced per pixel (\`sphere\`, \`eps_scale\` 0.25, 2000 steps) at ${ss}x${ss} samples per pixel"
   echo "averaged in linear light, with the level's lighting: accuracy is closeness to the true image."
   echo "PSNR is over RGB of all frames; silhouette % is the share of pixels whose hit/miss differs from"
-  echo "the reference; times are wall-clock medians on a shared 2-core machine (differences under ~30 %"
-  echo "are noise; PSNR and evaluations are deterministic). Presets: \`low\` (0.5x resolution),"
+  echo "the reference; times are wall-clock medians over the frames of the fastest of $repeats renders each,"
+  echo "on a shared 2-core machine (differences under ~30 %"
+  echo "are noise; PSNR and evaluations are deterministic). Presets, all at \`eps_scale\` 0.5: \`low\` (0.5x resolution),"
   echo "\`medium\` (0.75x) and \`high\` (native) draw shadows and occlusion, \`ultra\` adds"
   echo "anti-aliasing. Rows that do the same work (equal images, evaluations and steps: a preset and the"
   echo "knob row it equals) are one point timed more than once and share the median of their times."
@@ -42,7 +45,7 @@ for level in "${levels[@]}"; do
   out=out/tradeoff/$name
   echo "tradeoff $level ..." >&2
   "$bin" tradeoff "$level" --out "$out" --size 1280x720 --frames "$frames" --quick \
-    --reference-supersample "$ss" --threads 2 >&2
+    --reference-supersample "$ss" --repeats "$repeats" --threads 2 >&2
   cp "$out/pareto.png" "docs/tradeoff/$name.png"
   python3 - "$out/report.md" "$level" "$name" >> "$doc" <<'PY'
 import sys

@@ -1,22 +1,24 @@
 //! Quality presets (`low`, `medium`, `high`, `ultra`): named points on the measured speed–accuracy
 //! front (see the `tradeoff` tool and the README's table), used by the game's menu and the CLI.
 //!
-//! Chosen from `game tradeoff` sweeps (one knob at a time around the level defaults, against per-pixel
-//! sphere tracing with `eps_scale` 0.25 and 2000 steps; tables and plots in `docs/tradeoff.md`).
-//! RGB PSNR / hit-miss mismatch / evaluations per output pixel measured for each preset:
+//! Chosen from `game tradeoff` sweeps at 1280x720 on every shipped level (one knob at a time
+//! around the level defaults, against a 2x2-supersampled per-pixel reference with the level's
+//! light; `scripts/tradeoff.sh`, tables and plots in `docs/tradeoff.md`). RGB PSNR per preset:
 //!
-//! | preset | seed demo, 640x360 | `proc:1`, 320x180 |
-//! |---|---|---|
-//! | low (cone-lerp, 0.5x, eps 1) | 29.5 dB, 1.05 %, 0.33 | 24.7 dB, 0.47 %, 0.80 |
-//! | medium (cone-lerp, 0.75x, eps 1) | 31.1 dB, 0.75 %, 0.57 | 26.3 dB, 0.28 %, 1.56 |
-//! | high (cone-lerp, 1x, eps 0.5) | 39.9 dB, 0.12 %, 0.84 | 32.2 dB, 0.06 %, 2.34 |
-//! | ultra (cone, 1x, eps 0.5) | 40.0 dB, 0.12 %, 2.29 | 32.6 dB, 0.06 %, 6.78 |
+//! | preset | seed demo | colonnade | city block | grotto | plaza | `proc:1` |
+//! |---|---:|---:|---:|---:|---:|---:|
+//! | low (cone-lerp, 0.5x, eps 0.5, patches 16) | 33.3 | 31.0 | 28.1 | 25.4 | 35.7 | 30.1 |
+//! | medium (cone-lerp, 0.75x, eps 0.5) | 38.5 | 33.5 | 30.7 | 26.4 | 38.0 | 37.6 |
+//! | high (cone-lerp, 1x, eps 0.5) | 40.4 | 36.5 | 33.9 | 27.6 | 40.8 | 38.4 |
+//! | ultra (cone, 1x, eps 0.5, anti-aliased) | 45.9 | 42.2 | 39.0 | 27.8 | 46.2 | 44.8 |
 //!
-//! Why: `eps_scale` 2 (the old `low`) cost ~3 dB for no time saving, so `low` drops resolution instead;
-//! `eps_scale` 0.5 is the largest single gain (+6.7 dB seed, +3.8 dB proc for 7–9 % more evaluations)
-//! and makes `high`, which dominates the old `high` (`cone`, eps 1) on both levels; `cone-lerp` is
-//! 2.6–3.4x faster than `cone` at equal knobs within 0.4 dB; `ultra` keeps per-quad marching without
-//! patches (lowest mismatch on `proc:1`). `max_steps` above 64 and `patch_normal_dot` in 0.5–0.99
+//! Why: `eps_scale` 0.5 is the largest single gain at every resolution. At native resolution it
+//! gave the city block +3.4 dB for 10 % more time; `low` and `medium` at `eps_scale` 1 gained
+//! 1.4–4.8 dB from it, and without it both were off the front of the city block (a
+//! lower-resolution `cone` and the unlit native image beat them) and `low` off the colonnade's.
+//! With it, all 24 preset points are on their level's front. `cone-lerp` is 2.6–3.4x faster
+//! than `cone` at equal knobs within 0.4 dB; `ultra` keeps per-quad marching without patches
+//! (the lowest hit/miss mismatch). `max_steps` above 64 and `patch_normal_dot` in 0.5–0.99
 //! changed nothing measurable. Frame times are in the doc (noisy: a shared 2-core machine).
 
 use super::{Effects, Method, Quality};
@@ -61,8 +63,8 @@ impl Preset {
     /// The level's quality knobs adjusted for this preset (the level keeps its far distance).
     pub fn apply(self, base: Quality) -> Quality {
         let (eps_scale, max_steps, patch_max, patch_normal_dot) = match self {
-            Preset::Low => (1.0, 64, 16, 0.8),
-            Preset::Medium => (1.0, 96, 8, 0.9),
+            Preset::Low => (0.5, 64, 16, 0.8),
+            Preset::Medium => (0.5, 96, 8, 0.9),
             Preset::High => (0.5, 128, 8, 0.9),
             Preset::Ultra => (0.5, 256, 0, 0.9),
         };
