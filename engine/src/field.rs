@@ -190,7 +190,15 @@ impl Field {
     /// and object `nearest` gives at that point (objects as lanes, see [`FieldLane`]).
     #[inline(always)]
     pub(crate) fn scan<L: FieldLane>(&self, p: V3<L>, list: &[Local]) -> (L, L::Who) {
-        self.scan_visiting(p, list, |_| ())
+        self.scan_visiting(p, list, L::splat(f32::INFINITY), |_| ())
+    }
+
+    /// `min(distance, cap)` per lane at the lanes of `p` over `list`: [`Field::scan`]'s distance
+    /// wherever it is below `cap`, bit for bit, without running the tapes of objects whose boxes
+    /// lie at least `cap` away in every lane (their values cannot be below it).
+    #[inline(always)]
+    pub(crate) fn scan_below<L: FieldLane>(&self, p: V3<L>, list: &[Local], cap: L) -> L {
+        self.scan_visiting(p, list, cap, |_| ()).0.min(cap)
     }
 
     /// [`Field::nearest`], calling `visit` with each object whose tape it runs (not those its
@@ -202,7 +210,7 @@ impl Field {
         list: &[Local],
         visit: impl FnMut(Local),
     ) -> (f32, Local) {
-        self.scan_visiting(V3::new(p.x, p.y, p.z), list, visit)
+        self.scan_visiting(V3::new(p.x, p.y, p.z), list, f32::INFINITY, visit)
     }
 
     #[inline(always)]
@@ -210,6 +218,7 @@ impl Field {
         &self,
         p: V3<L>,
         list: &[Local],
+        cap: L,
         mut visit: impl FnMut(Local),
     ) -> (L, L::Who) {
         let zero = L::splat(0.0);
@@ -228,7 +237,7 @@ impl Field {
                 L::only(i as Local),
             );
         }
-        let mut best = L::splat(f32::INFINITY);
+        let mut best = cap;
         let mut who = L::only(Local::MAX);
         for &i in list {
             let [c, h, shift] = self.boxes[i as usize];

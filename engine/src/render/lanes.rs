@@ -63,6 +63,15 @@ pub trait Packet:
         list: &[Local],
         active: u32,
     ) -> (Self, Self, Self, u64);
+    /// [`Field::scan_below`] at the lanes of `p`, skipping halves of the lanes as
+    /// [`Packet::scan_active`] does: `min(distance, cap)` and the lanes evaluated.
+    fn scan_below(
+        field: &Field,
+        p: V3<Self>,
+        list: &[Local],
+        cap: Self,
+        active: u32,
+    ) -> (Self, u64);
 }
 
 /// [`Packet::scan_active`] and [`Packet::min_lane`] for a type of two halves of type `$h` (`$n`
@@ -110,6 +119,22 @@ macro_rules! halves {
                 bytemuck::cast(r),
                 evaluated,
             )
+        }
+
+        #[inline(always)]
+        fn scan_below(field: &Field, p: V3<$t>, list: &[Local], cap: $t, active: u32) -> ($t, u64) {
+            let mask = (1u32 << $n) - 1;
+            let (lo, hi) = (active & mask != 0, (active >> $n) & mask != 0);
+            if lo && hi {
+                return (field.scan_below(p, list, cap), 2 * $n);
+            }
+            let half = |v: $t| -> [$h; 2] { bytemuck::cast(v) };
+            let k = usize::from(hi);
+            let p = V3::new(half(p.x)[k], half(p.y)[k], half(p.z)[k]);
+            let (d, evaluated) = $h::scan_below(field, p, list, half(cap)[k], active >> (k * $n));
+            let none = $h::splat(f32::INFINITY);
+            let d = if hi { [none, d] } else { [d, none] };
+            (bytemuck::cast(d), evaluated)
         }
     };
 }
@@ -162,6 +187,11 @@ impl Packet for f32x4 {
     ) -> (f32x4, f32x4, f32x4, u64) {
         let (d, who, r) = field.scan_reach(p, ray, list);
         (d, who, r, 4)
+    }
+
+    #[inline(always)]
+    fn scan_below(field: &Field, p: V3<f32x4>, list: &[Local], cap: f32x4, _: u32) -> (f32x4, u64) {
+        (field.scan_below(p, list, cap), 4)
     }
 
     #[inline(always)]
@@ -250,6 +280,27 @@ mod tests {
                 }
             }
         }
+        // Capped: `min(distance, cap)` bit for bit, for caps below, near and above the values.
+        let (want, _) = field.scan(p, list);
+        for scale in [0.0, 0.5, 1.0, 2.0] {
+            let cap = L::load(&std::array::from_fn::<f32, MAX_LANES, _>(|k| {
+                0.1 + scale * (k % 5) as f32
+            }));
+            let all = (1u32 << L::N) - 1;
+            for active in [1, 1 << (L::N - 1), 0b11 << 3, all] {
+                let (d, lanes) = L::scan_below(field, p, list, cap, active);
+                assert_eq!(lanes, evaluated(active, L::N as u32), "{active:#b}");
+                for k in (0..L::N).filter(|k| active >> k & 1 != 0) {
+                    let lane = |v: L| v.lanes().as_ref()[k];
+                    let at = format!("{} lanes, cap x{scale}, {active:#b}, lane {k}", L::N);
+                    assert_eq!(
+                        lane(d).to_bits(),
+                        lane(want).min(lane(cap)).to_bits(),
+                        "{at}"
+                    );
+                }
+            }
+        }
     }
 
     fn least<L: Packet>() {
@@ -277,7 +328,7 @@ mod tests {
     }
 
     #[test]
-    fn active_scans_equal_full_scans_on_the_active_lanes() {
+    fn active_and_capped_scans_equal_full_scans_on_the_active_lanes() {
         let shapes = vec![
             Shape::sphere(1.0).unwrap(),
             Shape::cuboid(Vec3::splat(0.5))

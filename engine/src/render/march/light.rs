@@ -19,7 +19,16 @@
 //! shadow distance, or after [`SHADOW_STEPS`]; each step is at least a fiftieth of the distance
 //! travelled (a ray skimming a wall moves on). Points facing away from the sun, emissive ones and
 //! ones fogged to within half a level of the fog skip it. All the lit lanes of a packet march
-//! together, each half of the lanes skipped once its rays are done ([`Packet::scan_active`]).
+//! together, each half of the lanes skipped once its rays are done ([`Packet::scan_below`]).
+//!
+//! **Capped samples.** A sample needs the field only below a cap ([`Field::scan_below`]), so the
+//! scan does not run the tapes of objects whose boxes lie beyond it in every lane: a shadow
+//! sample at `t` only below `max(far − t, CLEAR · t / k)` (at or above it the next step leaves
+//! the ray's range and the estimate stays clear; the cap is taken a little higher against
+//! rounding), an occlusion sample only below `h` (at or above it the sample adds nothing). The
+//! images are the same byte for byte (`render --preset high` of every shipped level but the seed
+//! demo); instructions per frame `proc:1` 222.6M → 215.3M, the colonnade at 640x360 626.9M →
+//! 591.0M, the grotto unchanged (its samples lie within a metre of its rock).
 //!
 //! **Occlusion.** [`AO_SAMPLES`] samples along the normal at `h = distance · i / n`; each sample
 //! that the field finds nearer than `h` to something adds its blocked fraction `(h − d) / h`, the
@@ -559,7 +568,10 @@ impl Marcher<'_, '_> {
                 break;
             }
             let q = o + sun * s;
-            let (d, _, _, lanes) = L::scan_active(light.field, q, None, list, bits);
+            // A value of at least `cap` ends the ray (its step reaches `far`) and leaves its
+            // estimate (then at least `CLEAR`) as it is, so it is all a lane needs to know.
+            let cap = (far - s + far * k(1e-4)).max(s * k(CLEAR * 1.0001 / light.k));
+            let (d, lanes) = L::scan_below(light.field, q, list, cap, bits);
             self.stats.evals += lanes;
             let d = self.others(light, own, |o| o.shadow, q, bits, d);
             res = L::select(active, res.min(kk * d / s), res);
@@ -632,7 +644,8 @@ impl Marcher<'_, '_> {
         for i in 1..=AO_SAMPLES {
             let h = light.ao_distance * i as f32 / AO_SAMPLES as f32;
             let q = p + n * k(h);
-            let (d, _, _, lanes) = L::scan_active(light.field, q, None, list, bits);
+            // (Only below `h` does a sample occlude.)
+            let (d, lanes) = L::scan_below(light.field, q, list, k(h), bits);
             self.stats.evals += lanes;
             let d = self.others(light, own, |o| o.near, q, bits, d);
             occ = occ + (k(h) - d).max(k(0.0)).min(k(h)) * k(w / h);
