@@ -65,6 +65,22 @@ impl Aabb {
         }
     }
 
+    /// Moved by `o`.
+    pub fn translated(&self, o: DVec3) -> Aabb {
+        Aabb {
+            lo: self.lo + o,
+            hi: self.hi + o,
+        }
+    }
+
+    /// Scaled about the origin by the positive factors `s`.
+    pub fn scaled(&self, s: DVec3) -> Aabb {
+        Aabb {
+            lo: self.lo * s,
+            hi: self.hi * s,
+        }
+    }
+
     pub fn center(&self) -> DVec3 {
         (self.lo + self.hi) * 0.5
     }
@@ -293,28 +309,10 @@ pub fn shape_bounds(shape: &Shape) -> Aabb {
         }
         Node::SmoothIntersect(a, c, _) => shape_bounds(a).intersect(&shape_bounds(c)),
         Node::SmoothSubtract(a, _, _) => shape_bounds(a),
-        Node::Translate(o, c) => {
-            let cb = shape_bounds(c);
-            Aabb {
-                lo: cb.lo + *o,
-                hi: cb.hi + *o,
-            }
-        }
+        Node::Translate(o, c) => shape_bounds(c).translated(*o),
         Node::Rotate(q, c) => rotated(&shape_bounds(c), DMat3::from_quat(*q)),
-        Node::Scale(s, c) => {
-            let cb = shape_bounds(c);
-            Aabb {
-                lo: cb.lo * *s as f64,
-                hi: cb.hi * *s as f64,
-            }
-        }
-        Node::ScaleXyz(s, c) => {
-            let cb = shape_bounds(c);
-            Aabb {
-                lo: cb.lo * s.as_dvec3(),
-                hi: cb.hi * s.as_dvec3(),
-            }
-        }
+        Node::Scale(s, c) => shape_bounds(c).scaled(DVec3::splat(*s as f64)),
+        Node::ScaleXyz(s, c) => shape_bounds(c).scaled(s.as_dvec3()),
         Node::Repeat {
             spacing,
             count,
@@ -458,27 +456,11 @@ pub fn bounds_within(shape: &Shape, delta: f64) -> Aabb {
                 .iter()
                 .fold(Aabb::EMPTY, |acc, c| acc.union(&bounds_within(c, d)))
         }
-        Node::Translate(o, c) => {
-            let cb = within(c);
-            Aabb {
-                lo: cb.lo + *o,
-                hi: cb.hi + *o,
-            }
-        }
+        Node::Translate(o, c) => within(c).translated(*o),
         Node::Rotate(q, c) => rotated(&within(c), DMat3::from_quat(*q)),
-        Node::Scale(s, c) => {
-            let cb = bounds_within(c, delta / *s as f64);
-            Aabb {
-                lo: cb.lo * *s as f64,
-                hi: cb.hi * *s as f64,
-            }
-        }
+        Node::Scale(s, c) => bounds_within(c, delta / *s as f64).scaled(DVec3::splat(*s as f64)),
         Node::ScaleXyz(s, c) => {
-            let cb = bounds_within(c, delta / s.min_element() as f64);
-            Aabb {
-                lo: cb.lo * s.as_dvec3(),
-                hi: cb.hi * s.as_dvec3(),
-            }
+            bounds_within(c, delta / s.min_element() as f64).scaled(s.as_dvec3())
         }
         Node::Mirror(axes, c) => {
             let mut cb = within(c);

@@ -585,15 +585,7 @@ fn mirrored_copies(s: &Shape) -> Option<Vec<Aabb>> {
             boxes.extend(flipped);
         }
     }
-    Some(
-        boxes
-            .into_iter()
-            .map(|b| Aabb {
-                lo: b.lo + offset,
-                hi: b.hi + offset,
-            })
-            .collect(),
-    )
+    Some(boxes.into_iter().map(|b| b.translated(offset)).collect())
 }
 
 impl Mover {
