@@ -14,9 +14,11 @@
 //!
 //! Why: `eps_scale` 0.5 is the largest single gain at every resolution. At native resolution it
 //! gave the city block +3.4 dB for 10 % more time; `low` and `medium` at `eps_scale` 1 gained
-//! 1.4–4.8 dB from it, and without it both were off the front of the city block (a
-//! lower-resolution `cone` and the unlit native image beat them) and `low` off the colonnade's.
-//! With it, all 24 preset points are on their level's front. `cone-lerp` is 2.6–3.4x faster
+//! 0.2–4.5 dB from it (`proc:1`'s `low` the least), and without it both were off the front of
+//! the city block (a lower-resolution `cone` and the unlit native image beat them) and `low` off
+//! the colonnade's. With it, 23 of the 24 preset points are on their level's front; the city
+//! block's `high` is 5 % slower than `cone` at the same epsilon in wall-clock time (within the
+//! host's noise) and a fifth cheaper in instructions. `cone-lerp` is 2.6–3.4x faster
 //! than `cone` at equal knobs within 0.4 dB; `ultra` keeps per-quad marching without patches
 //! (the lowest hit/miss mismatch). `max_steps` above 64 and `patch_normal_dot` in 0.5–0.99
 //! changed nothing measurable. Frame times are in the doc (noisy: a shared 2-core machine).
