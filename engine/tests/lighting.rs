@@ -10,6 +10,7 @@ use engine::{
 use glam::Vec3;
 
 mod scenes;
+use scenes::psnr;
 
 fn scene(src: &str) -> Scene {
     engine::script::load_str(src, "test.rhai").expect("level loads")
@@ -506,18 +507,6 @@ fn downsampled(frame: &Frame, n: u32) -> Vec<u8> {
         }
     }
     out
-}
-
-fn psnr(a: &[u8], b: &[u8]) -> f64 {
-    let (se, n) = a
-        .iter()
-        .zip(b)
-        .enumerate()
-        .filter(|(i, _)| i % 4 != 3)
-        .fold((0.0, 0), |(se, n), (_, (&x, &y))| {
-            (se + (x as f64 - y as f64).powi(2), n + 1)
-        });
-    10.0 * (255.0f64.powi(2) / (se / n as f64)).log10()
 }
 
 /// Anti-aliasing samples the sides edge pixels share, each once: on the turned seed solid it

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 #[path = "../../tests/src/prerequisite.rs"]
 mod prerequisite;
 mod scenes;
+use scenes::psnr;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -70,23 +71,6 @@ fn draw_view(
     let mut frame = Frame::new(w, h);
     render(scene, camera, &settings, &mut frame).expect("renders");
     frame
-}
-
-/// PSNR over RGB of two RGBA8 images.
-fn psnr(a: &[u8], b: &[u8]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    let (mut se, mut n) = (0.0f64, 0usize);
-    for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        if i % 4 != 3 {
-            se += (*x as f64 - *y as f64).powi(2);
-            n += 1;
-        }
-    }
-    if se == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0f64.powi(2) / (se / n as f64)).log10()
-    }
 }
 
 /// Fraction of pixels whose hit/miss differs.

@@ -1,4 +1,4 @@
-//! Scenes more than one test file renders.
+//! Scenes more than one test file renders, and how their images are compared.
 
 use engine::Scene;
 
@@ -19,4 +19,21 @@ pub fn turned_seed_solid() -> Scene {
     );
     let src = &src[..src.find("path(").expect("the seed demo has a camera path")];
     engine::script::load_str(src, "seed_demo_turned.rhai").expect("scene loads")
+}
+
+/// PSNR over RGB of two RGBA8 images (infinite for equal ones).
+pub fn psnr(a: &[u8], b: &[u8]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let (mut se, mut n) = (0.0f64, 0usize);
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        if i % 4 != 3 {
+            se += (*x as f64 - *y as f64).powi(2);
+            n += 1;
+        }
+    }
+    if se == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0f64.powi(2) / (se / n as f64)).log10()
+    }
 }

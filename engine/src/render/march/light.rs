@@ -153,12 +153,12 @@ pub(super) struct Want {
 }
 
 impl Want {
-    /// Both effects, of points on object `on` (if one) in every lane.
-    pub(super) fn both_on(on: Option<Local>) -> Want {
+    /// Both effects, of points on the objects `on`.
+    pub(super) fn both(on: [Local; MAX_LANES]) -> Want {
         Want {
             shadows: true,
             ao: true,
-            on: [on.unwrap_or(Local::MAX); MAX_LANES],
+            on,
         }
     }
 }
@@ -332,11 +332,7 @@ impl Marcher<'_, '_> {
         lit: L,
         on: [Local; MAX_LANES],
     ) -> (L, L) {
-        let want = Want {
-            on,
-            ..Want::both_on(None)
-        };
-        self.light_some(p, n, t, lit, want)
+        self.light_some(p, n, t, lit, Want::both(on))
     }
 
     /// [`Marcher::light_lanes`] of the effects in `want` only ([`CLEAR`] and 1 for the others).
@@ -618,9 +614,9 @@ impl Marcher<'_, '_> {
             if (gap.cmp_lt(d) & theirs).bitmask() == 0 {
                 continue;
             }
-            let (e, _, _, lanes) = L::scan_active(light.field, q, None, &[o.object], others);
+            let (e, lanes) = L::scan_below(light.field, q, &[o.object], d, others);
             self.stats.evals += lanes;
-            d = L::select(theirs, d.min(e), d);
+            d = L::select(theirs, e, d);
         }
         d
     }
@@ -667,13 +663,10 @@ mod tests {
     #[test]
     fn a_tiles_occluders_are_those_the_one_box_tests_select() {
         let mut src = String::from("add(plane(0, 0, 1, 0));\n");
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as f32 / (1u64 << 31) as f32
-        };
+        use proptest::prelude::Rng;
+        use proptest::test_runner::{RngAlgorithm, TestRng};
+        let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+        let mut next = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
         // 37 objects: four full rows of eight and a short one.
         for _ in 0..36 {
             let (x, y, z) = (next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 6.0);

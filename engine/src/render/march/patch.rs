@@ -187,8 +187,7 @@ pub(super) fn occlusion_fits(l: &[(f32, f32); 5], (u, v): (f32, f32)) -> bool {
     if occlusion_agrees(l) {
         return true;
     }
-    let corners = [l[0].1, l[1].1, l[2].1, l[3].1];
-    spread(l, |l| l.1) <= FIT_SPREAD && (l[4].1 - bilerp(&corners, u, v)).abs() <= FIT
+    ramps(l.map(|l| l.1), (u, v))
 }
 
 /// Do a patch's shadows agree ([`shadows_agree`]), or lie in one penumbra (no corner or centre
@@ -202,11 +201,18 @@ pub(super) fn shadows_fit(l: &[(f32, f32); 5], (u, v): (f32, f32)) -> bool {
     if shadows_agree(l) {
         return true;
     }
-    let vis = |i: usize| light::visibility(l[i].0);
-    let corners = [vis(0), vis(1), vis(2), vis(3)];
-    l.iter().all(|l| l.0 < CLEAR_MARGIN)
-        && spread(l, |l| light::visibility(l.0)) <= FIT_SPREAD
-        && (vis(4) - bilerp(&corners, u, v)).abs() <= FIT
+    l.iter().all(|l| l.0 < CLEAR_MARGIN) && ramps(l.map(|l| light::visibility(l.0)), (u, v))
+}
+
+/// Do the five values of a patch (its corners', then its centre's at `(u, v)`) spread by at most
+/// [`FIT_SPREAD`], the centre's within [`FIT`] of the corners' blend: one ramp across it?
+fn ramps(f: [f32; 5], (u, v): (f32, f32)) -> bool {
+    let (lo, hi) = f
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    hi - lo <= FIT_SPREAD && (f[4] - bilerp(&[f[0], f[1], f[2], f[3]], u, v)).abs() <= FIT
 }
 
 /// Most spread of occlusion (or sun visibility) over a patch that [`occlusion_fits`] (or
@@ -591,7 +597,7 @@ impl Marcher<'_, '_> {
         who: Local,
         out: &mut Vec<(f32, f32)>,
     ) {
-        let (s, a) = self.light_columns(batch, count, light::Want::both_on(Some(who)));
+        let (s, a) = self.light_columns(batch, count, light::Want::both([who; MAX_LANES]));
         let (s, a) = (s.lanes(), a.lanes());
         out.extend((0..count).map(|j| (s.as_ref()[j], a.as_ref()[j])));
     }

@@ -212,7 +212,7 @@ impl Marcher<'_, '_> {
         use crate::primitive::f32x4;
         use crate::render::lanes::Packet;
         let v = |a: Vec3| V3::new(f32x4::splat(a.x), f32x4::splat(a.y), f32x4::splat(a.z));
-        let first = f32x4::from([0.0, 1.0, 2.0, 3.0]).cmp_lt(f32x4::splat(1.0));
+        let first = f32x4::from_bitmask(1);
         let (s, a) = self.light_lanes(v(p), v(n), f32x4::splat(t), first, [who; super::MAX_LANES]);
         (s.lanes()[0], a.lanes()[0])
     }
