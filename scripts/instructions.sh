@@ -8,20 +8,19 @@
 #   e.g. scripts/instructions.sh levels/seed_demo.rhai cone-lerp
 #        scripts/instructions.sh proc:1 cone /tmp/old-game --size 640x360
 # BINARY defaults to target/release/game (build it first: cargo build --release). Needs valgrind.
-# valgrind cannot run AVX-512 code, which `target-cpu=native` emits on hosts that have it: there
-# the default binary is an x86-64-v3 (AVX2) build in target/v3, built here if missing, so counts
-# from such hosts compare with each other, not with counts of native builds elsewhere.
+# valgrind cannot run AVX-512 code, nor AMD's SSE4a (`insertq`), which `target-cpu=native` emits
+# on hosts that have them: there the default binary is an x86-64-v3 (AVX2) build in target/v3,
+# built (or brought up to date) here, so counts from such hosts compare with each other, not with
+# counts of native builds elsewhere.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 level=${1:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
 method=${2:?usage: scripts/instructions.sh LEVEL METHOD [BINARY] [render options...]}
 bin=${3:-}
 if [[ -z $bin ]]; then
-  if grep -qw avx512f /proc/cpuinfo 2>/dev/null; then
+  if grep -qwE 'avx512f|sse4a' /proc/cpuinfo 2>/dev/null; then
     bin=target/v3/release/game
-    if [[ ! -x $bin ]]; then
-      RUSTFLAGS="-C target-cpu=x86-64-v3" cargo build --release -p game --target-dir target/v3 >&2
-    fi
+    RUSTFLAGS="-C target-cpu=x86-64-v3" cargo build --release -p game --target-dir target/v3 >&2
   else
     bin=target/release/game
   fi
@@ -33,8 +32,13 @@ trap 'rm -rf "$work"' EXIT
 count() {
   local frames=$1
   shift
-  valgrind --tool=callgrind --callgrind-out-file="$work/out" "$bin" render "$level" --method "$method" \
-    --threads 1 --frames "$frames" "$@" 2>&1 >/dev/null | sed -n 's/.*refs: *\([0-9,]*\).*/\1/p' | tr -d ,
+  if ! valgrind --tool=callgrind --callgrind-out-file="$work/out" "$bin" render "$level" \
+    --method "$method" --threads 1 --frames "$frames" "$@" >/dev/null 2>"$work/log"; then
+    echo "valgrind could not run $bin render $level:" >&2
+    grep -v '^==' "$work/log" | head -5 >&2
+    exit 1
+  fi
+  sed -n 's/.*refs: *\([0-9,]*\).*/\1/p' "$work/log" | tr -d ,
 }
 one=$(count 1 "$@")
 three=$(count 3 "$@")

@@ -607,6 +607,7 @@ fn node(s: &Shape, p: Pending, depth: usize, neg: bool) -> Result<Tape, ShapeErr
                 box_half: (child_box.hi - child_box.lo) * 0.5,
                 child_tight: distance_above_bounds(child),
                 reach,
+                axes: repeat::axes_of(count),
             };
             leaf(Repeated { rep: Arc::new(rep) }, &p, neg)
         }

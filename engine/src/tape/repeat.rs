@@ -1,6 +1,14 @@
 //! Finite repetition: a grid of copies of one child evaluated as one leaf, the own cell's copy
 //! exactly and the others bounded by their boxes, so a colonnade of a thousand columns costs about
 //! one column where copies fit their cells.
+//!
+//! The evaluation is compiled once for each set of axes that hold more than one copy, chosen when
+//! the tape is built: most repetitions are rows (columns, arches, windows along a wall) or walls
+//! (a facade's windows), and along an axis of one copy there is no cell to find, no neighbour and
+//! no range to test. Finding the own cell and the neighbours' gaps along all three axes cost
+//! about twice the column itself in a colonnade frame; the forms per set of axes give the same
+//! values bit for bit (a test compares them with the run-time form) and took the colonnade's
+//! frame at 640x360 from 591M to 493M instructions.
 
 use super::{GradLane, Tape, TapeLane};
 use crate::bounds::Aabb32;
@@ -25,6 +33,38 @@ pub(super) struct Repeat {
     pub(super) child_tight: bool,
     /// Per axis, how many cells beyond its own a copy's box reaches (0 when copies fit their cells).
     pub(super) reach: [i32; 3],
+    /// The axes of more than one copy, bit `i` for axis `i` (a row of columns has one, a wall
+    /// of windows two), or [`ANY`] to find them at run time.
+    pub(super) axes: usize,
+}
+
+/// [`Repeat::eval_with`]'s axes parameter that tests each axis' count at run time.
+const ANY: usize = 8;
+
+/// The axes along which a repetition of `count` copies has more than one, as bits.
+pub(super) fn axes_of(count: &[u32; 3]) -> usize {
+    #[cfg(test)]
+    if tests::GENERAL.get() {
+        return ANY;
+    }
+    (0..3).filter(|&i| count[i] > 1).fold(0, |m, i| m | 1 << i)
+}
+
+/// `$f::<L, M>` for the repetition's axes `M` known at compile time.
+macro_rules! by_axes {
+    ($rep:expr, $f:ident, $l:ty, $($arg:expr),*) => {
+        match $rep.axes {
+            0 => $rep.$f::<$l, 0>($($arg),*),
+            1 => $rep.$f::<$l, 1>($($arg),*),
+            2 => $rep.$f::<$l, 2>($($arg),*),
+            3 => $rep.$f::<$l, 3>($($arg),*),
+            4 => $rep.$f::<$l, 4>($($arg),*),
+            5 => $rep.$f::<$l, 5>($($arg),*),
+            6 => $rep.$f::<$l, 6>($($arg),*),
+            7 => $rep.$f::<$l, 7>($($arg),*),
+            _ => $rep.$f::<$l, ANY>($($arg),*),
+        }
+    };
 }
 
 /// Most neighbouring cells a copy of a repetition may overlap, per axis.
@@ -41,32 +81,53 @@ impl Repeat {
     /// lanes at once, and a neighbour that must be evaluated exactly in some lane is evaluated for
     /// all of them and kept where it applies (so every lane equals the `f32` result bit for bit).
     pub(super) fn eval<L: TapeLane>(&self, p: V3<L>) -> L {
-        self.eval_with(p, |q| L::eval_tape(&self.child, q.x, q.y, q.z))
+        let child = |q: V3<L>| L::eval_tape(&self.child, q.x, q.y, q.z);
+        by_axes!(self, eval_with, L, p, child)
     }
 
     /// [`Repeat::eval`] with its gradient: the same operations on [`Dual`] lanes, the child's
     /// gradient from its own tree (the point relative to a copy is the point less a constant,
     /// so the child's gradient there is the gradient by the point).
     pub(super) fn grad<L: GradLane>(&self, p: V3<L>) -> Dual<L> {
-        self.eval_with(Dual::point(p), |q| {
-            self.child.gradient_lanes(V3::new(q.x.v, q.y.v, q.z.v))
-        })
+        let child = |q: V3<Dual<L>>| self.child.gradient_lanes(V3::new(q.x.v, q.y.v, q.z.v));
+        let p = Dual::point(p);
+        by_axes!(self, eval_with, Dual<L>, p, child)
     }
 
-    /// [`Repeat::eval`] on any lane type, the child evaluated by `child`.
+    /// [`Repeat::eval`] on any lane type, the child evaluated by `child`, for the repetition's
+    /// axes `M` ([`Repeat::axes`]; [`ANY`]: tested at run time). Along an axis of one copy
+    /// nothing is computed: there the own cell is 0 and `mid` is 0, so the point relative to the
+    /// copy is `p − (0 + 0 − 0) · spacing = p` exactly (the sum is `+0` whatever the sign of the
+    /// clamped cell, and `p − (+0) = p` for every `p`, `−0` included), and the copy is real. So
+    /// every `M` gives the values of the run-time form bit for bit, without its per-axis work.
     #[inline(always)]
-    fn eval_with<L: Lane>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
+    fn eval_with<L: Lane, const M: usize>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
         let k = L::splat;
         let pa = [p.x, p.y, p.z];
         let inf = k(f32::INFINITY);
+        // Axes of more than one copy.
+        let many = |i: usize| {
+            if M == ANY {
+                self.count[i] > 1
+            } else {
+                M >> i & 1 == 1
+            }
+        };
         // The own cell per axis, as a float index in 0..count (the nearest copy's centre).
         let own: [L; 3] = by_axis(|i| {
+            if M != ANY && !many(i) {
+                return k(0.0);
+            }
             let c = (pa[i] / k(self.spacing[i]) + k(self.mid[i]) + k(0.5)).floor();
             c.clamp(0.0, (self.count[i] - 1) as f32)
         });
         // Point relative to the copy at `own + o` along axis `i`.
-        let rel =
-            |i: usize, o: i32| pa[i] - (own[i] + k(o as f32) - k(self.mid[i])) * k(self.spacing[i]);
+        let rel = |i: usize, o: i32| {
+            if M != ANY && !many(i) {
+                return pa[i];
+            }
+            pa[i] - (own[i] + k(o as f32) - k(self.mid[i])) * k(self.spacing[i])
+        };
         let value = |o: [i32; 3]| {
             let q = V3::new(rel(0, o[0]), rel(1, o[1]), rel(2, o[2]));
             let c = child(q);
@@ -78,11 +139,14 @@ impl Repeat {
         // Distance along axis `i` to the box of the copy at `own + o`, infinite if there is none.
         let gap = |i: usize, o: i32| {
             let x = rel(i, o);
-            let cell = own[i] + k(o as f32);
-            let real = cell.cmp_ge(k(0.0)) & cell.cmp_le(k((self.count[i] - 1) as f32));
             let g = (k(self.child_box.lo[i]) - x)
                 .max(x - k(self.child_box.hi[i]))
                 .max(k(0.0));
+            if M != ANY && !many(i) {
+                return g;
+            }
+            let cell = own[i] + k(o as f32);
+            let real = cell.cmp_ge(k(0.0)) & cell.cmp_le(k((self.count[i] - 1) as f32));
             L::select(real, g, inf)
         };
         // Per axis, the gaps to the boxes of the own copy's neighbours and its own, and the least
@@ -93,14 +157,14 @@ impl Repeat {
         // nearer: nothing is known.)
         let near: [[L; 3]; 3] = by_axis(|i| {
             let g = gap(i, 0);
-            if self.count[i] > 1 {
+            if many(i) {
                 [gap(i, -1), g, gap(i, 1)]
             } else {
                 [inf, g, inf]
             }
         });
         let least2: [L; 3] = by_axis(|i| {
-            if self.reach[i] > 0 {
+            if many(i) && self.reach[i] > 0 {
                 return k(0.0);
             }
             let g = near[i][0].min(near[i][1]).min(near[i][2]);
@@ -122,7 +186,7 @@ impl Repeat {
             // other copy can lower it (nor, on the boundary, a copy whose box holds the point:
             // its value there is not negative) and the bound is the own copy's value.
             let mut beyond2 = inf;
-            for i in (0..3).filter(|&i| self.count[i] > 1) {
+            for i in (0..3).filter(|&i| many(i)) {
                 let g = near[i][0].min(near[i][2]);
                 beyond2 = beyond2.min(floor2(i, g * g));
             }
@@ -132,13 +196,7 @@ impl Repeat {
         }
         // Copies within `w` cells of the own one per axis (w = reach + 1, or 0 along an axis with
         // a single copy, which has no neighbours).
-        let w = by_axis(|i| {
-            if self.count[i] > 1 {
-                self.reach[i] + 1
-            } else {
-                0
-            }
-        });
+        let w = by_axis(|i| if many(i) { self.reach[i] + 1 } else { 0 });
         let d2_min;
         (best, d2_min) = if w.iter().all(|&w| w <= 1) {
             near_copies::<L, 3>(w, &gap, &value, best)
@@ -152,7 +210,7 @@ impl Repeat {
         // Copies beyond the window along some axis (one-copy axes have none): their boxes do not
         // reach the point. (One square root for all: it is monotone.)
         let mut far2 = inf;
-        for i in (0..3).filter(|&i| self.count[i] > 1) {
+        for i in (0..3).filter(|&i| many(i)) {
             for o in [-w[i] - 1, w[i] + 1] {
                 let g = gap(i, o);
                 far2 = far2.min(floor2(i, g * g));
@@ -219,4 +277,94 @@ pub(super) fn near_copies<L: Lane, const N: usize>(
         }
     }
     (best, d2_min)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::primitive::{f32x16, f32x4, V3};
+    use crate::reach::Ray;
+    use crate::shape::Shape;
+    use crate::tape::{compile, Tape};
+    use glam::{DVec3, Vec3};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Compile every repetition in the run-time form (the reference for the others).
+        pub(super) static GENERAL: Cell<bool> = const { Cell::new(false) };
+    }
+
+    fn general(s: &Shape) -> Tape {
+        GENERAL.set(true);
+        let t = compile(s, DVec3::ZERO).unwrap();
+        GENERAL.set(false);
+        t
+    }
+
+    /// Repetitions along every set of axes (rows, walls, grids), of copies that fit their cells
+    /// and of copies that reach into their neighbours', of a child whose distance is above its
+    /// box's and of one whose is not: the form for their axes gives the run-time form's values,
+    /// reaches and gradients bit for bit, on one lane, four and sixteen, in and around the copies
+    /// and beyond the last ones.
+    #[test]
+    fn each_set_of_axes_is_the_general_repetition_bit_for_bit() {
+        let ball = Shape::sphere(0.4).unwrap();
+        let blend = Shape::cuboid(Vec3::new(0.3, 0.5, 0.2))
+            .unwrap()
+            .smooth_union(
+                &Shape::sphere(0.35)
+                    .unwrap()
+                    .translate(DVec3::new(0.2, 0.1, 0.3))
+                    .unwrap(),
+                0.2,
+            )
+            .unwrap();
+        let wide = Shape::cuboid(Vec3::new(1.3, 0.4, 0.6)).unwrap();
+        let mut forms = 0;
+        for child in [&ball, &blend, &wide] {
+            for axes in 0..8usize {
+                let count: [u32; 3] =
+                    std::array::from_fn(|i| if axes >> i & 1 == 1 { 4 + i as u32 } else { 1 });
+                let spacing = Vec3::new(1.1, 1.3, 0.9);
+                let s = child.repeat(spacing, count).unwrap();
+                let (form, gen) = (compile(&s, DVec3::ZERO).unwrap(), general(&s));
+                forms += 1;
+                for i in 0..3000u32 {
+                    let f = |m: u32| ((i.wrapping_mul(m) + 11) % 211) as f32 / 211.0;
+                    let p = Vec3::new(9.0 * f(7) - 4.5, 11.0 * f(13) - 5.5, 9.0 * f(29) - 4.5);
+                    assert_eq!(form.eval(p).to_bits(), gen.eval(p).to_bits(), "{p}");
+                    let dir = Vec3::new(f(3) - 0.5, f(17) - 0.5, f(41) - 0.5).normalize_or(Vec3::X);
+                    let ray = Ray::new(V3::new(dir.x, dir.y, dir.z), 0.01 * f(19), 0.01 * f(23));
+                    let ((vr, rr), (vg, rg)) = (form.reach(p, &ray), gen.reach(p, &ray));
+                    assert_eq!(
+                        (vr.to_bits(), rr.to_bits()),
+                        (vg.to_bits(), rg.to_bits()),
+                        "{p}"
+                    );
+                    let q = V3::new(p.x, p.y, p.z);
+                    let (dr, dg) = (form.gradient_lanes(q), gen.gradient_lanes(q));
+                    assert_eq!(dr.v.to_bits(), dg.v.to_bits(), "{p}");
+                    let bits = |v: Vec3| [v.x, v.y, v.z].map(f32::to_bits);
+                    let (gr, gg) = (
+                        Vec3::new(dr.g.x, dr.g.y, dr.g.z),
+                        Vec3::new(dg.g.x, dg.g.y, dg.g.z),
+                    );
+                    assert_eq!(bits(gr), bits(gg), "{p}");
+                    let x = f32x4::new([p.x, p.x + 0.3, p.x - 0.7, -p.x]);
+                    let y = f32x4::new([p.y, -p.y, p.y + 0.2, p.y - 0.4]);
+                    let z = f32x4::new([p.z, p.z + 0.5, -p.z, p.z - 0.1]);
+                    assert_eq!(
+                        form.eval4(x, y, z).to_array(),
+                        gen.eval4(x, y, z).to_array()
+                    );
+                    let w = |a: f32, d: f32| f32x16::new(std::array::from_fn(|j| a + d * j as f32));
+                    let (x, y, z) = (w(p.x, 0.13), w(p.y, -0.07), w(p.z, 0.05));
+                    assert_eq!(
+                        form.eval16(x, y, z).to_array(),
+                        gen.eval16(x, y, z).to_array()
+                    );
+                }
+            }
+        }
+        assert_eq!(forms, 24);
+    }
 }
