@@ -98,8 +98,10 @@ impl Repeat {
     /// axes `M` ([`Repeat::axes`]; [`ANY`]: tested at run time). Along an axis of one copy
     /// nothing is computed: there the own cell is 0 and `mid` is 0, so the point relative to the
     /// copy is `p − (0 + 0 − 0) · spacing = p` exactly (the sum is `+0` whatever the sign of the
-    /// clamped cell, and `p − (+0) = p` for every `p`, `−0` included), and the copy is real. So
-    /// every `M` gives the values of the run-time form bit for bit, without its per-axis work.
+    /// clamped cell, and `p − (+0) = p` for every `p`, `−0` included), and the copy is real.
+    /// Along the others the own copy is real (its cell is clamped into the row) and a neighbour
+    /// can only fall off the end it lies toward. So every `M` gives the values of the run-time
+    /// form bit for bit at every point that is not NaN, without its per-axis work.
     #[inline(always)]
     fn eval_with<L: Lane, const M: usize>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
         let k = L::splat;
@@ -146,7 +148,18 @@ impl Repeat {
                 return g;
             }
             let cell = own[i] + k(o as f32);
-            let real = cell.cmp_ge(k(0.0)) & cell.cmp_le(k((self.count[i] - 1) as f32));
+            let (low, high) = (
+                cell.cmp_ge(k(0.0)),
+                cell.cmp_le(k((self.count[i] - 1) as f32)),
+            );
+            // The own cell is clamped into the row, so its copy is real and a neighbour can only
+            // fall off the end it lies toward (tested at run time in the reference form).
+            let real = match o.signum() {
+                _ if M == ANY => low & high,
+                0 => return g,
+                -1 => low,
+                _ => high,
+            };
             L::select(real, g, inf)
         };
         // Per axis, the gaps to the boxes of the own copy's neighbours and its own, and the least
@@ -166,6 +179,10 @@ impl Repeat {
         let least2: [L; 3] = by_axis(|i| {
             if many(i) && self.reach[i] > 0 {
                 return k(0.0);
+            }
+            if M != ANY && !many(i) {
+                // (No neighbours: the own gap, the least of `[inf, g, inf]`.)
+                return near[i][1] * near[i][1];
             }
             let g = near[i][0].min(near[i][1]).min(near[i][2]);
             g * g
