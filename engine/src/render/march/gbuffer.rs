@@ -33,6 +33,8 @@ pub struct GBuffer {
     pub(super) packet_occluders: super::light::Occluders,
     /// The occluders of a region around a packet's hits, narrowed from the tile's.
     pub(super) region_occluders: super::light::Occluders,
+    /// The region's long lists as columns of boxes.
+    pub(super) region_boxes: super::light::RegionBoxes,
     pub steps: Vec<u16>,
     pub interpolated: Vec<bool>,
     /// Objects still considered when the pixel was resolved.
@@ -111,6 +113,7 @@ impl GBuffer {
             occluders: Default::default(),
             packet_occluders: Default::default(),
             region_occluders: Default::default(),
+            region_boxes: Default::default(),
             steps: vec![0; n],
             interpolated: vec![false; n],
             objects: vec![0; n],

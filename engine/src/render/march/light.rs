@@ -10,7 +10,11 @@
 //! the same way by the box of its own points before its rays start: a tile's box swept 60 units
 //! toward the sun meets much of a level, and scanning that list at every sample (box tests for
 //! most of it) took `proc:1` with shadows and occlusion to 120 ms a frame, against 70 ms with
-//! each packet's own list (1280x720, 2 threads; 15.8 ms without either effect).
+//! each packet's own list (1280x720, 2 threads; 15.8 ms without either effect). The tile's boxes
+//! are tested eight at a time, and so are a region's lists (the packets' candidates) where they
+//! hold at least [`LONG_LIST`] objects: after 500 carves the see-through view of `proc:1` gives a
+//! region's shadow list about a thousand pieces, and testing them one by one for every packet
+//! was 15 % of the frame.
 //!
 //! **Shadow rays.** From a hit point moved off the surface by a few hit epsilons, toward the sun:
 //! sphere-traced, with the soft-shadow estimate Inigo Quilez popularised, `min(k · d / t)` over the
@@ -115,29 +119,49 @@ pub struct Light<'a> {
     pub ao_strength: f32,
 }
 
-/// The boxes of a field's objects ([`Field::culling`]) as eight-lane columns of their corners'
-/// coordinates, for a tile's selection of occluders ([`Light::occluders`]). The last row repeats
-/// the last box in its spare lanes; `last` masks the lanes that are boxes of their own.
+/// The boxes of some of a field's objects ([`Field::culling`]) as eight-lane columns of their
+/// corners' coordinates, for selections of occluders eight at a time: all of them for a tile's
+/// ([`Light::occluders`]), a region's long lists for its packets' ([`Light::select_from`]). The
+/// last row repeats the last box in its spare lanes; `last` masks the lanes that are boxes of
+/// their own.
 #[derive(Default)]
 pub struct OccluderBoxes {
     lo: [Vec<f32x8>; 3],
     hi: [Vec<f32x8>; 3],
+    /// The object of each lane, row by row.
+    ids: Vec<Local>,
     last: u32,
 }
 
 impl OccluderBoxes {
     pub fn new(field: &Field) -> OccluderBoxes {
-        let boxes = &field.culling;
         let mut out = OccluderBoxes::default();
-        for row in boxes.chunks(8) {
-            let at = |k: usize| &row[k.min(row.len() - 1)];
-            for c in 0..3 {
-                out.lo[c].push(f32x8::new(std::array::from_fn(|k| at(k).lo[c])));
-                out.hi[c].push(f32x8::new(std::array::from_fn(|k| at(k).hi[c])));
-            }
-            out.last = (1u32 << row.len()) - 1;
-        }
+        out.fill(field, 0..field.culling.len() as Local);
         out
+    }
+
+    /// The boxes of the objects `ids`, in their order, in place of these.
+    fn fill(&mut self, field: &Field, ids: impl Iterator<Item = Local>) {
+        for c in 0..3 {
+            self.lo[c].clear();
+            self.hi[c].clear();
+        }
+        self.ids.clear();
+        self.ids.extend(ids);
+        self.last = 0;
+        let boxes = &field.culling;
+        for row in self.ids.chunks(8) {
+            let at = |k: usize| &boxes[row[k.min(row.len() - 1)] as usize];
+            for c in 0..3 {
+                self.lo[c].push(f32x8::new(std::array::from_fn(|k| at(k).lo[c])));
+                self.hi[c].push(f32x8::new(std::array::from_fn(|k| at(k).hi[c])));
+            }
+            self.last = (1u32 << row.len()) - 1;
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.ids.is_empty()
     }
 }
 
@@ -186,6 +210,37 @@ pub(super) struct Occluders {
     pub(super) query: Option<(Vec3, Vec3)>,
 }
 
+/// A region's lists of at least [`LONG_LIST`] objects as columns of their boxes (empty for
+/// shorter lists).
+#[derive(Default)]
+pub(super) struct RegionBoxes {
+    shadow: OccluderBoxes,
+    near: OccluderBoxes,
+}
+
+impl RegionBoxes {
+    /// The region's lists of at least [`LONG_LIST`] objects as columns of their boxes.
+    fn keep_long(&mut self, field: &Field, region: &Occluders) {
+        fn long(list: &[Local]) -> &[Local] {
+            &list[..if list.len() >= LONG_LIST {
+                list.len()
+            } else {
+                0
+            }]
+        }
+        self.shadow
+            .fill(field, long(&region.shadow).iter().copied());
+        self.near.fill(field, long(&region.near).iter().copied());
+    }
+}
+
+/// A region's list this long or longer is also kept as columns of boxes, which its packets test
+/// eight at a time. Shorter lists are tested one box at a time: building the columns costs more
+/// than it saves there (eight at a time for every region took `proc:1` from 216.3M to 227.0M
+/// instructions a frame), while after 500 carves of `proc:1`, whose see-through view gives a
+/// region's shadow list about a thousand pieces, one at a time was 15 % of the frame.
+const LONG_LIST: usize = 64;
+
 /// A region's lists are selected from the tile's for the box of a packet's hits grown on every side
 /// by its largest extent and at least this much (m); the packets after it whose hits fall inside
 /// select theirs from the region's, which hold every occluder they would select from the tile's
@@ -204,10 +259,24 @@ impl Light<'_> {
     /// field one by one for each tile was three fifths of the candidates all selections tested on
     /// `proc:1` (490,000 of 787,000 a frame).
     pub(super) fn occluders(&self, hits: (Vec3, Vec3), out: &mut Occluders) {
-        let Some((lo, hi)) = self.cleared(hits, out) else {
+        let Some(query) = self.cleared(hits, out) else {
             return;
         };
         let b = self.boxes;
+        self.select_columns(query, b, self.ao, self.shadows, out);
+    }
+
+    /// The objects of `boxes` that meet the box `query` (into `out.near`, with `near`) and whose
+    /// boxes meet its sweep toward the sun (into `out.shadow`, with `shadow`): [`Light::select`]'s
+    /// tests, with the same operations in each lane, so the lists are the same.
+    fn select_columns(
+        &self,
+        (lo, hi): (Vec3, Vec3),
+        b: &OccluderBoxes,
+        near: bool,
+        shadow: bool,
+        out: &mut Occluders,
+    ) {
         let k = f32x8::splat;
         let (lx, ly, lz, hx, hy, hz) = (k(lo.x), k(lo.y), k(lo.z), k(hi.x), k(hi.y), k(hi.z));
         let inv = self.inverse_sun();
@@ -216,7 +285,7 @@ impl Light<'_> {
         let pushed = |mask: u32, base: usize, into: &mut Vec<Local>| {
             let mut m = mask;
             while m != 0 {
-                into.push((base + m.trailing_zeros() as usize) as Local);
+                into.push(b.ids[base + m.trailing_zeros() as usize]);
                 m &= m - 1;
             }
         };
@@ -226,7 +295,7 @@ impl Light<'_> {
                 [b.hi[0][j], b.hi[1][j], b.hi[2][j]],
             );
             let real = if j + 1 == b.lo[0].len() { b.last } else { 0xff };
-            if self.ao {
+            if near {
                 let meets = bl[0].simd_le(hx)
                     & bl[1].simd_le(hy)
                     & bl[2].simd_le(hz)
@@ -235,7 +304,7 @@ impl Light<'_> {
                     & bh[2].simd_ge(lz);
                 pushed(meets.to_bitmask() & real, 8 * j, &mut out.near);
             }
-            if self.shadows {
+            if shadow {
                 let slab = |l: f32x8, h: f32x8, lo: f32x8, hi: f32x8, inv: f32x8| {
                     let (a, c) = ((l - hi) * inv, (h - lo) * inv);
                     (a.fast_min(c), a.fast_max(c))
@@ -253,6 +322,37 @@ impl Light<'_> {
                     out.bounds = (out.bounds.0.min(c.lo), out.bounds.1.max(c.hi));
                 }
             }
+        }
+    }
+
+    /// A packet's occluders for the box `hits` (inside the region's query) from a region's lists:
+    /// [`Light::select`], its long lists eight boxes at a time.
+    fn select_from(
+        &self,
+        hits: (Vec3, Vec3),
+        region: &Occluders,
+        columns: &RegionBoxes,
+        out: &mut Occluders,
+    ) {
+        let (long_near, long_shadow) = (!columns.near.is_empty(), !columns.shadow.is_empty());
+        if !long_near && !long_shadow {
+            let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
+            return self.select(hits, shadow, near, out);
+        }
+        let Some(query) = self.cleared(hits, out) else {
+            return;
+        };
+        let none = std::iter::empty();
+        match (long_near, long_shadow) {
+            (true, true) => {}
+            (true, false) => self.select_lists(query, region.shadow.iter().copied(), none, out),
+            _ => self.select_lists(query, none, region.near.iter().copied(), out),
+        }
+        if long_near && self.ao {
+            self.select_columns(query, &columns.near, true, false, out);
+        }
+        if long_shadow && self.shadows {
+            self.select_columns(query, &columns.shadow, false, true, out);
         }
     }
 
@@ -287,9 +387,20 @@ impl Light<'_> {
         near: impl Iterator<Item = Local>,
         out: &mut Occluders,
     ) {
-        let Some((lo, hi)) = self.cleared(hits, out) else {
-            return;
-        };
+        if let Some(query) = self.cleared(hits, out) {
+            self.select_lists(query, shadow, near, out);
+        }
+    }
+
+    /// [`Light::select`]'s tests against the box `query` (the hits' box grown by
+    /// [`Light::cleared`]), onto `out`'s lists.
+    fn select_lists(
+        &self,
+        (lo, hi): (Vec3, Vec3),
+        shadow: impl Iterator<Item = Local>,
+        near: impl Iterator<Item = Local>,
+        out: &mut Occluders,
+    ) {
         let boxes = &self.field.culling;
         if self.ao {
             out.near.extend(near.filter(|&i| {
@@ -458,9 +569,9 @@ impl Marcher<'_, '_> {
             let (shadow, near) = (tile.shadow.iter().copied(), tile.near.iter().copied());
             light.select(query, shadow, near, &mut region);
             region.query = Some(query);
+            self.gb.region_boxes.keep_long(light.field, &region);
         }
-        let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
-        light.select((lo, hi), shadow, near, &mut occ);
+        light.select_from((lo, hi), &region, &self.gb.region_boxes, &mut occ);
         self.gb.region_occluders = region;
         self.gb.occluders = tile;
         // A convex object neither occludes nor shadows the points on it (see the module's doc):
@@ -718,5 +829,67 @@ mod tests {
                 "a short last row is tested too"
             );
         }
+    }
+
+    /// A region's lists, long ones kept as columns of boxes: every packet inside the region gets
+    /// from them the lists the one-box tests give, in order, whichever of its lists are long.
+    #[test]
+    fn a_packets_occluders_from_a_regions_columns_are_those_the_one_box_tests_select() {
+        let mut src = String::from("add(plane(0, 0, 1, 0));\n");
+        use proptest::prelude::Rng;
+        use proptest::test_runner::{RngAlgorithm, TestRng};
+        let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+        let mut next = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+        for _ in 0..400 {
+            let (x, y, z) = (next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 6.0);
+            let (a, b, c) = (0.1 + next(), 0.1 + next(), 0.1 + next() * 2.0);
+            src += &format!("add(box({a}, {b}, {c}).at({x}, {y}, {z}));\n");
+        }
+        let scene = crate::script::load_str(&src, "boxes.rhai").expect("level loads");
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        let field = Field::compile(&scene, glam::DVec3::ZERO, &ids);
+        let boxes = OccluderBoxes::new(&field);
+        let light = Light {
+            field: &field,
+            boxes: &boxes,
+            sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
+            shadows: true,
+            ao: true,
+            k: 10.0,
+            distance: 30.0,
+            ao_distance: 0.8,
+            ao_strength: 1.0,
+        };
+        let (mut long, mut short) = ([0; 2], [0; 2]);
+        for _ in 0..60 {
+            let c = Vec3::new(next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 4.0);
+            let r = Vec3::splat(0.5 + next() * 8.0);
+            let (mut region, mut columns) = (Occluders::default(), RegionBoxes::default());
+            light.occluders((c - r, c + r), &mut region);
+            columns.keep_long(&field, &region);
+            for (i, list) in [&region.shadow, &region.near].into_iter().enumerate() {
+                if list.len() >= LONG_LIST {
+                    long[i] += 1;
+                } else {
+                    short[i] += 1;
+                }
+            }
+            for _ in 0..10 {
+                let q = c + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE) * r * 0.8;
+                let h = Vec3::new(next(), next(), next()) * 0.2 * r;
+                let hits = ((q - h).max(c - r), (q + h).min(c + r));
+                let (mut fast, mut plain) = (Occluders::default(), Occluders::default());
+                light.select_from(hits, &region, &columns, &mut fast);
+                let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
+                light.select(hits, shadow, near, &mut plain);
+                assert_eq!(fast.shadow, plain.shadow, "shadow list for {hits:?}");
+                assert_eq!(fast.near, plain.near, "occlusion list for {hits:?}");
+                assert_eq!(fast.bounds, plain.bounds, "shadow bounds for {hits:?}");
+            }
+        }
+        assert!(
+            long.iter().chain(&short).all(|&n| n > 0),
+            "long and short lists of both kinds: {long:?} long, {short:?} short"
+        );
     }
 }
