@@ -18,10 +18,10 @@
 //! whole tape) pay for every one of them. Halving rather than cutting the whole object into a
 //! grid keeps a first edit's cost to a dozen small objects even for the 110 m ground under a
 //! procedural level (a grid made 3,000 pieces of it and took 100 ms).
-
+//!
 //! What carving costs the renderer (`proc:1 --carves 500`, 640x360, 1 thread; see
-//! `docs/performance.md`, 2026-12-24): 8.7x the instructions per frame of the same view before
-//! the carves with shadows and occlusion, 10.9x without. The view itself changes: the camera's
+//! `docs/performance.md`, 2026-12-24): 10.7x the instructions per frame of the same view before
+//! the carves with shadows and occlusion (89.9M → 963.9M), 11.7x without (44.4M → 518.5M). The view itself changes: the camera's
 //! room becomes see-through, so 1,337 objects are visible instead of 420, a ray's lists hold
 //! more objects, and evaluations per pixel grow 2.2x (4.5x without shadows). Per object the
 //! carves are few (1,590 of the 1,849 objects have at most four cuts), so grouping a piece's
