@@ -14,7 +14,8 @@
 //! are tested eight at a time, and so are a region's lists (the packets' candidates) where they
 //! hold at least [`LONG_LIST`] objects: after 500 carves the see-through view of `proc:1` gives a
 //! region's shadow list about a thousand pieces, and testing them one by one for every packet
-//! was 15 % of the frame.
+//! was 15 % of the frame. Each four rows of eight boxes have a box around them, and a selection
+//! skips the rows whose box fails its tests (`proc:1` 213.7M → 210.7M instructions a frame).
 //!
 //! **Shadow rays.** From a hit point moved off the surface by a few hit epsilons, toward the sun:
 //! sphere-traced, with the soft-shadow estimate Inigo Quilez popularised, `min(k · d / t)` over the
@@ -131,7 +132,15 @@ pub struct OccluderBoxes {
     /// The object of each lane, row by row.
     ids: Vec<Local>,
     last: u32,
+    /// The box around each [`GROUP`] rows' boxes.
+    groups: Vec<(Vec3, Vec3)>,
 }
+
+/// Rows of eight boxes under one box of their own in [`OccluderBoxes`]: a selection skips the
+/// rows of a group whose box fails its tests (every box inside fails them too). Neighbouring
+/// objects of a level are mostly made one after another (a room's walls, floor and props), so a
+/// group's box stays near its objects.
+const GROUP: usize = 4;
 
 impl OccluderBoxes {
     pub fn new(field: &Field) -> OccluderBoxes {
@@ -157,6 +166,16 @@ impl OccluderBoxes {
                 self.hi[c].push(f32x8::new(std::array::from_fn(|k| at(k).hi[c])));
             }
             self.last = (1u32 << row.len()) - 1;
+        }
+        self.groups.clear();
+        for group in self.ids.chunks(8 * GROUP) {
+            let around = group
+                .iter()
+                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), &i| {
+                    let b = &boxes[i as usize];
+                    (l.min(b.lo), h.max(b.hi))
+                });
+            self.groups.push(around);
         }
     }
 
@@ -277,6 +296,37 @@ impl Light<'_> {
         shadow: bool,
         out: &mut Occluders,
     ) {
+        let inv = self.inverse_sun();
+        let rows = b.lo[0].len();
+        for (g, &(gl, gh)) in b.groups.iter().enumerate() {
+            // The group's box under the same tests as each box (its sweep's slab test is no
+            // stricter than a box's inside it: the endpoints of its intervals lie outside theirs).
+            let near = near && gl.cmple(hi).all() && gh.cmpge(lo).all();
+            let shadow = shadow && {
+                let (a, c) = ((gl - hi) * inv, (gh - lo) * inv);
+                let (n, f) = (a.min(c).max_element(), a.max(c).min_element());
+                n <= f && f >= 0.0 && n <= self.distance
+            };
+            if !near && !shadow {
+                continue;
+            }
+            for j in g * GROUP..rows.min((g + 1) * GROUP) {
+                self.select_row(b, j, near, shadow, (lo, hi), out);
+            }
+        }
+    }
+
+    /// [`Light::select_columns`] on row `j` of `b`.
+    #[inline(always)]
+    fn select_row(
+        &self,
+        b: &OccluderBoxes,
+        j: usize,
+        near: bool,
+        shadow: bool,
+        (lo, hi): (Vec3, Vec3),
+        out: &mut Occluders,
+    ) {
         let k = f32x8::splat;
         let (lx, ly, lz, hx, hy, hz) = (k(lo.x), k(lo.y), k(lo.z), k(hi.x), k(hi.y), k(hi.z));
         let inv = self.inverse_sun();
@@ -289,7 +339,7 @@ impl Light<'_> {
                 m &= m - 1;
             }
         };
-        for j in 0..b.lo[0].len() {
+        {
             let (bl, bh) = (
                 [b.lo[0][j], b.lo[1][j], b.lo[2][j]],
                 [b.hi[0][j], b.hi[1][j], b.hi[2][j]],
