@@ -35,7 +35,7 @@ count() {
   if ! valgrind --tool=callgrind --callgrind-out-file="$work/out" "$bin" render "$level" \
     --method "$method" --threads 1 --frames "$frames" "$@" >/dev/null 2>"$work/log"; then
     echo "valgrind could not run $bin render $level:" >&2
-    grep -v '^==' "$work/log" | head -5 >&2
+    grep -v '^==' "$work/log" | tail -5 >&2
     exit 1
   fi
   sed -n 's/.*refs: *\([0-9,]*\).*/\1/p' "$work/log" | tr -d ,

@@ -21,11 +21,11 @@
 //!
 //! What carving costs the renderer (`proc:1 --carves 500`, 640x360, 1 thread; see
 //! `docs/performance.md`, 2026-12-24): 10.7x the instructions per frame of the same view before
-//! the carves with shadows and occlusion (89.9M → 963.9M), 11.7x without (44.4M → 518.5M). The view itself changes: the camera's
-//! room becomes see-through, so 1,337 objects are visible instead of 420, a ray's lists hold
-//! more objects, and evaluations per pixel grow 2.2x (4.5x without shadows). Per object the
-//! carves are few (1,590 of the 1,849 objects have at most four cuts), so grouping a piece's
-//! cuts under box guards ([`crate::tape`]) saved under 1 %.
+//! the carves with shadows and occlusion (89.9M → 963.9M), 11.7x without (44.4M → 518.5M).
+//! The view itself changes: the camera's room becomes see-through, so 1,337 objects are visible
+//! instead of 420, a ray's lists hold more objects, and evaluations per pixel grow 2.2x (4.5x
+//! without shadows). Per object the carves are few (1,590 of the 1,849 objects have at most four
+//! cuts), so grouping a piece's cuts under box guards ([`crate::tape`]) saved under 1 %.
 //!
 //! **Cells.** An edited piece keeps its grid of pruned cells ([`crate::cells`]) except for the
 //! cells the edit can change. A carve `max(f, −b)` leaves `f` exactly where `−b < f`: outside

@@ -8,7 +8,7 @@
 //! no range to test. Finding the own cell and the neighbours' gaps along all three axes cost
 //! about twice the column itself in a colonnade frame; the forms per set of axes give the same
 //! values bit for bit (a test compares them with the run-time form) and took the colonnade's
-//! frame at 640x360 from 591M to 493M instructions.
+//! frame at 640x360 from 592.6M to 488.8M instructions (x86-64-v3).
 
 use super::{GradLane, Tape, TapeLane};
 use crate::bounds::Aabb32;
@@ -101,7 +101,7 @@ impl Repeat {
     /// clamped cell, and `p − (+0) = p` for every `p`, `−0` included), and the copy is real.
     /// Along the others the own copy is real (its cell is clamped into the row) and a neighbour
     /// can only fall off the end it lies toward. So every `M` gives the values of the run-time
-    /// form bit for bit at every point that is not NaN, without its per-axis work.
+    /// form bit for bit at every finite point, without its per-axis work.
     #[inline(always)]
     fn eval_with<L: Lane, const M: usize>(&self, p: V3<L>, child: impl Fn(V3<L>) -> L) -> L {
         let k = L::splat;
@@ -303,6 +303,8 @@ mod tests {
     use crate::shape::Shape;
     use crate::tape::{compile, Tape};
     use glam::{DVec3, Vec3};
+    use proptest::prelude::Rng;
+    use proptest::test_runner::{RngAlgorithm, TestRng};
     use std::cell::Cell;
 
     thread_local! {
@@ -317,11 +319,25 @@ mod tests {
         t
     }
 
+    /// Each repetition gets the form of its own axes, and the reference the run-time one.
+    #[test]
+    fn a_repetition_is_compiled_for_its_axes() {
+        let axes = super::axes_of;
+        assert_eq!(axes(&[1, 1, 1]), 0);
+        assert_eq!(axes(&[14, 1, 1]), 1);
+        assert_eq!(axes(&[1, 3, 2]), 6);
+        assert_eq!(axes(&[13, 1, 3]), 5);
+        assert_eq!(axes(&[2, 2, 2]), 7);
+        GENERAL.set(true);
+        assert_eq!(axes(&[14, 1, 1]), super::ANY);
+        GENERAL.set(false);
+    }
+
     /// Repetitions along every set of axes (rows, walls, grids), of copies that fit their cells
     /// and of copies that reach into their neighbours', of a child whose distance is above its
     /// box's and of one whose is not: the form for their axes gives the run-time form's values,
     /// reaches and gradients bit for bit, on one lane, four and sixteen, in and around the copies
-    /// and beyond the last ones.
+    /// (inside overlapping ones) and beyond the last ones.
     #[test]
     fn each_set_of_axes_is_the_general_repetition_bit_for_bit() {
         let ball = Shape::sphere(0.4).unwrap();
@@ -345,39 +361,56 @@ mod tests {
                 let s = child.repeat(spacing, count).unwrap();
                 let (form, gen) = (compile(&s, DVec3::ZERO).unwrap(), general(&s));
                 forms += 1;
-                for i in 0..3000u32 {
-                    let f = |m: u32| ((i.wrapping_mul(m) + 11) % 211) as f32 / 211.0;
-                    let p = Vec3::new(9.0 * f(7) - 4.5, 11.0 * f(13) - 5.5, 9.0 * f(29) - 4.5);
+                let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+                let mut next = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+                let mid = Vec3::from_array(count.map(|n| (n as f32 - 1.0) * 0.5));
+                for i in 0..3000 {
+                    let u = Vec3::new(next(), next(), next());
+                    // Half anywhere around the copies, half near one of them (inside the
+                    // overlapping ones' boxes).
+                    let p = if i % 2 == 0 {
+                        u * Vec3::new(9.0, 11.0, 9.0) - Vec3::new(4.5, 5.5, 4.5)
+                    } else {
+                        let cell = Vec3::from_array(std::array::from_fn(|a| {
+                            (next() * count[a] as f32).floor()
+                        }));
+                        (cell - mid) * spacing + (u - Vec3::splat(0.5)) * 1.4
+                    };
                     assert_eq!(form.eval(p).to_bits(), gen.eval(p).to_bits(), "{p}");
-                    let dir = Vec3::new(f(3) - 0.5, f(17) - 0.5, f(41) - 0.5).normalize_or(Vec3::X);
-                    let ray = Ray::new(V3::new(dir.x, dir.y, dir.z), 0.01 * f(19), 0.01 * f(23));
+                    let d = Vec3::new(next(), next(), next()) - Vec3::splat(0.5);
+                    let dir = d.normalize_or(Vec3::X);
+                    let (c0, c1) = (0.01 * next(), 0.01 * next());
+                    let ray = Ray::new(V3::new(dir.x, dir.y, dir.z), c0, c1);
                     let ((vr, rr), (vg, rg)) = (form.reach(p, &ray), gen.reach(p, &ray));
                     assert_eq!(
                         (vr.to_bits(), rr.to_bits()),
                         (vg.to_bits(), rg.to_bits()),
                         "{p}"
                     );
-                    let q = V3::new(p.x, p.y, p.z);
-                    let (dr, dg) = (form.gradient_lanes(q), gen.gradient_lanes(q));
-                    assert_eq!(dr.v.to_bits(), dg.v.to_bits(), "{p}");
-                    let bits = |v: Vec3| [v.x, v.y, v.z].map(f32::to_bits);
-                    let (gr, gg) = (
-                        Vec3::new(dr.g.x, dr.g.y, dr.g.z),
-                        Vec3::new(dg.g.x, dg.g.y, dg.g.z),
-                    );
-                    assert_eq!(bits(gr), bits(gg), "{p}");
+                    let bits4 = |v: f32x4| v.to_array().map(f32::to_bits);
+                    let bits16 = |v: f32x16| v.to_array().map(f32::to_bits);
                     let x = f32x4::new([p.x, p.x + 0.3, p.x - 0.7, -p.x]);
                     let y = f32x4::new([p.y, -p.y, p.y + 0.2, p.y - 0.4]);
                     let z = f32x4::new([p.z, p.z + 0.5, -p.z, p.z - 0.1]);
-                    assert_eq!(
-                        form.eval4(x, y, z).to_array(),
-                        gen.eval4(x, y, z).to_array()
+                    assert_eq!(bits4(form.eval4(x, y, z)), bits4(gen.eval4(x, y, z)), "{p}");
+                    let (dr, dg) = (
+                        form.gradient_lanes(V3::new(x, y, z)),
+                        gen.gradient_lanes(V3::new(x, y, z)),
                     );
+                    for (a, b) in [
+                        (dr.v, dg.v),
+                        (dr.g.x, dg.g.x),
+                        (dr.g.y, dg.g.y),
+                        (dr.g.z, dg.g.z),
+                    ] {
+                        assert_eq!(bits4(a), bits4(b), "gradient at {p}");
+                    }
                     let w = |a: f32, d: f32| f32x16::new(std::array::from_fn(|j| a + d * j as f32));
                     let (x, y, z) = (w(p.x, 0.13), w(p.y, -0.07), w(p.z, 0.05));
                     assert_eq!(
-                        form.eval16(x, y, z).to_array(),
-                        gen.eval16(x, y, z).to_array()
+                        bits16(form.eval16(x, y, z)),
+                        bits16(gen.eval16(x, y, z)),
+                        "{p}"
                     );
                 }
             }

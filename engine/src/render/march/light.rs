@@ -285,7 +285,7 @@ impl Light<'_> {
         self.select_columns(query, b, self.ao, self.shadows, out);
     }
 
-    /// The objects of `boxes` that meet the box `query` (into `out.near`, with `near`) and whose
+    /// The objects of `b` that meet the box `query` (into `out.near`, with `near`) and whose
     /// boxes meet its sweep toward the sun (into `out.shadow`, with `shadow`): [`Light::select`]'s
     /// tests, with the same operations in each lane, so the lists are the same.
     fn select_columns(
@@ -298,15 +298,8 @@ impl Light<'_> {
     ) {
         let inv = self.inverse_sun();
         let rows = b.lo[0].len();
-        for (g, &(gl, gh)) in b.groups.iter().enumerate() {
-            // The group's box under the same tests as each box (its sweep's slab test is no
-            // stricter than a box's inside it: the endpoints of its intervals lie outside theirs).
-            let near = near && gl.cmple(hi).all() && gh.cmpge(lo).all();
-            let shadow = shadow && {
-                let (a, c) = ((gl - hi) * inv, (gh - lo) * inv);
-                let (n, f) = (a.min(c).max_element(), a.max(c).min_element());
-                n <= f && f >= 0.0 && n <= self.distance
-            };
+        for (g, &group) in b.groups.iter().enumerate() {
+            let (near, shadow) = self.group_meets(group, (lo, hi), inv, near, shadow);
             if !near && !shadow {
                 continue;
             }
@@ -314,6 +307,29 @@ impl Light<'_> {
                 self.select_row(b, j, near, shadow, (lo, hi), out);
             }
         }
+    }
+
+    /// Whether a group's box `(gl, gh)` passes the tests for the box `query` that each box
+    /// passes to enter the occlusion list (`near`) and the shadow list (`shadow`), of those asked
+    /// for. A box inside it that passes a test makes it pass too: its overlap test is exact, and
+    /// its sweep's slab intervals hold the box's, since rounded differences and products by one
+    /// `inv` are monotone (for boxes with `lo ≤ hi`, as every object's is).
+    #[inline(always)]
+    fn group_meets(
+        &self,
+        (gl, gh): (Vec3, Vec3),
+        (lo, hi): (Vec3, Vec3),
+        inv: Vec3,
+        near: bool,
+        shadow: bool,
+    ) -> (bool, bool) {
+        let near = near && gl.cmple(hi).all() && gh.cmpge(lo).all();
+        let shadow = shadow && {
+            let (a, c) = ((gl - hi) * inv, (gh - lo) * inv);
+            let (n, f) = (a.min(c).max_element(), a.max(c).min_element());
+            n <= f && f >= 0.0 && n <= self.distance
+        };
+        (near, shadow)
     }
 
     /// [`Light::select_columns`] on row `j` of `b`.
@@ -882,7 +898,9 @@ mod tests {
     }
 
     /// A region's lists, long ones kept as columns of boxes: every packet inside the region gets
-    /// from them the lists the one-box tests give, in order, whichever of its lists are long.
+    /// from them the lists the one-box tests give, in order, whichever of its lists are long and
+    /// whichever effects are on. The boxes are made in order along x, as a level's neighbours
+    /// mostly are, so groups of rows are skipped too: never one holding a box that passes.
     #[test]
     fn a_packets_occluders_from_a_regions_columns_are_those_the_one_box_tests_select() {
         let mut src = String::from("add(plane(0, 0, 1, 0));\n");
@@ -890,56 +908,85 @@ mod tests {
         use proptest::test_runner::{RngAlgorithm, TestRng};
         let mut rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
         let mut next = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
-        for _ in 0..400 {
-            let (x, y, z) = (next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 6.0);
-            let (a, b, c) = (0.1 + next(), 0.1 + next(), 0.1 + next() * 2.0);
+        let mut made: Vec<[f32; 6]> = (0..400)
+            .map(|_| {
+                let (x, y, z) = (next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 6.0);
+                [x, y, z, 0.1 + next(), 0.1 + next(), 0.1 + next() * 2.0]
+            })
+            .collect();
+        made.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        for [x, y, z, a, b, c] in made {
             src += &format!("add(box({a}, {b}, {c}).at({x}, {y}, {z}));\n");
         }
         let scene = crate::script::load_str(&src, "boxes.rhai").expect("level loads");
         let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
         let field = Field::compile(&scene, glam::DVec3::ZERO, &ids);
         let boxes = OccluderBoxes::new(&field);
-        let light = Light {
-            field: &field,
-            boxes: &boxes,
-            sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
-            shadows: true,
-            ao: true,
-            k: 10.0,
-            distance: 30.0,
-            ao_distance: 0.8,
-            ao_strength: 1.0,
-        };
-        let (mut long, mut short) = ([0; 2], [0; 2]);
-        for _ in 0..60 {
-            let c = Vec3::new(next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 4.0);
-            let r = Vec3::splat(0.5 + next() * 8.0);
-            let (mut region, mut columns) = (Occluders::default(), RegionBoxes::default());
-            light.occluders((c - r, c + r), &mut region);
-            columns.keep_long(&field, &region);
-            for (i, list) in [&region.shadow, &region.near].into_iter().enumerate() {
-                if list.len() >= LONG_LIST {
-                    long[i] += 1;
-                } else {
-                    short[i] += 1;
+        let (mut long, mut short, mut skipped) = ([0; 2], [0; 2], 0);
+        for (shadows, ao) in [(true, true), (false, true), (true, false)] {
+            let light = Light {
+                field: &field,
+                boxes: &boxes,
+                sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
+                shadows,
+                ao,
+                k: 10.0,
+                distance: 30.0,
+                ao_distance: 0.8,
+                ao_strength: 1.0,
+            };
+            for _ in 0..60 {
+                let c = Vec3::new(next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 4.0);
+                let r = Vec3::splat(0.5 + next() * 8.0);
+                let (mut region, mut columns) = (Occluders::default(), RegionBoxes::default());
+                light.occluders((c - r, c + r), &mut region);
+                columns.keep_long(&field, &region);
+                for (i, list) in [&region.shadow, &region.near].into_iter().enumerate() {
+                    if list.len() >= LONG_LIST {
+                        long[i] += 1;
+                    } else {
+                        short[i] += 1;
+                    }
                 }
-            }
-            for _ in 0..10 {
-                let q = c + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE) * r * 0.8;
-                let h = Vec3::new(next(), next(), next()) * 0.2 * r;
-                let hits = ((q - h).max(c - r), (q + h).min(c + r));
-                let (mut fast, mut plain) = (Occluders::default(), Occluders::default());
-                light.select_from(hits, &region, &columns, &mut fast);
-                let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
-                light.select(hits, shadow, near, &mut plain);
-                assert_eq!(fast.shadow, plain.shadow, "shadow list for {hits:?}");
-                assert_eq!(fast.near, plain.near, "occlusion list for {hits:?}");
-                assert_eq!(fast.bounds, plain.bounds, "shadow bounds for {hits:?}");
+                // The tile's groups: one that fails a test holds no box that passes it.
+                let mut query = Occluders::default();
+                let q = light.cleared((c - r, c + r), &mut query).expect("a box");
+                let inv = light.inverse_sun();
+                for (g, &group) in boxes.groups.iter().enumerate() {
+                    let (near, shadow) = light.group_meets(group, q, inv, ao, shadows);
+                    skipped += (!near && !shadow) as usize;
+                    let end = boxes.ids.len().min(8 * GROUP * (g + 1));
+                    let members = boxes.ids[8 * GROUP * g..end].iter().copied();
+                    let mut alone = Occluders::default();
+                    light.select((c - r, c + r), members.clone(), members, &mut alone);
+                    assert!(
+                        near || alone.near.is_empty(),
+                        "group {g} left out of occlusion"
+                    );
+                    assert!(
+                        shadow || alone.shadow.is_empty(),
+                        "group {g} left out of shadows"
+                    );
+                }
+                for _ in 0..10 {
+                    let q = c + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE) * r * 0.8;
+                    let h = Vec3::new(next(), next(), next()) * 0.2 * r;
+                    let hits = ((q - h).max(c - r), (q + h).min(c + r));
+                    let (mut fast, mut plain) = (Occluders::default(), Occluders::default());
+                    light.select_from(hits, &region, &columns, &mut fast);
+                    let (shadow, near) =
+                        (region.shadow.iter().copied(), region.near.iter().copied());
+                    light.select(hits, shadow, near, &mut plain);
+                    assert_eq!(fast.shadow, plain.shadow, "shadow list for {hits:?}");
+                    assert_eq!(fast.near, plain.near, "occlusion list for {hits:?}");
+                    assert_eq!(fast.bounds, plain.bounds, "shadow bounds for {hits:?}");
+                }
             }
         }
         assert!(
             long.iter().chain(&short).all(|&n| n > 0),
             "long and short lists of both kinds: {long:?} long, {short:?} short"
         );
+        assert!(skipped > 100, "{skipped} groups skipped");
     }
 }
