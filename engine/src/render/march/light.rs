@@ -834,6 +834,33 @@ impl Marcher<'_, '_> {
 mod tests {
     use super::*;
 
+    /// The field of a level script's objects (a plane and boxes, in the tests below).
+    fn field_of(src: &str) -> Field {
+        let scene = crate::script::load_str(src, "boxes.rhai").expect("level loads");
+        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
+        Field::compile(&scene, glam::DVec3::ZERO, &ids)
+    }
+
+    /// The light of a sun along no axis over `field`, with these effects and shadow distance.
+    fn sun_over<'a>(
+        field: &'a Field,
+        boxes: &'a OccluderBoxes,
+        (shadows, ao): (bool, bool),
+        distance: f32,
+    ) -> Light<'a> {
+        Light {
+            field,
+            boxes,
+            sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
+            shadows,
+            ao,
+            k: 10.0,
+            distance,
+            ao_distance: 0.8,
+            ao_strength: 1.0,
+        }
+    }
+
     /// Boxes in every size and place, a plane and a sun along no axis: the tile's selection
     /// (eight boxes at a time) gives the lists, in order, and the box around the shadow list that
     /// the one-box test gives over every object, for hit boxes all around them.
@@ -850,22 +877,10 @@ mod tests {
             let (a, b, c) = (0.1 + next() * 2.0, 0.1 + next() * 2.0, 0.1 + next() * 3.0);
             src += &format!("add(box({a}, {b}, {c}).at({x}, {y}, {z}));\n");
         }
-        let scene = crate::script::load_str(&src, "boxes.rhai").expect("level loads");
-        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
-        let field = Field::compile(&scene, glam::DVec3::ZERO, &ids);
+        let field = field_of(&src);
         let boxes = OccluderBoxes::new(&field);
         for (shadows, ao) in [(true, true), (true, false), (false, true)] {
-            let light = Light {
-                field: &field,
-                boxes: &boxes,
-                sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
-                shadows,
-                ao,
-                k: 10.0,
-                distance: 6.0,
-                ao_distance: 0.8,
-                ao_strength: 1.0,
-            };
+            let light = sun_over(&field, &boxes, (shadows, ao), 6.0);
             let (mut picked, mut offered) = (0, 0);
             for _ in 0..300 {
                 let c = Vec3::new(
@@ -918,23 +933,11 @@ mod tests {
         for [x, y, z, a, b, c] in made {
             src += &format!("add(box({a}, {b}, {c}).at({x}, {y}, {z}));\n");
         }
-        let scene = crate::script::load_str(&src, "boxes.rhai").expect("level loads");
-        let ids: Vec<u32> = (0..scene.objects().len() as u32).collect();
-        let field = Field::compile(&scene, glam::DVec3::ZERO, &ids);
+        let field = field_of(&src);
         let boxes = OccluderBoxes::new(&field);
         let (mut long, mut short, mut skipped) = ([0; 2], [0; 2], 0);
         for (shadows, ao) in [(true, true), (false, true), (true, false)] {
-            let light = Light {
-                field: &field,
-                boxes: &boxes,
-                sun: Vec3::new(0.4, -0.3, 0.8).normalize(),
-                shadows,
-                ao,
-                k: 10.0,
-                distance: 30.0,
-                ao_distance: 0.8,
-                ao_strength: 1.0,
-            };
+            let light = sun_over(&field, &boxes, (shadows, ao), 30.0);
             for _ in 0..60 {
                 let c = Vec3::new(next() * 40.0 - 20.0, next() * 40.0 - 20.0, next() * 4.0);
                 let r = Vec3::splat(0.5 + next() * 8.0);
