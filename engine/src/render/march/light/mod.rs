@@ -79,8 +79,16 @@ use crate::render::lanes::Packet;
 use crate::render::lanes::MAX_LANES;
 use glam::Vec3;
 pub use occluders::OccluderBoxes;
-use occluders::REGION_MIN;
 pub(super) use occluders::{Occluders, RegionBoxes};
+
+/// A region's lists are selected from the tile's for the box of a packet's hits grown on every side
+/// by its largest extent and at least this much (m); the packets after it whose hits fall inside
+/// select theirs from the region's, which hold every occluder they would select from the tile's
+/// (an occluder that meets a box's sweep meets the sweep of any box around it), so their lists are
+/// the same, found from far fewer candidates. Selecting from the tile's lists was a fifth of all
+/// instructions of `proc:1` with shadows and occlusion. (Using the region's lists themselves for the
+/// packets cost 15 % more instructions: every sample scans the longer lists.)
+const REGION_MIN: f32 = 0.25;
 
 /// Most steps of one shadow ray.
 pub(super) const SHADOW_STEPS: u32 = 32;

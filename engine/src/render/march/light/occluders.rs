@@ -106,13 +106,6 @@ impl RegionBoxes {
     /// The region's lists of at least [`LONG_LIST`] objects as columns of their boxes.
     #[inline]
     pub(super) fn keep_long(&mut self, field: &Field, region: &Occluders) {
-        fn long(list: &[Local]) -> &[Local] {
-            &list[..if list.len() >= LONG_LIST {
-                list.len()
-            } else {
-                0
-            }]
-        }
         self.shadow
             .fill(field, long(&region.shadow).iter().copied());
         self.near.fill(field, long(&region.near).iter().copied());
@@ -126,14 +119,89 @@ impl RegionBoxes {
 /// region's shadow list about a thousand pieces, one at a time was 15 % of the frame.
 const LONG_LIST: usize = 64;
 
-/// A region's lists are selected from the tile's for the box of a packet's hits grown on every side
-/// by its largest extent and at least this much (m); the packets after it whose hits fall inside
-/// select theirs from the region's, which hold every occluder they would select from the tile's
-/// (an occluder that meets a box's sweep meets the sweep of any box around it), so their lists are
-/// the same, found from far fewer candidates. Selecting from the tile's lists was a fifth of all
-/// instructions of `proc:1` with shadows and occlusion. (Using the region's lists themselves for the
-/// packets cost 15 % more instructions: every sample scans the longer lists.)
-pub(super) const REGION_MIN: f32 = 0.25;
+/// `list` if it is shorter than [`LONG_LIST`], else nothing.
+fn short(list: &[Local]) -> &[Local] {
+    if list.len() < LONG_LIST {
+        list
+    } else {
+        &[]
+    }
+}
+
+/// `list` if it is at least [`LONG_LIST`] long, else nothing.
+fn long(list: &[Local]) -> &[Local] {
+    if list.len() >= LONG_LIST {
+        list
+    } else {
+        &[]
+    }
+}
+
+/// A selection's query box and `1 / sun` as eight-lane splats, made once for all the rows it
+/// tests.
+struct Rows {
+    lo: [f32x8; 3],
+    hi: [f32x8; 3],
+    inv: [f32x8; 3],
+    distance: f32x8,
+}
+
+impl Rows {
+    fn new((lo, hi): (Vec3, Vec3), inv: Vec3, distance: f32) -> Rows {
+        let k = |v: Vec3| [f32x8::splat(v.x), f32x8::splat(v.y), f32x8::splat(v.z)];
+        Rows {
+            lo: k(lo),
+            hi: k(hi),
+            inv: k(inv),
+            distance: f32x8::splat(distance),
+        }
+    }
+
+    /// [`Light::select_columns`]' tests on row `j` of `b`, for the lists asked for.
+    #[inline(always)]
+    fn select(
+        &self,
+        field: &Field,
+        b: &OccluderBoxes,
+        j: usize,
+        (near, shadow): (bool, bool),
+        out: &mut Occluders,
+    ) {
+        let pushed = |mask: u32, into: &mut Vec<Local>| {
+            let mut m = mask;
+            while m != 0 {
+                into.push(b.ids[8 * j + m.trailing_zeros() as usize]);
+                m &= m - 1;
+            }
+        };
+        let bl = [b.lo[0][j], b.lo[1][j], b.lo[2][j]];
+        let bh = [b.hi[0][j], b.hi[1][j], b.hi[2][j]];
+        let real = if j + 1 == b.lo[0].len() { b.last } else { 0xff };
+        let (lo, hi) = (&self.lo, &self.hi);
+        if near {
+            let meets = (0..3).fold(f32x8::splat(0.0).simd_eq(f32x8::splat(0.0)), |m, c| {
+                m & bl[c].simd_le(hi[c]) & bh[c].simd_ge(lo[c])
+            });
+            pushed(meets.to_bitmask() & real, &mut out.near);
+        }
+        if shadow {
+            let slab = |c: usize| {
+                let (a, d) = ((bl[c] - hi[c]) * self.inv[c], (bh[c] - lo[c]) * self.inv[c]);
+                (a.fast_min(d), a.fast_max(d))
+            };
+            let ((n0, f0), (n1, f1), (n2, f2)) = (slab(0), slab(1), slab(2));
+            let (near, far) = (n0.fast_max(n1).fast_max(n2), f0.fast_min(f1).fast_min(f2));
+            let zero = f32x8::splat(0.0);
+            let swept = near.simd_le(far) & far.simd_ge(zero) & near.simd_le(self.distance);
+            let start = out.shadow.len();
+            pushed(swept.to_bitmask() & real, &mut out.shadow);
+            for &i in &out.shadow[start..] {
+                let c = &field.culling[i as usize];
+                out.bounds = (out.bounds.0.min(c.lo), out.bounds.1.max(c.hi));
+            }
+        }
+    }
+}
 
 impl Light<'_> {
     /// The objects of the occluders' field that can shadow or occlude a point of the box `hits`,
@@ -164,13 +232,14 @@ impl Light<'_> {
     ) {
         let inv = self.inverse_sun();
         let rows = b.lo[0].len();
+        let query = Rows::new((lo, hi), inv, self.distance);
         for (g, &group) in b.groups.iter().enumerate() {
             let (near, shadow) = self.group_meets(group, (lo, hi), inv, near, shadow);
             if !near && !shadow {
                 continue;
             }
             for j in g * GROUP..rows.min((g + 1) * GROUP) {
-                self.select_row(b, j, near, shadow, (lo, hi), out);
+                query.select(self.field, b, j, (near, shadow), out);
             }
         }
     }
@@ -198,65 +267,6 @@ impl Light<'_> {
         (near, shadow)
     }
 
-    /// [`Light::select_columns`] on row `j` of `b`.
-    #[inline(always)]
-    fn select_row(
-        &self,
-        b: &OccluderBoxes,
-        j: usize,
-        near: bool,
-        shadow: bool,
-        (lo, hi): (Vec3, Vec3),
-        out: &mut Occluders,
-    ) {
-        let k = f32x8::splat;
-        let (lx, ly, lz, hx, hy, hz) = (k(lo.x), k(lo.y), k(lo.z), k(hi.x), k(hi.y), k(hi.z));
-        let inv = self.inverse_sun();
-        let (ix, iy, iz) = (k(inv.x), k(inv.y), k(inv.z));
-        let (zero, distance) = (k(0.0), k(self.distance));
-        let pushed = |mask: u32, base: usize, into: &mut Vec<Local>| {
-            let mut m = mask;
-            while m != 0 {
-                into.push(b.ids[base + m.trailing_zeros() as usize]);
-                m &= m - 1;
-            }
-        };
-        {
-            let (bl, bh) = (
-                [b.lo[0][j], b.lo[1][j], b.lo[2][j]],
-                [b.hi[0][j], b.hi[1][j], b.hi[2][j]],
-            );
-            let real = if j + 1 == b.lo[0].len() { b.last } else { 0xff };
-            if near {
-                let meets = bl[0].simd_le(hx)
-                    & bl[1].simd_le(hy)
-                    & bl[2].simd_le(hz)
-                    & bh[0].simd_ge(lx)
-                    & bh[1].simd_ge(ly)
-                    & bh[2].simd_ge(lz);
-                pushed(meets.to_bitmask() & real, 8 * j, &mut out.near);
-            }
-            if shadow {
-                let slab = |l: f32x8, h: f32x8, lo: f32x8, hi: f32x8, inv: f32x8| {
-                    let (a, c) = ((l - hi) * inv, (h - lo) * inv);
-                    (a.fast_min(c), a.fast_max(c))
-                };
-                let (n0, f0) = slab(bl[0], bh[0], lx, hx, ix);
-                let (n1, f1) = slab(bl[1], bh[1], ly, hy, iy);
-                let (n2, f2) = slab(bl[2], bh[2], lz, hz, iz);
-                let (near, far) = (n0.fast_max(n1).fast_max(n2), f0.fast_min(f1).fast_min(f2));
-                let swept = near.simd_le(far) & far.simd_ge(zero) & near.simd_le(distance);
-                let mask = swept.to_bitmask() & real;
-                let start = out.shadow.len();
-                pushed(mask, 8 * j, &mut out.shadow);
-                for &i in &out.shadow[start..] {
-                    let c = &self.field.culling[i as usize];
-                    out.bounds = (out.bounds.0.min(c.lo), out.bounds.1.max(c.hi));
-                }
-            }
-        }
-    }
-
     /// A packet's occluders for the box `hits` (inside the region's query) from a region's lists:
     /// [`Light::select`], its long lists eight boxes at a time.
     #[inline(always)]
@@ -267,24 +277,16 @@ impl Light<'_> {
         columns: &RegionBoxes,
         out: &mut Occluders,
     ) {
-        let (long_near, long_shadow) = (!columns.near.is_empty(), !columns.shadow.is_empty());
-        if !long_near && !long_shadow {
-            let (shadow, near) = (region.shadow.iter().copied(), region.near.iter().copied());
-            return self.select(hits, shadow, near, out);
-        }
         let Some(query) = self.cleared(hits, out) else {
             return;
         };
-        let none = std::iter::empty();
-        match (long_near, long_shadow) {
-            (true, true) => {}
-            (true, false) => self.select_lists(query, region.shadow.iter().copied(), none, out),
-            _ => self.select_lists(query, none, region.near.iter().copied(), out),
-        }
-        if long_near && self.ao {
+        // Each list from one place: its columns where it is long, else its boxes one by one.
+        let (shadow, near) = (short(&region.shadow), short(&region.near));
+        self.select_lists(query, shadow.iter().copied(), near.iter().copied(), out);
+        if !columns.near.is_empty() && self.ao {
             self.select_columns(query, &columns.near, true, false, out);
         }
-        if long_shadow && self.shadows {
+        if !columns.shadow.is_empty() && self.shadows {
             self.select_columns(query, &columns.shadow, false, true, out);
         }
     }
